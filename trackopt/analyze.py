@@ -1,0 +1,42 @@
+"""``python -m trackopt.analyze CONFIG [--out DIR] [--json]``: modes, critical speeds and responses.
+
+A thin shell over :func:`trackopt.analysis.analyze`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .cli import enable_compilation_cache, run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m trackopt.analyze", description=__doc__.splitlines()[0])
+    p.add_argument("config", help="YAML config (vehicle, parameters, scenario)")
+    p.add_argument("--out", metavar="DIR", help="write figures and analysis.json into DIR")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .config import load
+
+    model = load(args.config)
+    enable_compilation_cache()
+    from .analysis import analyze
+
+    result = analyze(model)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        print(result.table())
+    if args.out:
+        result.save(args.out, progress=(lambda msg: print(msg, file=sys.stderr)) if not args.json else None)
+    return 0
+
+
+if __name__ == "__main__":
+    run(main)

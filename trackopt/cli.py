@@ -1,0 +1,87 @@
+"""What every ``python -m trackopt.X`` command shares: error handling, the compilation cache, atomic output.
+
+Bad input is a one-line message on stderr and exit code 2, never a traceback; outputs are written to a
+temporary file and renamed, so an interrupted run leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from typing import Callable
+
+from .errors import ConfigError
+
+EXIT_BAD_INPUT = 2
+
+
+def enable_compilation_cache() -> None:
+    """Use JAX's persistent compilation cache (``$TRACKOPT_CACHE`` or ~/.cache/trackopt/jax)."""
+    import jax
+
+    path = os.environ.get("TRACKOPT_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "trackopt", "jax")
+    try:
+        os.makedirs(path, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", path)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
+    except (OSError, AttributeError):  # read-only home or an old JAX: run without the cache
+        pass
+
+
+def main_wrapper(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
+    """Run ``main(argv)``; ConfigError (and other bad-input errors) → one line on stderr, exit 2."""
+    prog = os.path.basename(sys.argv[0]) if sys.argv else "trackopt"
+    try:
+        return int(main(argv) or 0)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+
+
+def run(main: Callable[[list[str] | None], int]) -> None:
+    """Entry point for ``if __name__ == "__main__"``."""
+    sys.exit(main_wrapper(main))
+
+
+# ----- atomic output ------------------------------------------------------------------------------------
+def _atomic(path: str, write: Callable[[str], None]) -> None:
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=directory)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(path: str, text: str) -> None:
+    """Write ``text`` to ``path`` atomically."""
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+
+    _atomic(path, write)
+
+
+def write_json(path: str, obj) -> None:
+    """Write ``obj`` as indented JSON to ``path`` atomically."""
+    write_text(path, json.dumps(obj, indent=2) + "\n")
+
+
+def save_figure(fig, path: str) -> None:
+    """Save a matplotlib figure atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    fmt = os.path.splitext(path)[1].lstrip(".") or "png"
+    _atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=120, bbox_inches="tight"))
+    plt.close(fig)

@@ -1,0 +1,327 @@
+"""Ride comfort: Sperling ride index, ISO 2631 / EN 12299 frequency weightings, EN 12299 mean comfort.
+
+Conventions
+-----------
+* Acceleration spectra are **one-sided PSDs in (m/s²)²/Hz** on an ascending frequency grid in Hz, so that
+  the mean square is ``∫_0^∞ S_a(f) df``. Sperling's formula is written for cm/s²; the conversion
+  (×1e4 on the PSD) happens inside :func:`sperling_index`.
+* Band integrals are the exact integral over the band of the piecewise-linear interpolant of the
+  integrand samples, i.e. the trapezoid rule on the caller's grid with the segments cut at the band edges
+  (the plain trapezoid rule on the grid points inside the band when the edges are grid points).
+* The numerical functions are pure JAX (jit-, vmap-, grad-able w.r.t. frequency grids and PSD values).
+  :func:`comfort_category` and :func:`sperling_category` return text for reports and are plain Python.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+__all__ = [
+    "SPERLING_EXPONENT",
+    "ISO_WEIGHTING_NAMES",
+    "sperling_weighting",
+    "iso_weighting",
+    "iso_weighting_magnitude",
+    "sperling_index",
+    "weighted_rms",
+    "mean_comfort_nmv",
+    "comfort_category",
+    "sperling_category",
+]
+
+#: Exponent of the spectral Sperling index, Wz = [∫ B² S_a df]^(1/6.67) (REFERENCES §4). It is the
+#: rounded form of 3/20: Sperling's Wz = (Σ (a_i B_i)³)^(1/10) with a mean square in place of a².
+SPERLING_EXPONENT = 1.0 / 6.67
+
+_M_TO_CM_PSD = 1e4  # (cm/s²)²/Hz per (m/s²)²/Hz
+_LATERAL_FACTOR = 1.25
+
+
+def _check_choice(value, valid, what):
+    if value not in valid:
+        raise ValueError(f"{what} must be one of {', '.join(map(repr, valid))}, got {value!r}")
+
+
+def _sperling_weighting_sq(f_hz, direction):
+    _check_choice(direction, ("vertical", "lateral"), "direction")
+    f = jnp.asarray(f_hz, dtype=float)
+    f2 = f * f
+    num = 1.911 * f2 + (0.25 * f2) ** 2
+    den = (1.0 - 0.277 * f2) ** 2 + (1.563 * f - 0.0368 * f2 * f) ** 2
+    b2 = 0.588**2 * num / den
+    if direction == "lateral":
+        b2 = _LATERAL_FACTOR**2 * b2
+    return b2
+
+
+def sperling_weighting(f_hz, direction: str = "vertical"):
+    """Sperling frequency weighting B(f) (dimensionless, for accelerations in cm/s²).
+
+    ``B(f) = 0.588·sqrt[(1.911f² + (0.25f²)²) / ((1 − 0.277f²)² + (1.563f − 0.0368f³)²)]``
+    (vertical); lateral B = 1.25 × vertical (REFERENCES §4).
+
+    Parameters
+    ----------
+    f_hz : array_like, shape (...)
+        Frequency, Hz.
+    direction : {"vertical", "lateral"}
+
+    Returns
+    -------
+    jax.Array, shape (...)
+
+    Examples
+    --------
+    >>> round(float(sperling_weighting(4.0)), 3)
+    0.773
+    >>> round(float(sperling_weighting(4.0, "lateral") / sperling_weighting(4.0)), 6)
+    1.25
+    """
+    return jnp.sqrt(_sperling_weighting_sq(f_hz, direction))
+
+
+class _IsoParams(NamedTuple):
+    f1: float
+    f2: float
+    f3: float
+    f4: float
+    Q4: float
+    f5: float
+    Q5: float
+    f6: float
+    Q6: float
+    K: float
+
+
+_INF = math.inf
+# REFERENCES §4 (ISO 2631-1, ISO 2631-4, ISO 8041, EN 12299). Q1 = Q2 = 1/√2.
+_ISO_PARAMS = {
+    "Wk": _IsoParams(0.4, 100.0, 12.5, 12.5, 0.63, 2.37, 0.91, 3.35, 0.91, 1.0),
+    "Wd": _IsoParams(0.4, 100.0, 2.0, 2.0, 0.63, _INF, _INF, _INF, _INF, 1.0),
+    "Wb": _IsoParams(0.4, 100.0, 16.0, 16.0, 0.55, 2.5, 0.9, 4.0, 0.95, 1.024),
+}
+#: Names accepted by :func:`iso_weighting`.
+ISO_WEIGHTING_NAMES: tuple[str, ...] = tuple(_ISO_PARAMS)
+_Q12 = 1.0 / math.sqrt(2.0)
+
+
+def iso_weighting(f_hz, name: str = "Wb"):
+    """Complex frequency weighting ``W(j2πf) = H_h·H_l·H_t·H_s`` (ISO 2631-1/-4, ISO 8041, EN 12299).
+
+    With s = j2πf and ω_i = 2πf_i (REFERENCES §4):
+    ``H_h = s²/(s² + sω₁/Q₁ + ω₁²)``, ``H_l = ω₂²/(s² + sω₂/Q₂ + ω₂²)``, Q₁ = Q₂ = 1/√2;
+    ``H_t = (1 + s/ω₃)/(1 + s/(Q₄ω₄) + s²/ω₄²)``;
+    ``H_s = K(ω₅/ω₆)²(1 + s/(Q₅ω₅) + s²/ω₅²)/(1 + s/(Q₆ω₆) + s²/ω₆²)``.
+    A factor with an infinite frequency is dropped (Wd has no H_s).
+
+    Parameters
+    ----------
+    f_hz : array_like, shape (...)
+        Frequency, Hz.
+    name : {"Wk", "Wd", "Wb"}
+        Wk: vertical, seated (ISO 2631-1); Wd: horizontal; Wb: vertical, railway (ISO 2631-4, EN 12299).
+
+    Returns
+    -------
+    jax.Array, complex, shape (...)
+
+    Examples
+    --------
+    >>> round(float(jnp.abs(iso_weighting(5.0, "Wb"))), 3)
+    1.025
+    """
+    if name not in _ISO_PARAMS:
+        raise ValueError(f"unknown ISO weighting {name!r}; valid names: {', '.join(ISO_WEIGHTING_NAMES)}")
+    p = _ISO_PARAMS[name]
+    s = 2j * jnp.pi * jnp.asarray(f_hz, dtype=float)
+    w = {key: 2.0 * math.pi * getattr(p, key) for key in ("f1", "f2", "f3", "f4", "f5", "f6")}
+    h = jnp.ones_like(s)
+    if math.isfinite(p.f1):
+        h = h * s**2 / (s**2 + s * w["f1"] / _Q12 + w["f1"] ** 2)
+    if math.isfinite(p.f2):
+        h = h * w["f2"] ** 2 / (s**2 + s * w["f2"] / _Q12 + w["f2"] ** 2)
+    num_t = 1.0 + s / w["f3"] if math.isfinite(p.f3) else 1.0
+    den_t = 1.0 + s / (p.Q4 * w["f4"]) + s**2 / w["f4"] ** 2 if math.isfinite(p.f4) else 1.0
+    h = h * num_t / den_t
+    if math.isfinite(p.f5) and math.isfinite(p.f6):
+        num_s = 1.0 + s / (p.Q5 * w["f5"]) + s**2 / w["f5"] ** 2
+        den_s = 1.0 + s / (p.Q6 * w["f6"]) + s**2 / w["f6"] ** 2
+        h = h * p.K * (w["f5"] / w["f6"]) ** 2 * num_s / den_s
+    return h
+
+
+def iso_weighting_magnitude(f_hz, name: str = "Wb"):
+    """``|W(j2πf)|`` of :func:`iso_weighting` (dimensionless), shape of ``f_hz``.
+
+    Examples
+    --------
+    >>> round(float(iso_weighting_magnitude(1.0, "Wd")), 3)
+    1.011
+    """
+    return jnp.abs(iso_weighting(f_hz, name))
+
+
+def _weighting_sq(f_hz, name):
+    h = iso_weighting(f_hz, name)
+    return jnp.real(h) ** 2 + jnp.imag(h) ** 2  # |W|², smooth where |W| = 0
+
+
+def _band_integral(f_hz, g, band):
+    """∫_{f_lo}^{f_hi} of the piecewise-linear interpolant of samples g on the ascending grid f_hz."""
+    f = jnp.asarray(f_hz, dtype=float)
+    g = jnp.asarray(g, dtype=float)
+    f_lo, f_hi = band
+    f0, f1 = f[..., :-1], f[..., 1:]
+    g0, g1 = g[..., :-1], g[..., 1:]
+    a = jnp.clip(f0, f_lo, f_hi)
+    b = jnp.clip(f1, f_lo, f_hi)
+    width = f1 - f0
+    width_safe = jnp.where(width > 0, width, 1.0)
+    slope = jnp.where(width > 0, (g1 - g0) / width_safe, 0.0)
+    ga = g0 + slope * (a - f0)
+    gb = g0 + slope * (b - f0)
+    return jnp.sum(0.5 * (b - a) * (ga + gb), axis=-1)
+
+
+def sperling_index(f_hz, accel_psd, direction: str = "vertical", band=(0.5, 30.0)):
+    """Spectral Sperling ride index ``Wz = [∫_band B(f)² S_a(f) df]^(1/6.67)``, S_a in (cm/s²)²/Hz.
+
+    Parameters
+    ----------
+    f_hz : array_like, shape (n,)
+        Ascending frequency grid, Hz.
+    accel_psd : array_like, shape (..., n)
+        One-sided acceleration PSD in (m/s²)²/Hz (converted to (cm/s²)²/Hz inside, ×1e4).
+        Leading axes are batch axes.
+    direction : {"vertical", "lateral"}
+        Selects B (lateral = 1.25 × vertical).
+    band : (float, float)
+        Integration band, Hz (default 0.5–30 Hz). The integrand outside it is cut off; see the module
+        docstring for the quadrature.
+
+    Returns
+    -------
+    jax.Array, shape (...)
+        Wz (dimensionless). A pure harmonic of amplitude A (m/s²) at f0 in the band gives
+        ``Wz = (1e4·B(f0)²·A²/2)^(1/6.67)``.
+
+    Examples
+    --------
+    >>> f = jnp.linspace(0.0, 40.0, 801)                        # 0.05 Hz grid
+    >>> psd = jnp.where(jnp.isclose(f, 4.0), 0.5**2 / 2 / 0.05, 0.0)  # 0.5 m/s² at 4 Hz
+    >>> round(float(sperling_index(f, psd)), 3)
+    2.696
+    """
+    b2 = _sperling_weighting_sq(f_hz, direction)
+    s_cm = _M_TO_CM_PSD * jnp.asarray(accel_psd, dtype=float)
+    return _band_integral(f_hz, b2 * s_cm, band) ** SPERLING_EXPONENT
+
+
+def weighted_rms(f_hz, accel_psd, name: str = "Wb", band=(0.5, 80.0)):
+    """Frequency-weighted RMS acceleration ``a_w = sqrt(∫_band |W(f)|² S_a(f) df)`` in m/s².
+
+    Parameters
+    ----------
+    f_hz : array_like, shape (n,)
+        Ascending frequency grid, Hz.
+    accel_psd : array_like, shape (..., n)
+        One-sided acceleration PSD, (m/s²)²/Hz. Leading axes are batch axes.
+    name : {"Wk", "Wd", "Wb"}
+        Weighting, see :func:`iso_weighting`.
+    band : (float, float)
+        Integration band, Hz (default 0.5–80 Hz).
+
+    Returns
+    -------
+    jax.Array, shape (...)
+        Weighted RMS acceleration, m/s².
+
+    Examples
+    --------
+    >>> f = jnp.linspace(0.0, 100.0, 2001)
+    >>> a_w = weighted_rms(f, jnp.full_like(f, 1e-3), "Wb")   # white 1e-3 (m/s²)²/Hz
+    >>> round(float(a_w), 3)
+    0.152
+    """
+    w2 = _weighting_sq(f_hz, name)
+    return jnp.sqrt(_band_integral(f_hz, w2 * jnp.asarray(accel_psd, dtype=float), band))
+
+
+def mean_comfort_nmv(a_xp95_wd, a_yp95_wd, a_zp95_wb):
+    """EN 12299 mean comfort (standard method) ``N_MV = 6·sqrt(a_XP95² + a_YP95² + a_ZP95²)``.
+
+    Parameters
+    ----------
+    a_xp95_wd, a_yp95_wd : array_like
+        95th percentiles of the 5-s RMS Wd-weighted longitudinal and lateral accelerations, m/s².
+    a_zp95_wb : array_like
+        95th percentile of the 5-s RMS Wb-weighted vertical acceleration, m/s².
+
+    Returns
+    -------
+    jax.Array
+        N_MV (dimensionless), broadcast shape of the inputs.
+
+    Examples
+    --------
+    >>> round(float(mean_comfort_nmv(0.1, 0.2, 0.2)), 12)
+    1.8
+    """
+    ax, ay, az = (jnp.asarray(a, dtype=float) for a in (a_xp95_wd, a_yp95_wd, a_zp95_wb))
+    return 6.0 * jnp.sqrt(ax**2 + ay**2 + az**2)
+
+
+_NMV_SCALE = ((1.0, "very comfortable"), (2.0, "comfortable"), (4.0, "medium"),
+              (5.0, "uncomfortable"), (math.inf, "very uncomfortable"))
+
+
+def comfort_category(nmv) -> str:
+    """EN 12299 comfort scale text for N_MV.
+
+    ``< 1`` very comfortable, ``1–2`` comfortable, ``2–4`` medium, ``4–5`` uncomfortable,
+    ``≥ 5`` very uncomfortable (lower bounds inclusive). Plain Python; not for use under jit.
+
+    Examples
+    --------
+    >>> comfort_category(1.8)
+    'comfortable'
+    """
+    value = float(nmv)
+    if math.isnan(value):
+        raise ValueError("N_MV is NaN")
+    for upper, text in _NMV_SCALE:
+        if value < upper:
+            return text
+    return _NMV_SCALE[-1][1]
+
+
+# Sperling comfort scale: anchor value → text, REFERENCES §4; "clearly noticeable" at 2 fills the
+# ellipsis in REFERENCES from the usual Sperling table.
+_SPERLING_SCALE = ((1.0, "just noticeable"), (2.0, "clearly noticeable"),
+                   (2.5, "more pronounced but not unpleasant"), (3.0, "strong but tolerable"),
+                   (3.5, "extremely irregular"), (4.0, "dangerous"))
+
+
+def sperling_category(wz) -> str:
+    """Sperling scale text for a ride index Wz: the text of the highest anchor value ≤ Wz.
+
+    Anchors: 1 just noticeable, 2 clearly noticeable, 2.5 more pronounced but not unpleasant,
+    3 strong but tolerable, 3.5 extremely irregular, 4 dangerous; below 1 "not noticeable".
+    Plain Python; not for use under jit.
+
+    Examples
+    --------
+    >>> sperling_category(2.7)
+    'more pronounced but not unpleasant'
+    """
+    value = float(wz)
+    if math.isnan(value):
+        raise ValueError("Wz is NaN")
+    text = "not noticeable"
+    for anchor, label in _SPERLING_SCALE:
+        if value >= anchor:
+            text = label
+    return text

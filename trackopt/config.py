@@ -1,0 +1,423 @@
+"""YAML configs: vehicle (template or network), parameters with units, operating scenario, design.
+
+Every quantity is a plain SI number or a string with units ("40 t", "1500 kN/m", "50 kN*s/m",
+"120 km/h"), dimension-checked. Bad input raises :class:`~trackopt.errors.ConfigError` with one line
+naming the file and the path in it::
+
+    ice.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got '40 t'
+
+Layout::
+
+    name: ICE3 intermediate coach
+    vehicle:
+      template: pitch_plane          # or bodies/inputs/elements for a network written by hand
+      options: {track: elastic}
+      parameters: {m_c: 47.8 t, k_s: 0.7 MN/m, ...}
+    scenario:
+      speed: {nominal: 300 km/h, min: 250 km/h, max: 320 km/h}
+      excitations:
+        - {name: rail joints, wavelength: 20 m, harmonics: [1, 2, 3]}
+      track_spectrum: german_low
+    design: {...}                    # read by trackopt.optimize
+
+A network written by hand::
+
+    vehicle:
+      parameters: {K_w: 1500 kN/m}
+      bodies:
+        car: {dofs: [z], mass: 40 t, label: car body}
+        bogie: {dofs: [z], mass: 10 t}
+      inputs:
+        track: {x: 0 m}
+      elements:
+        secondary: {from: car, to: bogie, k: K_w, c: 50 kN*s/m}
+        primary: {from: bogie, to: track, k: 2500 kN/m, c: 10 kN*s/m}
+
+A literal value in a body or element (``mass: 40 t``) becomes a parameter named after its owner
+(``car.mass``, ``primary.k``) so it can be designed; ``parameters:`` names values to share between
+elements. Lengths may be expressions of parameters (``x: l_c + l_b``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError, suggest
+from .model import Excitation, Model, Scenario
+from .network import (DIRECTIONS, DOFS, GROUND, ROTATIONS, Body, Element, End, Expr, Network, TrackInput,
+                      parse_expr)
+from .templates import TEMPLATES, ParamSpec, expand
+from .units import parse_quantity
+
+TOP_KEYS = ("name", "description", "vehicle", "scenario", "design", "study")
+VEHICLE_TEMPLATE_KEYS = ("template", "options", "parameters", "allow_rigid_modes", "convention")
+VEHICLE_NETWORK_KEYS = ("parameters", "bodies", "inputs", "elements", "allow_rigid_modes", "convention")
+SCENARIO_KEYS = ("speed", "excitations", "track_spectrum")
+SPEED_KEYS = ("nominal", "min", "max")
+EXCITATION_KEYS = ("name", "wavelength", "harmonics")
+BODY_KEYS = ("dofs", "mass", "inertia", "label", "points")
+INPUT_KEYS = ("x", "direction", "label")
+POINT_KEYS = ("x", "y", "z")
+ELEMENT_KEYS = ("type", "from", "to", "direction", "k", "c", "b", "label")
+ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "series")
+
+POSITIVE_KINDS = ("mass", "inertia")
+NON_NEGATIVE_KINDS = ("stiffness", "damping", "inertance", "rotational_stiffness", "rotational_damping",
+                      "rotational_inertance")
+
+
+def _join(path: str, key) -> str:
+    return f"{path}.{key}" if path else str(key)
+
+
+def check_keys(mapping, allowed, path: str, required=()) -> None:
+    """Unknown keys (with the nearest valid one suggested) and missing required keys."""
+    if not isinstance(mapping, dict):
+        raise ConfigError(path, f"expected a mapping, got {mapping!r}")
+    for key in mapping:
+        if key not in allowed:
+            raise ConfigError(_join(path, key), f"unknown key '{key}'{suggest(str(key), allowed)}")
+    for key in required:
+        if key not in mapping:
+            raise ConfigError(_join(path, key), "missing required key")
+
+
+def check_value(value: float, kind: str, path: str) -> None:
+    """Masses and inertias must be positive; stiffness, damping and inertance non-negative."""
+    if kind in POSITIVE_KINDS and not value > 0:
+        raise ConfigError(path, f"expected a positive {kind}, got {value:g}")
+    if kind in NON_NEGATIVE_KINDS and value < 0:
+        raise ConfigError(path, f"expected a non-negative {kind.replace('_', ' ')}, got {value:g}")
+
+
+# ----------------------------------------------------------------------------------------------------
+def load(path: str | os.PathLike) -> Model:
+    """Read a YAML config into a :class:`~trackopt.model.Model`.
+
+    Examples
+    --------
+    >>> model = load("configs/paper_wagon.yaml")          # doctest: +SKIP
+    >>> mats = model.matrices(model.params)               # doctest: +SKIP
+    """
+    path = os.fspath(path)
+    source = os.path.basename(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise ConfigError("", f"cannot read config: {exc.strerror}", source) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "YAML"
+        raise ConfigError(where, f"invalid YAML: {getattr(exc, 'problem', None) or exc}", source) from None
+    try:
+        return from_dict(data, source=source)
+    except ConfigError as exc:
+        raise exc.with_source(source) from None
+
+
+def from_dict(data: Any, source: str = "") -> Model:
+    """Build a :class:`~trackopt.model.Model` from an already-parsed config mapping."""
+    check_keys(data, TOP_KEYS, "", required=("vehicle",))
+    vehicle = data["vehicle"]
+    if not isinstance(vehicle, dict):
+        raise ConfigError("vehicle", f"expected a mapping, got {vehicle!r}")
+    check_keys(vehicle, tuple(dict.fromkeys(VEHICLE_TEMPLATE_KEYS + VEHICLE_NETWORK_KEYS)), "vehicle")
+    if "template" in vehicle:
+        network, params, specs, template = _template_vehicle(vehicle)
+    else:
+        network, params, specs = _network_vehicle(vehicle)
+        template = None
+    scenario = _scenario(data["scenario"], "scenario") if data.get("scenario") is not None else None
+    design = data.get("design")
+    if design is not None and not isinstance(design, dict):
+        raise ConfigError("design", f"expected a mapping, got {design!r}")
+    model = Model(
+        name=str(data.get("name") or source or "model"),
+        network=network,
+        params=params,
+        specs=specs,
+        scenario=scenario,
+        design=design,
+        source=source,
+        template=template,
+    )
+    allow = vehicle.get("allow_rigid_modes", False)
+    if not isinstance(allow, bool):
+        raise ConfigError("vehicle.allow_rigid_modes", f"expected true or false, got {allow!r}")
+    if not allow:
+        model.check_supported("vehicle")
+    return model
+
+
+# ----- template vehicles -----------------------------------------------------------------------------
+def _template_vehicle(vehicle: dict):
+    for key in vehicle:
+        if key not in VEHICLE_TEMPLATE_KEYS:
+            raise ConfigError(f"vehicle.{key}", "a template vehicle takes template, options and parameters; "
+                                                "write bodies and elements without 'template'")
+    name = vehicle["template"]
+    if name not in TEMPLATES:
+        raise ConfigError("vehicle.template", f"unknown template '{name}'{suggest(str(name), TEMPLATES)}")
+    template = TEMPLATES[name]
+    options = vehicle.get("options") or {}
+    check_keys(options, tuple(template.options), "vehicle.options")
+    for key, value in options.items():
+        allowed = template.options[key]
+        if value not in allowed:
+            raise ConfigError(f"vehicle.options.{key}",
+                              f"expected one of {', '.join(map(str, allowed))}, got {value!r}")
+    network, specs = expand(name, options)
+    given = vehicle.get("parameters") or {}
+    check_keys(given, tuple(specs), "vehicle.parameters")
+    params: dict[str, float] = {}
+    # defaults first, then groups, then individual values
+    for pname, spec in specs.items():
+        targets = spec.members or (pname,)
+        if spec.default is not None:
+            for t in targets:
+                params[t] = spec.default
+    for pname in sorted(given, key=lambda n: 0 if specs[n].members else 1):
+        spec = specs[pname]
+        value = parse_quantity(given[pname], spec.kind, f"vehicle.parameters.{pname}")
+        check_value(value, spec.kind, f"vehicle.parameters.{pname}")
+        for t in spec.members or (pname,):
+            params[t] = value
+    for pname, spec in specs.items():
+        missing = [t for t in (spec.members or (pname,)) if t not in params]
+        if missing:
+            raise ConfigError(f"vehicle.parameters.{pname}",
+                              f"missing required key ({spec.kind.replace('_', ' ')}: {spec.description})")
+    # member parameters get their own spec (kind) so they can be shown and designed
+    all_specs = dict(specs)
+    for spec in specs.values():
+        for m in spec.members:
+            all_specs[m] = ParamSpec(spec.kind, None, spec.description)
+    return network, params, all_specs, name
+
+
+# ----- networks written by hand ---------------------------------------------------------------------
+class _Values:
+    """Collects parameter references and literal values while a hand-written network is parsed."""
+
+    def __init__(self, declared: dict):
+        self.declared = declared  # name -> raw value from `parameters:`
+        self.kinds: dict[str, tuple[str, str]] = {}  # name -> (kind, path of first use)
+        self.literals: dict[str, tuple[float, str]] = {}  # auto parameter -> (value, kind)
+
+    def use(self, name: str, kind: str, path: str) -> None:
+        if name in self.kinds and self.kinds[name][0] != kind:
+            first_kind, first_path = self.kinds[name]
+            raise ConfigError(path, f"parameter '{name}' is used as a {kind.replace('_', ' ')} here "
+                                    f"but as a {first_kind.replace('_', ' ')} at {first_path}")
+        self.kinds.setdefault(name, (kind, path))
+
+    def value(self, raw, kind: str, path: str, owner: str | None) -> Expr:
+        """A field's value: parameter reference / expression, or a literal quantity.
+
+        Literals of physical properties (``owner`` given) become parameters named ``owner``."""
+        if isinstance(raw, str):
+            expr = parse_expr(raw)
+            if expr is not None and expr.names and all(n in self.declared for n in expr.names):
+                for n in expr.names:
+                    self.use(n, kind, path)
+                return expr
+            try:
+                literal = parse_quantity(raw, kind, path)
+            except ConfigError:
+                if expr is not None and expr.names:
+                    unknown = next(n for n in expr.names if n not in self.declared)
+                    raise ConfigError(path, f"unknown parameter '{unknown}'"
+                                            f"{suggest(unknown, self.declared)}") from None
+                raise
+        else:
+            literal = parse_quantity(raw, kind, path)
+        check_value(literal, kind, path)
+        if owner is None:
+            return Expr(literal)
+        self.literals[owner] = (literal, kind)
+        return Expr(0.0, ((owner, 1.0),))
+
+
+_ROT_KIND = {"k": "rotational_stiffness", "c": "rotational_damping", "b": "rotational_inertance"}
+_TRANS_KIND = {"k": "stiffness", "c": "damping", "b": "inertance"}
+
+
+def _network_vehicle(vehicle: dict):
+    check_keys(vehicle, VEHICLE_NETWORK_KEYS, "vehicle", required=("bodies", "elements"))
+    declared = vehicle.get("parameters") or {}
+    check_keys(declared, tuple(declared), "vehicle.parameters")
+    vals = _Values(declared)
+
+    bodies_raw = vehicle["bodies"]
+    if not isinstance(bodies_raw, dict) or not bodies_raw:
+        raise ConfigError("vehicle.bodies", f"expected a mapping of body names to bodies, got {bodies_raw!r}")
+    bodies, points = [], {}
+    for bname, braw in bodies_raw.items():
+        path = f"vehicle.bodies.{bname}"
+        check_keys(braw, BODY_KEYS, path, required=("dofs", "mass"))
+        dofs = braw["dofs"]
+        if isinstance(dofs, str):
+            dofs = [dofs]
+        if not isinstance(dofs, list) or not dofs:
+            raise ConfigError(f"{path}.dofs", f"expected a list of DOFs from {', '.join(DOFS)}, got {dofs!r}")
+        for d in dofs:
+            if d not in DOFS:
+                raise ConfigError(f"{path}.dofs", f"unknown DOF '{d}'{suggest(str(d), DOFS)}")
+        mass = vals.value(braw["mass"], "mass", f"{path}.mass", f"{bname}.mass")
+        inertia_raw = braw.get("inertia") or {}
+        check_keys(inertia_raw, ROTATIONS, f"{path}.inertia")
+        inertia = []
+        for rot in ROTATIONS:
+            if rot in dofs:
+                if rot not in inertia_raw:
+                    raise ConfigError(f"{path}.inertia.{rot}", f"missing required key (body has the {rot} DOF)")
+                inertia.append((rot, vals.value(inertia_raw[rot], "inertia", f"{path}.inertia.{rot}",
+                                                f"{bname}.I_{rot}")))
+        bodies.append(Body(str(bname), tuple(dofs), mass, tuple(inertia), str(braw.get("label", bname))))
+        for pname, praw in (braw.get("points") or {}).items():
+            ppath = f"{path}.points.{pname}"
+            check_keys(praw, POINT_KEYS, ppath)
+            points[f"{bname}.{pname}"] = End(
+                "body", str(bname), *(vals.value(praw.get(a, 0.0), "length", f"{ppath}.{a}", None)
+                                      for a in POINT_KEYS))
+
+    inputs = []
+    for iname, iraw in (vehicle.get("inputs") or {}).items():
+        path = f"vehicle.inputs.{iname}"
+        iraw = iraw or {}
+        check_keys(iraw, INPUT_KEYS, path)
+        direction = iraw.get("direction", "z")
+        if direction not in ("x", "y", "z"):
+            raise ConfigError(f"{path}.direction", f"expected one of x, y, z, got {direction!r}")
+        if iname in bodies_raw:
+            raise ConfigError(path, f"name '{iname}' is already a body")
+        inputs.append(TrackInput(str(iname), vals.value(iraw.get("x", 0.0), "length", f"{path}.x", None),
+                                 direction, str(iraw.get("label", iname))))
+    input_names = {i.name for i in inputs}
+    body_names = {b.name for b in bodies}
+
+    def end(raw, path) -> End:
+        if isinstance(raw, dict):
+            check_keys(raw, ("body",) + POINT_KEYS, path, required=("body",))
+            if raw["body"] not in body_names:
+                raise ConfigError(f"{path}.body", f"unknown body '{raw['body']}'"
+                                                  f"{suggest(str(raw['body']), body_names)}")
+            return End("body", str(raw["body"]),
+                       *(vals.value(raw.get(a, 0.0), "length", f"{path}.{a}", None) for a in POINT_KEYS))
+        if raw == "ground":
+            return GROUND
+        if raw in body_names:
+            return End("body", raw)
+        if raw in input_names:
+            return End("input", raw)
+        if raw in points:
+            return points[raw]
+        valid = ["ground"] + sorted(body_names) + sorted(input_names) + sorted(points)
+        raise ConfigError(path, f"unknown body, point or input '{raw}'{suggest(str(raw), valid)}")
+
+    elements_raw = vehicle["elements"]
+    if not isinstance(elements_raw, dict) or not elements_raw:
+        raise ConfigError("vehicle.elements", f"expected a mapping of element names to elements, "
+                                              f"got {elements_raw!r}")
+    elements = []
+    for ename, eraw in elements_raw.items():
+        path = f"vehicle.elements.{ename}"
+        check_keys(eraw, ELEMENT_KEYS, path, required=("from", "to"))
+        etype = eraw.get("type", "parallel")
+        if etype not in ELEMENT_TYPES:
+            raise ConfigError(f"{path}.type", f"unknown element type '{etype}'{suggest(str(etype), ELEMENT_TYPES)}")
+        direction = eraw.get("direction", "z")
+        if direction not in DIRECTIONS:
+            raise ConfigError(f"{path}.direction", f"expected one of {', '.join(DIRECTIONS)}, got {direction!r}")
+        allowed = {"spring": ("k",), "damper": ("c",), "inerter": ("b",), "series": ("k", "c")}.get(
+            etype, ("k", "c", "b"))
+        for f in ("k", "c", "b"):
+            if f in eraw and f not in allowed:
+                raise ConfigError(f"{path}.{f}", f"a {etype} element takes {', '.join(allowed)} only")
+        needed = allowed if etype in ("spring", "damper", "inerter", "series") else ()
+        for f in needed:
+            if f not in eraw:
+                raise ConfigError(f"{path}.{f}", "missing required key")
+        if not any(f in eraw for f in allowed):
+            raise ConfigError(path, "an element needs at least one of k, c, b")
+        kinds = _ROT_KIND if direction in ROTATIONS else _TRANS_KIND
+        fields = {f: vals.value(eraw[f], kinds[f], f"{path}.{f}", f"{ename}.{f}") for f in allowed if f in eraw}
+        a, b = end(eraw["from"], f"{path}.from"), end(eraw["to"], f"{path}.to")
+        if a.kind == "input" and b.kind == "input" or (a.kind == b.kind == "ground"):
+            raise ConfigError(path, "an element must connect at least one body")
+        if direction in ROTATIONS:
+            for e, key in ((a, "from"), (b, "to")):
+                if e.kind == "body" and direction not in {bb.name: bb for bb in bodies}[e.name].dofs:
+                    raise ConfigError(f"{path}.{key}", f"body '{e.name}' has no {direction} DOF")
+        elements.append(Element(str(ename), a, b, "series" if etype == "series" else "parallel", direction,
+                                fields.get("k"), fields.get("c"), fields.get("b"), str(eraw.get("label", ename))))
+    net = Network(tuple(bodies), tuple(inputs), tuple(elements))
+
+    params, specs = {}, {}
+    for name, raw in declared.items():
+        if name not in vals.kinds:
+            raise ConfigError(f"vehicle.parameters.{name}", "parameter is not used by any body, input or element")
+        kind = vals.kinds[name][0]
+        value = parse_quantity(raw, kind, f"vehicle.parameters.{name}")
+        check_value(value, kind, f"vehicle.parameters.{name}")
+        params[name], specs[name] = value, ParamSpec(kind, value, "")
+    for name, (value, kind) in vals.literals.items():
+        params[name], specs[name] = value, ParamSpec(kind, value, "")
+    return net, params, specs
+
+
+# ----- scenario ---------------------------------------------------------------------------------------
+def _scenario(raw, path) -> Scenario:
+    check_keys(raw, SCENARIO_KEYS, path, required=("speed",))
+    speed = raw["speed"]
+    if not isinstance(speed, dict):
+        speed = {"nominal": speed}
+    check_keys(speed, SPEED_KEYS, f"{path}.speed", required=("nominal",))
+    nominal = parse_quantity(speed["nominal"], "speed", f"{path}.speed.nominal")
+    vmin = parse_quantity(speed.get("min", speed["nominal"]), "speed", f"{path}.speed.min")
+    vmax = parse_quantity(speed.get("max", speed["nominal"]), "speed", f"{path}.speed.max")
+    for key, v in (("nominal", nominal), ("min", vmin), ("max", vmax)):
+        if not v > 0:
+            raise ConfigError(f"{path}.speed.{key}", f"expected a positive speed, got {v:g} m/s")
+    if vmin > vmax:
+        raise ConfigError(f"{path}.speed.min", f"expected min <= max, got {vmin:g} > {vmax:g} m/s")
+    excitations = []
+    raw_exc = raw.get("excitations") or []
+    if not isinstance(raw_exc, list):
+        raise ConfigError(f"{path}.excitations", f"expected a list of excitations, got {raw_exc!r}")
+    for i, e in enumerate(raw_exc):
+        epath = f"{path}.excitations[{i}]"
+        check_keys(e, EXCITATION_KEYS, epath, required=("wavelength",))
+        L = parse_quantity(e["wavelength"], "length", f"{epath}.wavelength")
+        if not L > 0:
+            raise ConfigError(f"{epath}.wavelength", f"expected a positive length, got {L:g} m")
+        harmonics = e.get("harmonics", [1])
+        if isinstance(harmonics, int) and not isinstance(harmonics, bool):
+            harmonics = list(range(1, harmonics + 1))
+        if (not isinstance(harmonics, list) or not harmonics
+                or not all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in harmonics)):
+            raise ConfigError(f"{epath}.harmonics", f"expected a list of positive integers, got {harmonics!r}")
+        excitations.append(Excitation(str(e.get("name", f"excitation {i + 1}")), L, tuple(harmonics)))
+    spectrum = raw.get("track_spectrum")
+    if spectrum is not None:
+        spectrum = _check_spectrum(spectrum, f"{path}.track_spectrum")
+    return Scenario(nominal, vmin, vmax, tuple(excitations), spectrum)
+
+
+def _check_spectrum(name, path) -> str:
+    try:
+        from . import track
+    except ImportError:  # pragma: no cover - track spectra module not present
+        return str(name)
+    try:
+        track.track_spectrum(str(name))
+    except (ValueError, KeyError):
+        valid = getattr(track, "SPECTRA", None) or ()
+        raise ConfigError(path, f"unknown track spectrum '{name}'{suggest(str(name), valid)}") from None
+    return str(name)

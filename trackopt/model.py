@@ -1,0 +1,205 @@
+"""A model: a network, its default parameters and the operating scenario it runs in.
+
+``trackopt.load(path)`` returns a :class:`Model`; ``model.matrices(params)`` gives M, C, K and the track
+input matrices as a pure JAX function of the parameter dict.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Mapping
+
+import jax.numpy as jnp
+import numpy as np
+
+from .errors import ConfigError, suggest
+from .network import Matrices, Network, assemble, wheel_positions
+from .templates import ParamSpec
+
+
+@dataclasses.dataclass(frozen=True)
+class Excitation:
+    """A periodic track feature of wavelength ``wavelength_m`` (rail joints, bridge spans, sleepers),
+    exciting ω = 2π k V / L at speed V for each harmonic k in ``harmonics``."""
+
+    name: str
+    wavelength_m: float
+    harmonics: tuple[int, ...] = (1,)
+
+    def frequency_rad_s(self, speed_m_s, harmonic: int = 1):
+        """Excitation frequency 2π k V / L, rad/s."""
+        return 2.0 * math.pi * harmonic * speed_m_s / self.wavelength_m
+
+
+@dataclasses.dataclass(frozen=True)
+class Band:
+    """The frequency band one excitation harmonic sweeps over the operating speed band."""
+
+    excitation: str
+    wavelength_m: float
+    harmonic: int
+    lo_rad_s: float
+    hi_rad_s: float
+
+    @property
+    def hz(self) -> tuple[float, float]:
+        return (self.lo_rad_s / (2 * math.pi), self.hi_rad_s / (2 * math.pi))
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """Operating scenario: speed band (m/s), nominal speed, periodic excitations and a track spectrum."""
+
+    speed_nominal_m_s: float
+    speed_min_m_s: float
+    speed_max_m_s: float
+    excitations: tuple[Excitation, ...] = ()
+    track_spectrum: str | None = None
+
+    def bands(self) -> tuple[Band, ...]:
+        """[2πkV_min/L, 2πkV_max/L] for every excitation and harmonic, rad/s."""
+        return tuple(
+            Band(e.name, e.wavelength_m, k, e.frequency_rad_s(self.speed_min_m_s, k),
+                 e.frequency_rad_s(self.speed_max_m_s, k))
+            for e in self.excitations
+            for k in e.harmonics
+        )
+
+    def bands_rad_s(self) -> np.ndarray:
+        """Bands as an array (n_bands, 2), rad/s."""
+        return np.array([[b.lo_rad_s, b.hi_rad_s] for b in self.bands()]).reshape(-1, 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class Model:
+    """A vehicle model ready for analysis.
+
+    Attributes
+    ----------
+    name : str
+    network : Network
+    params : dict
+        Default parameter values, SI (name -> float). Every name the network refers to is present.
+    specs : dict
+        name -> :class:`~trackopt.templates.ParamSpec` (kind, description, group members) for every
+        parameter and group name.
+    scenario : Scenario | None
+    design : dict | None
+        The raw ``design:`` section of the config (read by the optimiser).
+    source : str
+        File the model came from (for messages).
+    """
+
+    name: str
+    network: Network
+    params: dict
+    specs: dict
+    scenario: Scenario | None = None
+    design: dict | None = None
+    source: str = ""
+    template: str | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "_matrices", assemble(self.network))
+
+    # ----- structure ---------------------------------------------------------------------------
+    @property
+    def dof_names(self) -> tuple[str, ...]:
+        return self.network.dof_names
+
+    @property
+    def n_dof(self) -> int:
+        return self.network.n_dof
+
+    @property
+    def n_massless(self) -> int:
+        return self.network.n_massless
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return self.network.input_names
+
+    @property
+    def groups(self) -> dict[str, tuple[str, ...]]:
+        return {n: s.members for n, s in self.specs.items() if s.members}
+
+    # ----- parameters --------------------------------------------------------------------------
+    def parameters(self, values: Mapping[str, object] | None = None, **overrides) -> dict:
+        """The full parameter dict: defaults, updated by ``values`` / ``overrides``.
+
+        Group names (``k_p``) set every member (``primary_1.k`` …); members given explicitly win.
+
+        Examples
+        --------
+        >>> p = model.parameters(k_p=2.0e6)   # doctest: +SKIP
+        """
+        updates = dict(values or {})
+        updates.update(overrides)
+        out = dict(self.params)
+        groups = self.groups
+        for name, value in updates.items():
+            if name in groups:
+                for member in groups[name]:
+                    out[member] = value
+        for name, value in updates.items():
+            if name in groups:
+                continue
+            if name not in out:
+                raise KeyError(f"unknown parameter '{name}'{suggest(name, list(out) + list(groups))}")
+            out[name] = value
+        return out
+
+    def value(self, name: str, params: Mapping | None = None):
+        """Value of a parameter or of a group (the first member; groups are usually uniform)."""
+        params = self.params if params is None else params
+        if name in self.groups:
+            return params[self.groups[name][0]]
+        return params[name]
+
+    # ----- matrices ----------------------------------------------------------------------------
+    def matrices(self, params: Mapping | None = None) -> Matrices:
+        """M, C, K, M_u, C_u, K_u at ``params`` (defaults when None): pure, jit/vmap/grad-able."""
+        return self._matrices(self.params if params is None else params)
+
+    def wheel_positions(self, params: Mapping | None = None):
+        """Longitudinal positions of the track inputs, m, shape (m,)."""
+        return wheel_positions(self.network, self.params if params is None else params)
+
+    def describe_shape(self, shape, M=None) -> str:
+        """Words for a mode shape: the DOFs holding most of its kinetic energy, e.g. "car body bounce"."""
+        shape = np.asarray(shape)
+        n2 = self.n_dof - self.n_massless
+        M = np.asarray(self.matrices().M if M is None else M)
+        energy = np.abs(shape[:n2]) ** 2 * np.real(np.diag(M)[:n2])
+        total = energy.sum()
+        if not total > 0:
+            return "internal nodes"
+        share = energy / total
+        order = np.argsort(share)[::-1]
+        words = [self.network.dof_label(self.dof_names[order[0]])]
+        for i in order[1:3]:
+            if share[i] >= 0.25:
+                words.append(self.network.dof_label(self.dof_names[i]))
+        return " + ".join(words)
+
+    # ----- validation --------------------------------------------------------------------------
+    def check_supported(self, path: str = "vehicle") -> None:
+        """Raise ConfigError if K is singular at the default parameters (a body left unsupported)."""
+        K = np.asarray(self.matrices().K)
+        scale = np.max(np.abs(np.diag(K))) if K.size else 0.0
+        if K.size == 0:
+            return
+        w, v = np.linalg.eigh(0.5 * (K + K.T))
+        free = np.abs(w) <= 1e-9 * max(scale, 1e-300)
+        if not free.any():
+            return
+        vec = v[:, np.argmax(free)]
+        dof = self.dof_names[int(np.argmax(np.abs(vec)))]
+        body = dof.rpartition(".")[0]
+        raise ConfigError(
+            path,
+            f"body '{body}' is not supported: K is singular (free motion in {dof}); "
+            "connect it to the track or ground, or set vehicle.allow_rigid_modes: true",
+            self.source or None,
+        )

@@ -1,0 +1,436 @@
+"""The linear mechanical network: rigid bodies, points, suspension elements and track inputs.
+
+This is the seed paper's "linear mechanical network" generalised to any vehicle. A :class:`Network` is a
+static description (names, topology, and which parameter each number comes from); :func:`assemble`
+turns it into a pure JAX function ``matrices(params) -> Matrices`` that is jit-, vmap- and grad-able in the
+parameter pytree ``params`` (a flat ``dict`` of name -> float, SI units).
+
+Kinematics and sign conventions (right-handed, small angles)
+------------------------------------------------------------
+Body axes: x forward (direction of travel), y to the left, z up. Body DOFs are chosen from
+``x, y, z`` (translations of the centre of mass, m) and ``roll, pitch, yaw`` (rotations about x, y, z,
+rad). A point at (x, y, h) relative to the centre of mass moves by u = t + ω × r:
+
+    u_x = x_cm + h·pitch − y·yaw
+    u_y = y_cm − h·roll + x·yaw
+    u_z = z_cm + y·roll − x·pitch
+
+so positive pitch lowers the front (nose down) and positive roll lifts the left side.
+
+Equations of motion
+-------------------
+With q the DOFs and u the m prescribed track displacements (one per wheel / input),
+
+    M q'' + C q' + K q = M_u u'' + C_u u' + K_u u.
+
+Every element is a set of branches between two ends A and B along a direction d; its deformation is
+δ = G q + H u (positive when A moves along +d relative to B). A parallel branch with stiffness k, damping c
+and inertance b contributes K += k GᵀG, C += c GᵀG, M += b GᵀG, K_u −= k GᵀH, C_u −= c GᵀH,
+M_u −= b GᵀH. A spring in series with a damper (a damper on rubber mounts) adds a massless internal node
+s, a DOF of its own placed after all body DOFs: the spring acts between A and s, the damper between s and
+B. Massless DOFs have zero rows in M and are first-order states; ``n_massless`` counts them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from typing import Mapping, NamedTuple
+
+import jax.numpy as jnp
+
+DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
+TRANSLATIONS = ("x", "y", "z")
+ROTATIONS = ("roll", "pitch", "yaw")
+DIRECTIONS = DOFS
+#: Words for each DOF, used to describe mode shapes ("car body bounce").
+DOF_WORDS = {"x": "longitudinal", "y": "lateral", "z": "bounce", "roll": "roll", "pitch": "pitch", "yaw": "yaw"}
+
+_IDENT = r"[A-Za-z_][A-Za-z0-9_.]*"
+_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_TERM = rf"(?:(?:{_NUMBER})\s*\*\s*)?(?:{_IDENT})|(?:{_NUMBER})"
+_EXPR_RE = re.compile(rf"^\s*[+-]?\s*(?:{_TERM})(?:\s*[+-]\s*(?:{_TERM}))*\s*$")
+_TOKEN_RE = re.compile(rf"([+-])?\s*(?:({_NUMBER})\s*\*\s*)?({_IDENT})|([+-])?\s*({_NUMBER})")
+
+
+@dataclasses.dataclass(frozen=True)
+class Expr:
+    """A value that is a constant plus a linear combination of named parameters (SI units).
+
+    ``Expr(const=0.0, terms=(("l_c", 1.0), ("l_b", -1.0)))`` is ``l_c - l_b``.
+    """
+
+    const: float = 0.0
+    terms: tuple[tuple[str, float], ...] = ()
+
+    def __call__(self, params: Mapping[str, object]):
+        value = self.const
+        for name, coef in self.terms:
+            value = value + coef * params[name]
+        return value
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(n for n, _ in self.terms)
+
+    @property
+    def is_constant(self) -> bool:
+        return not self.terms
+
+    def __neg__(self) -> "Expr":
+        return Expr(-self.const, tuple((n, -c) for n, c in self.terms))
+
+    def __add__(self, other: "Expr") -> "Expr":
+        other = as_expr(other)
+        return Expr(self.const + other.const, self.terms + other.terms)
+
+    def __str__(self) -> str:
+        parts = [f"{c:+g}*{n}" if c not in (1.0, -1.0) else f"{'+' if c > 0 else '-'}{n}" for n, c in self.terms]
+        if self.const or not parts:
+            parts.append(f"{self.const:+g}")
+        return " ".join(parts).lstrip("+")
+
+
+def param(name: str) -> Expr:
+    """The parameter ``name`` as an :class:`Expr`."""
+    return Expr(0.0, ((name, 1.0),))
+
+
+def as_expr(value) -> Expr:
+    """A number, parameter name or :class:`Expr` as an :class:`Expr` (strings are parameter names)."""
+    if isinstance(value, Expr):
+        return value
+    if isinstance(value, str):
+        return param(value)
+    return Expr(float(value))
+
+
+def parse_expr(text: str) -> Expr | None:
+    """Parse ``"l_c + l_b"``, ``"-2*l_b"``, ``"k_p"`` or ``"1.5"``; ``None`` if the text is not of that form."""
+    if not _EXPR_RE.match(text):
+        return None
+    const, terms = 0.0, []
+    for sign, coef, name, csign, number in _TOKEN_RE.findall(text):
+        if name:
+            c = float(coef) if coef else 1.0
+            terms.append((name, -c if sign == "-" else c))
+        else:
+            const += -float(number) if csign == "-" else float(number)
+    return Expr(const, tuple(terms))
+
+
+@dataclasses.dataclass(frozen=True)
+class Body:
+    """A rigid body with a chosen set of DOFs.
+
+    Attributes
+    ----------
+    name : str
+        Identifier (``"car"``); DOFs are named ``"car.z"``, ``"car.pitch"``.
+    dofs : tuple of str
+        Subset of :data:`DOFS`, in the order they appear in q.
+    mass : Expr
+        kg.
+    inertia : dict
+        ``{"roll": Ixx, "pitch": Iyy, "yaw": Izz}`` about the centre of mass, kg·m²; needed for the
+        rotations the body has.
+    label : str
+        Human name used in reports (``"car body"``).
+    """
+
+    name: str
+    dofs: tuple[str, ...]
+    mass: Expr
+    inertia: tuple[tuple[str, Expr], ...] = ()
+    label: str = ""
+
+    def inertia_of(self, dof: str) -> Expr:
+        return dict(self.inertia)[dof]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackInput:
+    """A prescribed track displacement (one wheel's vertical irregularity, by default).
+
+    Attributes
+    ----------
+    name : str
+    x : Expr
+        Longitudinal position of the wheel relative to the vehicle reference, m (positive forward). At
+        speed V a profile z_r(s) reaches it as u(t) = z_r(V t + x).
+    direction : str
+        The direction the input displaces (``"z"``: vertical irregularity; ``"y"``: alignment).
+    label : str
+    """
+
+    name: str
+    x: Expr = Expr(0.0)
+    direction: str = "z"
+    label: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class End:
+    """One end of an element: a point on a body, the ground, a track input, or an internal node."""
+
+    kind: str  # "body" | "ground" | "input" | "node"
+    name: str = ""
+    x: Expr = Expr(0.0)
+    y: Expr = Expr(0.0)
+    z: Expr = Expr(0.0)
+
+    def __str__(self) -> str:
+        return {"ground": "ground", "node": f"node {self.name}"}.get(self.kind, self.name)
+
+
+GROUND = End("ground")
+
+
+def at(body: str, x=0.0, y=0.0, z=0.0) -> End:
+    """A point on ``body`` at (x, y, z) from its centre of mass (numbers, parameter names or Exprs), m."""
+    return End("body", body, as_expr(x), as_expr(y), as_expr(z))
+
+
+def track(name: str) -> End:
+    """The track input ``name`` as an element end."""
+    return End("input", name)
+
+
+@dataclasses.dataclass(frozen=True)
+class Element:
+    """A suspension element between ends ``a`` and ``b`` acting along ``direction``.
+
+    ``kind="parallel"``: stiffness k (N/m), viscous damping c (N·s/m) and inertance b (kg) side by side
+    (network operator Z(s) = k + c s + b s²); any of them may be None. ``kind="series"``: stiffness k in
+    series with damping c (a damper on rubber mounts); adds one massless internal DOF. For rotational
+    directions (roll, pitch, yaw) the units are N·m/rad, N·m·s/rad and kg·m², the points do not matter
+    and the element acts between the two bodies' rotations.
+    """
+
+    name: str
+    a: End
+    b: End
+    kind: str = "parallel"
+    direction: str = "z"
+    k: Expr | None = None
+    c: Expr | None = None
+    b_inertance: Expr | None = None
+    label: str = ""
+
+    @property
+    def values(self) -> dict[str, Expr]:
+        out = {"k": self.k, "c": self.c, "b": self.b_inertance}
+        return {f: v for f, v in out.items() if v is not None}
+
+
+def spring_damper(name, a, b, k=None, c=None, inertance=None, direction="z", label="") -> Element:
+    """A parallel spring–damper(–inerter) element; values are numbers, parameter names or Exprs."""
+    wrap = lambda v: None if v is None else as_expr(v)  # noqa: E731
+    return Element(name, a, b, "parallel", direction, wrap(k), wrap(c), wrap(inertance), label)
+
+
+def series_spring_damper(name, a, b, k, c, direction="z", label="") -> Element:
+    """A spring k in series with a damper c (the spring at end ``a``)."""
+    return Element(name, a, b, "series", direction, as_expr(k), as_expr(c), None, label)
+
+
+class Matrices(NamedTuple):
+    """Matrices of M q'' + C q' + K q = M_u u'' + C_u u' + K_u u.
+
+    M, C, K: (n, n); M_u, C_u, K_u: (n, m). The last ``n_massless`` DOFs are massless internal nodes.
+    """
+
+    M: jnp.ndarray
+    C: jnp.ndarray
+    K: jnp.ndarray
+    M_u: jnp.ndarray
+    C_u: jnp.ndarray
+    K_u: jnp.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class Network:
+    """A linear mechanical network. See the module docstring for conventions."""
+
+    bodies: tuple[Body, ...]
+    inputs: tuple[TrackInput, ...] = ()
+    elements: tuple[Element, ...] = ()
+
+    # ----- structure (static, plain Python) -------------------------------------------------------
+    @property
+    def dof_names(self) -> tuple[str, ...]:
+        """Names of q: body DOFs ("car.z") in body order, then massless internal nodes ("damper.node")."""
+        names = [f"{b.name}.{d}" for b in self.bodies for d in b.dofs]
+        names += [f"{e.name}.node" for e in self.elements if e.kind == "series"]
+        return tuple(names)
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.dof_names)
+
+    @property
+    def n_massless(self) -> int:
+        return sum(e.kind == "series" for e in self.elements)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(i.name for i in self.inputs)
+
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        return tuple(b.name for b in self.bodies)
+
+    def body(self, name: str) -> Body:
+        return {b.name: b for b in self.bodies}[name]
+
+    def element(self, name: str) -> Element:
+        return {e.name: e for e in self.elements}[name]
+
+    def dof_index(self, name: str) -> int:
+        return self.dof_names.index(name)
+
+    def parameter_names(self) -> set[str]:
+        """Every parameter name the network refers to."""
+        names: set[str] = set()
+        for b in self.bodies:
+            names.update(b.mass.names)
+            for _, e in b.inertia:
+                names.update(e.names)
+        for i in self.inputs:
+            names.update(i.x.names)
+        for el in self.elements:
+            for end in (el.a, el.b):
+                for e in (end.x, end.y, end.z):
+                    names.update(e.names)
+            for v in el.values.values():
+                names.update(v.names)
+        return names
+
+    def dof_label(self, dof_name: str) -> str:
+        """"car body bounce" for "car.z"; "damper node" for an internal node."""
+        body, _, dof = dof_name.rpartition(".")
+        if dof == "node":
+            return f"{body} internal node"
+        b = self.body(body)
+        return f"{b.label or b.name} {DOF_WORDS[dof]}"
+
+
+class Branch(NamedTuple):
+    """One two-terminal branch after expanding series elements: δ = g·q + h·u."""
+
+    element: str
+    a: End
+    b: End
+    direction: str
+    k: Expr | None
+    c: Expr | None
+    inertance: Expr | None
+
+
+def branches(net: Network) -> tuple[Branch, ...]:
+    """The network's elements as parallel branches (a series element becomes spring + damper)."""
+    out = []
+    for e in net.elements:
+        if e.kind == "series":
+            node = End("node", e.name)
+            out.append(Branch(e.name, e.a, node, e.direction, e.k, None, None))
+            out.append(Branch(e.name, node, e.b, e.direction, None, e.c, None))
+        else:
+            out.append(Branch(e.name, e.a, e.b, e.direction, e.k, e.c, e.b_inertance))
+    return tuple(out)
+
+
+def _point_coefficients(direction: str, end: End, params) -> dict[str, object]:
+    """Coefficients of the body DOFs in the displacement of ``end`` along ``direction``."""
+    x, y, h = end.x(params), end.y(params), end.z(params)
+    if direction == "x":
+        return {"x": 1.0, "pitch": h, "yaw": -y}
+    if direction == "y":
+        return {"y": 1.0, "roll": -h, "yaw": x}
+    if direction == "z":
+        return {"z": 1.0, "roll": y, "pitch": -x}
+    return {direction: 1.0}  # rotational element: the body's rotation itself
+
+
+def end_rows(net: Network, end: End, direction: str, params):
+    """(g, h): the displacement of ``end`` along ``direction`` is g·q + h·u. g: (n,), h: (m,)."""
+    g = jnp.zeros(net.n_dof)
+    h = jnp.zeros(len(net.inputs))
+    if end.kind == "body":
+        body = net.body(end.name)
+        for dof, coef in _point_coefficients(direction, end, params).items():
+            if dof in body.dofs:
+                g = g.at[net.dof_index(f"{body.name}.{dof}")].add(coef)
+    elif end.kind == "node":
+        g = g.at[net.dof_index(f"{end.name}.node")].set(1.0)
+    elif end.kind == "input":
+        inp = net.inputs[net.input_names.index(end.name)]
+        if inp.direction == direction:
+            h = h.at[net.input_names.index(end.name)].set(1.0)
+    return g, h
+
+
+def kinematics(net: Network, params):
+    """Branch kinematic matrices: δ = G q + H u. Returns (G (n_b, n), H (n_b, m), branches)."""
+    bs = branches(net)
+    rows_g, rows_h = [], []
+    for br in bs:
+        ga, ha = end_rows(net, br.a, br.direction, params)
+        gb, hb = end_rows(net, br.b, br.direction, params)
+        rows_g.append(ga - gb)
+        rows_h.append(ha - hb)
+    G = jnp.stack(rows_g) if rows_g else jnp.zeros((0, net.n_dof))
+    H = jnp.stack(rows_h) if rows_h else jnp.zeros((0, len(net.inputs)))
+    return G, H, bs
+
+
+def _branch_values(bs, field, params, like):
+    vals = [getattr(br, field)(params) if getattr(br, field) is not None else 0.0 for br in bs]
+    return jnp.asarray(jnp.stack([jnp.asarray(v, dtype=like.dtype) for v in vals])) if vals else jnp.zeros(0)
+
+
+def assemble(net: Network):
+    """Build ``matrices(params) -> Matrices`` for ``net``: a pure function of the parameter dict.
+
+    Examples
+    --------
+    >>> net = Network(bodies=(Body("m", ("z",), param("M")),), inputs=(TrackInput("u"),),
+    ...               elements=(spring_damper("s", at("m"), track("u"), k="K", c="C"),))
+    >>> mats = assemble(net)({"M": 1.0, "K": 4.0, "C": 0.2})
+    >>> float(mats.K[0, 0]), float(mats.K_u[0, 0])
+    (4.0, 4.0)
+    """
+    n = net.n_dof
+    body_slots = []  # (index, body, dof)
+    for b in net.bodies:
+        for d in b.dofs:
+            body_slots.append((net.dof_index(f"{b.name}.{d}"), b, d))
+
+    def matrices(params) -> Matrices:
+        G, H, bs = kinematics(net, params)
+        k = _branch_values(bs, "k", params, G)
+        c = _branch_values(bs, "c", params, G)
+        b = _branch_values(bs, "inertance", params, G)
+        diag = jnp.zeros(n, dtype=G.dtype)
+        for i, body, d in body_slots:
+            value = body.mass(params) if d in TRANSLATIONS else body.inertia_of(d)(params)
+            diag = diag.at[i].set(value)
+        gram = lambda w: (G.T * w) @ G  # noqa: E731  Σ w_j g_j g_jᵀ
+        cross = lambda w: -(G.T * w) @ H  # noqa: E731
+        return Matrices(
+            M=jnp.diag(diag) + gram(b),
+            C=gram(c),
+            K=gram(k),
+            M_u=cross(b),
+            C_u=cross(c),
+            K_u=cross(k),
+        )
+
+    return matrices
+
+
+def wheel_positions(net: Network, params):
+    """Longitudinal positions x_i of the track inputs, m, shape (m,)."""
+    if not net.inputs:
+        return jnp.zeros(0)
+    return jnp.stack([jnp.asarray(i.x(params), dtype=float) for i in net.inputs])

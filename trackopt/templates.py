@@ -1,0 +1,246 @@
+"""Vehicle templates: named models that expand to a :class:`~trackopt.network.Network`.
+
+Each template documents its DOFs and parameters. Parameters are SI; a template parameter may be a
+*group* that sets several element parameters at once (``k_p`` sets ``primary_1.k`` … ``primary_4.k``),
+so the elements stay individually addressable (front and rear can differ) while the usual symmetric
+vehicle is described by one number.
+
+=====================  ====  ===================================================================
+template               DOFs  description
+=====================  ====  ===================================================================
+``one_dof``            1     seed eq. 1: mass M on spring K and damper C to the track
+``bogie_car_2dof``     2     seed §5–6: car body M_w on secondary K_w, D_w; bogie M_b on K_b, D_b
+``body_bounce_pitch_roll`` 3 seed §4 (eqs 9–11): car body bounce, pitch, roll on four suspensions
+``body_7dof``          7     seed fig. 7: body bounce/pitch/roll on four unsprung masses
+``pitch_plane``        6/10  railway vehicle: car body and two bogies in bounce and pitch, four
+                             wheelsets on a wheel–rail contact stiffness (10 DOF) or rigid track (6)
+=====================  ====  ===================================================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+from .network import GROUND, Body, Network, TrackInput, at, param, spring_damper, track
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """A template parameter: its kind (see :data:`trackopt.units.KINDS`), default (SI, or None when
+    required), description, and the element parameters it sets when it is a group."""
+
+    kind: str
+    default: float | None = None
+    description: str = ""
+    members: tuple[str, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class Template:
+    name: str
+    description: str
+    build: Callable[[dict], tuple[Network, dict[str, ParamSpec]]]
+    options: dict[str, tuple[object, ...]]  # option -> allowed values (first is the default)
+
+
+def _group(prefix_fmt: str, indices, field: str, kind: str, description: str, default=None) -> ParamSpec:
+    return ParamSpec(kind, default, description, tuple(f"{prefix_fmt.format(i)}.{field}" for i in indices))
+
+
+# ----------------------------------------------------------------------------------------------------
+def _one_dof(options):
+    net = Network(
+        bodies=(Body("mass", ("z",), param("M"), label="mass"),),
+        inputs=(TrackInput("track", label="track"),),
+        elements=(spring_damper("suspension", at("mass"), track("track"), k="K", c="C", label="suspension"),),
+    )
+    return net, {
+        "M": ParamSpec("mass", None, "mass M (seed eq. 1)"),
+        "K": ParamSpec("stiffness", None, "spring stiffness K"),
+        "C": ParamSpec("damping", 0.0, "damping coefficient C"),
+    }
+
+
+def _bogie_car_2dof(options):
+    """Seed §5: the track Y enters through K_b, D_b into the bogie; K_w, D_w connect bogie and car body."""
+    net = Network(
+        bodies=(
+            Body("car", ("z",), param("M_w"), label="car body"),
+            Body("bogie", ("z",), param("M_b"), label="bogie"),
+        ),
+        inputs=(TrackInput("track", label="track"),),
+        elements=(
+            spring_damper("secondary", at("car"), at("bogie"), k="K_w", c="D_w", label="secondary suspension"),
+            spring_damper("primary", at("bogie"), track("track"), k="K_b", c="D_b", label="primary suspension"),
+        ),
+    )
+    return net, {
+        "M_w": ParamSpec("mass", 40e3, "car body mass (seed: 40 t)"),
+        "M_b": ParamSpec("mass", 10e3, "bogie mass (seed: 10 t)"),
+        "K_w": ParamSpec("stiffness", 1500e3, "secondary stiffness, car body–bogie (seed: 1500 kN/m)"),
+        "K_b": ParamSpec("stiffness", 2500e3, "primary stiffness, bogie–track (seed: 2500 kN/m)"),
+        "D_w": ParamSpec("damping", 50e3, "secondary damping (seed: 50 kN·s/m)"),
+        "D_b": ParamSpec("damping", 10e3, "primary damping (seed: 10 kN·s/m)"),
+    }
+
+
+_CORNERS = ("fl", "fr", "rl", "rr")
+_CORNER_WORDS = {"fl": "front left", "fr": "front right", "rl": "rear left", "rr": "rear right"}
+
+
+def _corner_xy(corner):
+    """Lever arms of a corner: front at +L_a, rear at −L_b, left at +L_c, right at −L_d."""
+    x = param("L_a") if corner[0] == "f" else -param("L_b")
+    y = param("L_c") if corner[1] == "l" else -param("L_d")
+    return x, y
+
+
+def _body_geometry_specs():
+    return {
+        "M": ParamSpec("mass", None, "car body mass"),
+        "J_theta": ParamSpec("inertia", None, "car body pitch inertia about its centre of mass"),
+        "J_phi": ParamSpec("inertia", None, "car body roll inertia about its centre of mass"),
+        "L_a": ParamSpec("length", None, "distance of the front suspensions ahead of the centre of mass"),
+        "L_b": ParamSpec("length", None, "distance of the rear suspensions behind the centre of mass"),
+        "L_c": ParamSpec("length", None, "lateral distance of the left suspensions"),
+        "L_d": ParamSpec("length", None, "lateral distance of the right suspensions"),
+    }
+
+
+def _body(name="car"):
+    return Body(name, ("z", "pitch", "roll"), param("M"),
+                (("pitch", param("J_theta")), ("roll", param("J_phi"))), label="car body")
+
+
+def _body_bounce_pitch_roll(options):
+    """Seed §4: one body, four suspensions Z_i = k_i + c_i s at the corners, each on its own track input."""
+    elements, inputs = [], []
+    for corner in _CORNERS:
+        x, y = _corner_xy(corner)
+        inputs.append(TrackInput(f"Y_{corner}", x=x, label=f"track {_CORNER_WORDS[corner]}"))
+        elements.append(spring_damper(f"{corner}", at("car", x, y), track(f"Y_{corner}"),
+                                      k=f"{corner}.k", c=f"{corner}.c",
+                                      label=f"{_CORNER_WORDS[corner]} suspension"))
+    # seed eqs 10–11: extra torsional stiffnesses K_theta (pitch) and K_phi (roll) to ground
+    elements.append(spring_damper("K_theta", at("car"), GROUND, k="K_theta", direction="pitch",
+                                  label="pitch torsional stiffness"))
+    elements.append(spring_damper("K_phi", at("car"), GROUND, k="K_phi", direction="roll",
+                                  label="roll torsional stiffness"))
+    net = Network(bodies=(_body(),), inputs=tuple(inputs), elements=tuple(elements))
+    specs = _body_geometry_specs()
+    specs.update({
+        "k": _group("{}", _CORNERS, "k", "stiffness", "stiffness of each corner suspension"),
+        "c": _group("{}", _CORNERS, "c", "damping", "damping of each corner suspension", 0.0),
+        "K_theta": ParamSpec("rotational_stiffness", 0.0, "extra pitch stiffness to ground (seed eq. 10)"),
+        "K_phi": ParamSpec("rotational_stiffness", 0.0, "extra roll stiffness to ground (seed eq. 11)"),
+    })
+    return net, specs
+
+
+def _body_7dof(options):
+    """Seed fig. 7: the §4 body on four suspensions k_s, c_s to four unsprung masses m_u on k_t, c_t."""
+    bodies, elements, inputs = [_body()], [], []
+    for corner in _CORNERS:
+        x, y = _corner_xy(corner)
+        word = _CORNER_WORDS[corner]
+        bodies.append(Body(f"unsprung_{corner}", ("z",), param("m_u"), label=f"{word} unsprung mass"))
+        inputs.append(TrackInput(f"Y_{corner}", x=x, label=f"track {word}"))
+        elements.append(spring_damper(f"suspension_{corner}", at("car", x, y), at(f"unsprung_{corner}"),
+                                      k=f"suspension_{corner}.k", c=f"suspension_{corner}.c",
+                                      label=f"{word} suspension"))
+        elements.append(spring_damper(f"contact_{corner}", at(f"unsprung_{corner}"), track(f"Y_{corner}"),
+                                      k=f"contact_{corner}.k", c=f"contact_{corner}.c",
+                                      label=f"{word} contact"))
+    net = Network(bodies=tuple(bodies), inputs=tuple(inputs), elements=tuple(elements))
+    specs = _body_geometry_specs()
+    specs.update({
+        "m_u": ParamSpec("mass", None, "each unsprung mass"),
+        "k_s": _group("suspension_{}", _CORNERS, "k", "stiffness", "each suspension stiffness"),
+        "c_s": _group("suspension_{}", _CORNERS, "c", "damping", "each suspension damping", 0.0),
+        "k_t": _group("contact_{}", _CORNERS, "k", "stiffness", "each contact (tyre / wheel–rail) stiffness"),
+        "c_t": _group("contact_{}", _CORNERS, "c", "damping", "each contact damping", 0.0),
+    })
+    return net, specs
+
+
+def _pitch_plane(options):
+    """Car body (bounce, pitch), bogies 1 (front) and 2 (rear) (bounce, pitch), wheelsets 1–4 from the
+    front. Bogie i sits at x = ±l_c, its wheelsets at ±l_b from the bogie centre. Plane-model values:
+    each element stands for both sides of the vehicle."""
+    elastic = options["track"] == "elastic"
+    car = Body("car", ("z", "pitch"), param("m_c"), (("pitch", param("I_c")),), label="car body")
+    bodies, elements, inputs = [car], [], []
+    for i, sx in ((1, 1.0), (2, -1.0)):
+        bogie = f"bogie_{i}"
+        word = "front" if i == 1 else "rear"
+        bodies.append(Body(bogie, ("z", "pitch"), param("m_b"), (("pitch", param("I_b")),),
+                           label=f"{word} bogie"))
+        x_bogie = param("l_c") if sx > 0 else -param("l_c")
+        elements.append(spring_damper(f"secondary_{i}", at("car", x_bogie), at(bogie),
+                                      k=f"secondary_{i}.k", c=f"secondary_{i}.c",
+                                      label=f"{word} secondary suspension"))
+        for j, sw in ((2 * i - 1, 1.0), (2 * i, -1.0)):
+            x_local = param("l_b") if sw > 0 else -param("l_b")
+            x_wheel = x_bogie + x_local
+            inputs.append(TrackInput(f"wheel_{j}", x=x_wheel, label=f"track under wheelset {j}"))
+            if elastic:
+                ws = f"wheelset_{j}"
+                bodies.append(Body(ws, ("z",), param("m_w"), label=f"wheelset {j}"))
+                elements.append(spring_damper(f"primary_{j}", at(bogie, x_local), at(ws),
+                                              k=f"primary_{j}.k", c=f"primary_{j}.c",
+                                              label=f"primary suspension {j}"))
+                elements.append(spring_damper(f"contact_{j}", at(ws), track(f"wheel_{j}"),
+                                              k=f"contact_{j}.k", label=f"wheel–rail contact {j}"))
+            else:
+                elements.append(spring_damper(f"primary_{j}", at(bogie, x_local), track(f"wheel_{j}"),
+                                              k=f"primary_{j}.k", c=f"primary_{j}.c",
+                                              label=f"primary suspension {j}"))
+    net = Network(bodies=tuple(bodies), inputs=tuple(inputs), elements=tuple(elements))
+    axles, sides = (1, 2, 3, 4), (1, 2)
+    specs = {
+        "m_c": ParamSpec("mass", None, "car body mass"),
+        "I_c": ParamSpec("inertia", None, "car body pitch inertia"),
+        "m_b": ParamSpec("mass", None, "bogie frame mass"),
+        "I_b": ParamSpec("inertia", None, "bogie frame pitch inertia"),
+        "l_c": ParamSpec("length", None, "half bogie spacing (car body centre to bogie centre)"),
+        "l_b": ParamSpec("length", None, "half wheelbase (bogie centre to wheelset)"),
+        "k_p": _group("primary_{}", axles, "k", "stiffness", "primary vertical stiffness per wheelset (plane)"),
+        "c_p": _group("primary_{}", axles, "c", "damping", "primary vertical damping per wheelset (plane)", 0.0),
+        "k_s": _group("secondary_{}", sides, "k", "stiffness", "secondary vertical stiffness per bogie (plane)"),
+        "c_s": _group("secondary_{}", sides, "c", "damping", "secondary vertical damping per bogie (plane)", 0.0),
+    }
+    if elastic:
+        specs["m_w"] = ParamSpec("mass", None, "wheelset mass")
+        specs["k_H"] = _group("contact_{}", axles, "k", "stiffness",
+                              "linearised wheel–rail contact stiffness per wheelset (plane)")
+    return net, specs
+
+
+TEMPLATES: dict[str, Template] = {
+    t.name: t
+    for t in (
+        Template("one_dof", "seed eq. 1: mass on a spring and damper to the track", _one_dof, {}),
+        Template("bogie_car_2dof", "seed §5–6: car body on a bogie on the track (2 DOF)", _bogie_car_2dof, {}),
+        Template("body_bounce_pitch_roll", "seed §4: car body bounce, pitch and roll on four suspensions",
+                 _body_bounce_pitch_roll, {}),
+        Template("body_7dof", "seed fig. 7: body bounce/pitch/roll on four unsprung masses", _body_7dof, {}),
+        Template("pitch_plane", "railway vehicle in the pitch plane: car body, two bogies, four wheelsets",
+                 _pitch_plane, {"track": ("elastic", "rigid")}),
+    )
+}
+
+
+def expand(name: str, options: dict | None = None):
+    """Expand template ``name`` with ``options`` → (Network, {parameter: ParamSpec}).
+
+    Examples
+    --------
+    >>> net, specs = expand("bogie_car_2dof")
+    >>> net.dof_names
+    ('car.z', 'bogie.z')
+    """
+    template = TEMPLATES[name]
+    opts = {k: v[0] for k, v in template.options.items()}
+    opts.update(options or {})
+    return template.build(opts)
