@@ -11,7 +11,8 @@ vehicle:
     D_w: 50 kN*s/m
     D_b: 10 kN*s/m
 scenario:
-  # Jointed track at 20 m: the car-body mode (4.66 rad/s) is excited at 53 km/h (seed eq. 17).
+  # Jointed track at 20 m: the car-body mode (4.75 rad/s; the paper prints 4.66) is excited at
+  # 54.5 km/h (seed eq. 17; the paper gives 53.5 km/h), see studies/paper_wagon.md.
   # The wagon runs between 40 and 120 km/h (nominal 120 km/h), so that resonance lies in its band.
   speed: {nominal: 120 km/h, min: 40 km/h, max: 120 km/h}
   excitations:

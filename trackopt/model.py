@@ -177,11 +177,13 @@ class Model:
             return "internal nodes"
         share = energy / total
         order = np.argsort(share)[::-1]
-        words = [self.network.dof_label(self.dof_names[order[0]])]
-        for i in order[1:3]:
-            if share[i] >= 0.25:
-                words.append(self.network.dof_label(self.dof_names[i]))
-        return " + ".join(words)
+        chosen = [int(order[0])] + [int(i) for i in order[1:3] if share[i] >= 0.25]
+        chosen.sort()  # DOF order, so symmetric pairs read the same way ("front … + rear …")
+        words = " + ".join(self.network.dof_label(self.dof_names[i]) for i in chosen)
+        if len(chosen) == 2:
+            a, b = shape[chosen[0]], shape[chosen[1]]
+            words += " (in phase)" if np.real(a * np.conj(b)) >= 0 else " (anti-phase)"
+        return words
 
     # ----- validation --------------------------------------------------------------------------
     def check_supported(self, path: str = "vehicle") -> None:

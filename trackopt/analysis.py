@@ -1,0 +1,242 @@
+"""Analysis of one model at one parameter set: modes, complex modes and critical speeds.
+
+:func:`analyze` is what ``python -m trackopt.analyze`` runs; it returns an :class:`Analysis` with a
+readable table, a JSON form and ``save(out)`` for figures. The numbers come from the pure cores in
+:mod:`trackopt.modal`; this module only arranges them for people.
+
+Critical speeds generalise the seed paper's eq. 17: a periodic track feature of wavelength L excites
+ω = 2πkV/L in harmonic k, so mode i is excited at V = L ω_i / (2π k). A critical speed is flagged
+``in_band`` when it lies inside the scenario's operating speed band [V_min, V_max].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from typing import Callable, Mapping
+
+import jax.numpy as jnp
+import numpy as np
+
+from . import modal
+from .model import Model
+
+__all__ = ["Analysis", "analyze", "undamped_modes_condensed"]
+
+
+def undamped_modes_condensed(M, C, K, n_massless: int = 0) -> modal.UndampedModes:
+    """Undamped modes of a model, massless internal nodes condensed out.
+
+    With the dampers removed (C = 0) a spring in series with a damper carries no force; statically
+    condensing the massless DOFs (Schur complement ``K_aa − K_ab K_bb⁻¹ K_ba``) is exactly that limit.
+    The returned shapes cover the mass-carrying DOFs only (the first ``n − n_massless``).
+    """
+    del C
+    n = jnp.shape(M)[-1]
+    n2 = n - n_massless
+    if n_massless:
+        Kaa, Kab, Kba, Kbb = K[:n2, :n2], K[:n2, n2:], K[n2:, :n2], K[n2:, n2:]
+        K = Kaa - Kab @ jnp.linalg.solve(Kbb, Kba)
+        M = M[:n2, :n2]
+    return modal.undamped_modes(M, K)
+
+
+@dataclasses.dataclass
+class Analysis:
+    """Result of :func:`analyze` (plain Python numbers, SI inside; Hz and km/h for display)."""
+
+    model: Model
+    params: dict
+    undamped_modes: list[dict]
+    complex_modes: list[dict]
+    critical_speeds: list[dict]
+    undamped_shapes: np.ndarray  # (n2, n2) real, columns
+    eigenvalues: np.ndarray  # all state-space eigenvalues
+
+    # ----- machine-readable -----------------------------------------------------------------------
+    def to_json(self) -> dict:
+        """The JSON object of ``analyze --json``."""
+        sc = self.model.scenario
+        out = {
+            "model": self.model.name,
+            "undamped_modes": [
+                {"rad_s": m["rad_s"], "hz": m["hz"], "shape": m["shape"]} for m in self.undamped_modes
+            ],
+            "complex_modes": [
+                {
+                    "eigenvalue": [m["eigenvalue"].real, m["eigenvalue"].imag],
+                    "damped_rad_s": m["damped_rad_s"],
+                    "damped_hz": m["damped_hz"],
+                    "damping_ratio": m["damping_ratio"],
+                    "kind": m["kind"],
+                    "shape": m["shape"],
+                }
+                for m in self.complex_modes
+            ],
+            "critical_speeds": self.critical_speeds,
+        }
+        if sc is not None:
+            out["operating_band_m_s"] = [sc.speed_min_m_s, sc.speed_max_m_s]
+            out["nominal_speed_m_s"] = sc.speed_nominal_m_s
+        return out
+
+    # ----- human-readable -------------------------------------------------------------------------
+    def table(self) -> str:
+        """Tables of undamped modes, complex modes and critical speeds."""
+        lines = [f"{self.model.name}", ""]
+        lines.append("Undamped modes")
+        lines.append(f"  {'#':>2}  {'f [Hz]':>10}  {'ω [rad/s]':>10}  shape")
+        for i, m in enumerate(self.undamped_modes, 1):
+            lines.append(f"  {i:>2}  {m['hz']:>10.4f}  {m['rad_s']:>10.4f}  {m['shape']}")
+        lines.append("")
+        lines.append("Complex modes")
+        lines.append(
+            f"  {'#':>2}  {'eigenvalue [rad/s]':>24}  {'f_d [Hz]':>9}  {'ω_d [rad/s]':>11}  "
+            f"{'ζ':>7}  {'kind':<11}  shape"
+        )
+        for i, m in enumerate(self.complex_modes, 1):
+            lam = m["eigenvalue"]
+            ev = f"{lam.real:.4f} {'+' if lam.imag >= 0 else '-'} {abs(lam.imag):.4f}j"
+            lines.append(
+                f"  {i:>2}  {ev:>24}  {m['damped_hz']:>9.4f}  {m['damped_rad_s']:>11.4f}  "
+                f"{m['damping_ratio']:>7.4f}  {m['kind']:<11}  {m['shape']}"
+            )
+        sc = self.model.scenario
+        if sc is not None and self.critical_speeds:
+            lines.append("")
+            lines.append(
+                "Critical speeds V = L ω / (2π k)  (operating band "
+                f"{sc.speed_min_m_s * 3.6:.0f}–{sc.speed_max_m_s * 3.6:.0f} km/h, "
+                f"nominal {sc.speed_nominal_m_s * 3.6:.0f} km/h)"
+            )
+            # Only speeds a train can reach are worth a row; --json lists them all.
+            shown = [c for c in self.critical_speeds if c["speed_m_s"] <= 2.0 * sc.speed_max_m_s]
+            width = max([len(c["mode"]) for c in shown] + [4])
+            lines.append(
+                f"  {'mode':<{width}}  {'excitation':<16}  {'L [m]':>7}  {'k':>2}  {'V [m/s]':>8}  "
+                f"{'V [km/h]':>8}  in band"
+            )
+            for c in shown:
+                flag = "YES" if c["in_band"] else ""
+                lines.append(
+                    f"  {c['mode']:<{width}}  {c['excitation'][:16]:<16}  {c['wavelength_m']:>7.2f}  "
+                    f"{c['harmonic']:>2}  {c['speed_m_s']:>8.2f}  {c['speed_km_h']:>8.1f}  {flag}"
+                )
+            hidden = len(self.critical_speeds) - len(shown)
+            if hidden:
+                lines.append(f"  ({hidden} more above 2 × V_max = {2 * sc.speed_max_m_s * 3.6:.0f} km/h; see --json)")
+            n_in = sum(c["in_band"] for c in self.critical_speeds)
+            lines.append(f"  {n_in} critical speed(s) inside the operating band")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.table()
+
+    # ----- files ----------------------------------------------------------------------------------
+    def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
+        """Write ``analysis.json`` and the figures into ``out``; returns the paths written."""
+        from . import plots
+        from .cli import write_json
+
+        os.makedirs(out, exist_ok=True)
+        say = progress or (lambda msg: None)
+        written = []
+        path = os.path.join(out, "analysis.json")
+        write_json(path, self.to_json())
+        written.append(path)
+        for name, make in (("mode_shapes.png", plots.mode_shapes), ("pole_map.png", plots.pole_map)):
+            path = os.path.join(out, name)
+            plots.save(make(self), path)
+            written.append(path)
+            say(f"wrote {path}")
+        return written
+
+
+def _critical_speeds(model: Model, undamped: list[dict]) -> list[dict]:
+    sc = model.scenario
+    if sc is None:
+        return []
+    rows = []
+    for exc in sc.excitations:
+        for k in exc.harmonics:
+            for m in undamped:
+                if m["rad_s"] <= 0:
+                    continue
+                v = exc.wavelength_m * m["rad_s"] / (2 * math.pi * k)
+                rows.append(
+                    {
+                        "mode": m["shape"],
+                        "mode_index": m["index"],
+                        "excitation": exc.name,
+                        "wavelength_m": exc.wavelength_m,
+                        "harmonic": int(k),
+                        "speed_m_s": v,
+                        "speed_km_h": v * 3.6,
+                        "in_band": bool(sc.speed_min_m_s <= v <= sc.speed_max_m_s),
+                    }
+                )
+    return rows
+
+
+def analyze(model: Model, params: Mapping | None = None) -> Analysis:
+    """Modes, complex modes and critical speeds of ``model`` at ``params`` (defaults when None).
+
+    Examples
+    --------
+    >>> import trackopt
+    >>> from trackopt.analysis import analyze
+    >>> result = analyze(trackopt.load("configs/paper_wagon.yaml"))   # doctest: +SKIP
+    >>> round(result.undamped_modes[0]["rad_s"], 3)                   # doctest: +SKIP
+    4.753
+    """
+    params = model.parameters(params)
+    mats = model.matrices(params)
+    M, C, K = (np.asarray(a) for a in (mats.M, mats.C, mats.K))
+    n1 = model.n_massless
+    n2 = model.n_dof - n1
+
+    und = undamped_modes_condensed(M, C, K, n1)
+    omega = np.asarray(und.omega_rad_s)
+    shapes = np.asarray(und.shapes)
+    undamped = []
+    for i in range(n2):
+        full = np.concatenate([shapes[:, i], np.zeros(n1)])
+        undamped.append(
+            {
+                "index": i + 1,
+                "rad_s": float(omega[i]),
+                "hz": float(omega[i] / (2 * math.pi)),
+                "shape": ("rigid body: " if bool(und.is_rigid[i]) else "") + model.describe_shape(full, M),
+                "rigid": bool(und.is_rigid[i]),
+            }
+        )
+
+    cm = modal.complex_modes(M, C, K, n1)
+    rows = modal.modes_table(cm)
+    shown = np.flatnonzero(np.asarray(cm.show))
+    cshapes = np.asarray(cm.shapes)
+    complex_rows = []
+    for row, i in zip(rows, shown):
+        lam = row["eigenvalue"]
+        complex_rows.append(
+            {
+                "eigenvalue": lam,
+                "damped_rad_s": abs(lam.imag),
+                "damped_hz": abs(lam.imag) / (2 * math.pi),
+                "natural_hz": row["natural_frequency_hz"],
+                "damping_ratio": row["damping_ratio"],
+                "log_decrement": row["log_decrement"],
+                "kind": row["kind"],
+                "shape": model.describe_shape(cshapes[:, i], M),
+            }
+        )
+    return Analysis(
+        model=model,
+        params=params,
+        undamped_modes=undamped,
+        complex_modes=complex_rows,
+        critical_speeds=_critical_speeds(model, undamped),
+        undamped_shapes=shapes,
+        eigenvalues=np.asarray(cm.eigenvalues),
+    )
