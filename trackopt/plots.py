@@ -77,7 +77,6 @@ def pole_map(analysis):
     ax.axhline(0, color="k", lw=0.6)
     ax.set_xlabel("Re λ [1/s]")
     ax.set_ylabel("Im λ [rad/s]")
-    ax.set_xscale("symlog", linthresh=1.0)
     ax.set_title(f"{analysis.model.name}: pole map")
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
