@@ -54,6 +54,13 @@ __all__ = [
 _RIGID_RTOL_COMPLEX = 1e-6
 # Relative tolerance on ω² for the symmetric (undamped) problem, whose zero roots are accurate to ε·|λ|.
 _RIGID_RTOL_UNDAMPED = 1e-10
+# Relative distance (to max |λ|) under which state-space eigenvalues form one cluster for the
+# derivative (see _eig_tangent). Exactly repeated roots (a symmetric vehicle's front and rear bogie
+# modes) come out of LAPACK ~1e-15 apart; treating distinct but close roots as a cluster is harmless,
+# since for them W_cᴴ V_c is already diagonal.
+_CLUSTER_RTOL = 1e-8
+# Matrices per LAPACK call when eigenvalues are batched with vmap (see _lapack_eigvals).
+_EIG_CHUNK = 64
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -244,16 +251,22 @@ class StateSpace(NamedTuple):
     D: jax.Array
 
 
-def _first_order_form(M, C, K, n1):
-    """State matrix A (N, N) and force-input matrix Bf (N, n) for x = [q2, q2', q1], x' = A x + Bf f."""
+def _first_order_form(M, C, K, n1, with_input: bool = True):
+    """State matrix A (N, N) and force-input matrix Bf (N, n) for x = [q2, q2', q1], x' = A x + Bf f.
+
+    With ``with_input=False`` Bf is None and the solves skip its right-hand sides (the state matrix
+    alone is the hot path of batched eigenvalue studies)."""
     M, C, K = (jnp.asarray(a, float) for a in (M, C, K))
     n = M.shape[-1]
     n2 = n - n1
     if n1 == 0:
-        sol = jnp.linalg.solve(M, jnp.concatenate([K, C, jnp.eye(n)], axis=1))
-        minv_k, minv_c, minv = sol[:, :n], sol[:, n : 2 * n], sol[:, 2 * n :]
+        rhs = [K, C, jnp.eye(n)] if with_input else [K, C]
+        sol = jnp.linalg.solve(M, jnp.concatenate(rhs, axis=1))
+        minv_k, minv_c = sol[:, :n], sol[:, n : 2 * n]
         A = jnp.block([[jnp.zeros((n, n)), jnp.eye(n)], [-minv_k, -minv_c]])
-        Bf = jnp.concatenate([jnp.zeros((n, n)), minv], axis=0)
+        if not with_input:
+            return A, None
+        Bf = jnp.concatenate([jnp.zeros((n, n)), sol[:, 2 * n :]], axis=0)
         return A, Bf
     # Massless rows (b):  C_ba q2' + C_bb q1' + K_ba q2 + K_bb q1 = f_b
     #   ⇒ q1' = −C_bb⁻¹ (C_ba q2' + K_ba q2 + K_bb q1 − f_b).
@@ -263,16 +276,18 @@ def _first_order_form(M, C, K, n1):
     Maa = M[:n2, :n2]
     Caa, Cab, Cba, Cbb = C[:n2, :n2], C[:n2, n2:], C[n2:, :n2], C[n2:, n2:]
     Kaa, Kab, Kba, Kbb = K[:n2, :n2], K[:n2, n2:], K[n2:, :n2], K[n2:, n2:]
-    sb = jnp.linalg.solve(Cbb, jnp.concatenate([Kba, Cba, Kbb, jnp.eye(n1)], axis=1))
-    cbb_kba, cbb_cba = sb[:, :n2], sb[:, n2 : 2 * n2]
-    cbb_kbb, cbb_inv = sb[:, 2 * n2 : 2 * n2 + n1], sb[:, 2 * n2 + n1 :]
+    rhs_b = [Kba, Cba, Kbb, jnp.eye(n1)] if with_input else [Kba, Cba, Kbb]
+    sb = jnp.linalg.solve(Cbb, jnp.concatenate(rhs_b, axis=1))
+    cbb_kba, cbb_cba, cbb_kbb = sb[:, :n2], sb[:, n2 : 2 * n2], sb[:, 2 * n2 : 2 * n2 + n1]
     k_eff = Kaa - Cab @ cbb_kba
     c_eff = Caa - Cab @ cbb_cba
     kab_eff = Kab - Cab @ cbb_kbb
-    force_a = jnp.concatenate([jnp.eye(n2), -Cab @ cbb_inv], axis=1)  # (n2, n)
-    sa = jnp.linalg.solve(Maa, jnp.concatenate([k_eff, c_eff, kab_eff, force_a], axis=1))
-    m_k, m_c = sa[:, :n2], sa[:, n2 : 2 * n2]
-    m_kab, m_f = sa[:, 2 * n2 : 2 * n2 + n1], sa[:, 2 * n2 + n1 :]
+    rhs_a = [k_eff, c_eff, kab_eff]
+    if with_input:
+        cbb_inv = sb[:, 2 * n2 + n1 :]
+        rhs_a.append(jnp.concatenate([jnp.eye(n2), -Cab @ cbb_inv], axis=1))  # forces on rows a: (n2, n)
+    sa = jnp.linalg.solve(Maa, jnp.concatenate(rhs_a, axis=1))
+    m_k, m_c, m_kab = sa[:, :n2], sa[:, n2 : 2 * n2], sa[:, 2 * n2 : 2 * n2 + n1]
     A = jnp.block(
         [
             [jnp.zeros((n2, n2)), jnp.eye(n2), jnp.zeros((n2, n1))],
@@ -280,6 +295,9 @@ def _first_order_form(M, C, K, n1):
             [-cbb_kba, -cbb_cba, -cbb_kbb],
         ]
     )
+    if not with_input:
+        return A, None
+    m_f = sa[:, 2 * n2 + n1 :]
     Bf = jnp.concatenate(
         [jnp.zeros((n2, n)), m_f, jnp.concatenate([jnp.zeros((n1, n2)), cbb_inv], axis=1)], axis=0
     )
@@ -318,7 +336,7 @@ def state_space(M, C, K, n_massless: int = 0):
            [-4. , -0.2]], dtype=float64)
     """
     n1 = _check_n_massless(jnp.shape(M)[-1], n_massless)
-    return _first_order_form(M, C, K, n1)[0]
+    return _first_order_form(M, C, K, n1, with_input=False)[0]
 
 
 def state_space_input(M, C, K, M_u, C_u, K_u, n_massless: int = 0) -> StateSpace:
@@ -376,19 +394,57 @@ def state_space_input(M, C, K, M_u, C_u, K_u, n_massless: int = 0) -> StateSpace
 
 
 def _eig_tangent(A, dA, w, vl, vr, rigid_rtol):
-    # First-order perturbation of a simple eigenvalue: dλ_k = (w_kᴴ dA v_k)/(w_kᴴ v_k), with LAPACK's
+    # First-order perturbation: dλ_k = (w_kᴴ dA v_k)/(w_kᴴ v_k) for a simple eigenvalue, with LAPACK's
     # left eigenvectors (w_kᴴ A = λ_k w_kᴴ) rather than rows of V⁻¹, which stay accurate when other
-    # eigenvalues are (nearly) defective. Rigid roots (|λ| tiny) are structural: the perturbations a
-    # design makes keep them at 0, so their tangent is 0 (the formula would give 0/0 there).
-    num = jnp.einsum("ik,ij,jk->k", vl.conj(), dA.astype(vr.dtype), vr)
-    den = jnp.einsum("ik,ik->k", vl.conj(), vr)
-    rigid = jnp.abs(w) <= rigid_rtol * jnp.max(jnp.abs(w))
-    return jnp.where(rigid, 0.0, num / jnp.where(rigid, 1.0, den))
+    # eigenvalues are (nearly) defective.
+    #
+    # Within a cluster of (nearly) repeated eigenvalues — the front and rear bogie modes of a
+    # symmetric vehicle — LAPACK's left and right vectors are not biorthogonal (w_iᴴ v_j ≠ 0 for i ≠ j
+    # in the cluster), and the simple formula is wrong even for the cluster sum. There the tangent is
+    # the diagonal of the projected perturbation (W_cᴴ V_c)⁻¹ W_cᴴ dA V_c in the basis V_c: linear in
+    # dA, equal to the simple formula for an isolated eigenvalue, and with the exact cluster sum
+    # (its trace). This is ``diag(solve(S ∘ Γ, W^H dA V))`` with ``S = W^H V`` masked to the clusters
+    # Γ, which is block diagonal, so one solve handles every cluster.
+    #
+    # Rigid roots (|λ| tiny) are structural: the perturbations a design makes keep them at 0, so their
+    # tangent is 0 (the formula would give 0/0 at the defective zero root of a free body).
+    n = w.shape[-1]
+    mag = jnp.abs(w)
+    scale = jnp.max(mag)
+    rigid = mag <= rigid_rtol * scale
+    eye = jnp.eye(n, dtype=bool)
+    close = (jnp.abs(w[:, None] - w[None, :]) <= _CLUSTER_RTOL * scale) & ~rigid[:, None] & ~rigid[None, :]
+    # transitive closure, so that each cluster is a full block (log2(n) boolean squarings)
+    for _ in range(max(1, int(np.ceil(np.log2(max(n, 2)))))):
+        close = (close.astype(jnp.float32) @ close.astype(jnp.float32)) > 0
+    cluster = close | eye
+    S = vl.conj().T @ vr
+    S = jnp.where(cluster, S, 0.0)
+    S = jnp.where(eye & rigid[:, None], 1.0, S)
+    D = vl.conj().T @ dA.astype(vr.dtype) @ vr
+    dlam = jnp.diagonal(jnp.linalg.solve(S, jnp.where(cluster, D, 0.0)))
+    return jnp.where(rigid, 0.0, dlam)
+
+
+@jax.custom_batching.custom_vmap
+def _lapack_eigvals(A):
+    return jnp.linalg.eigvals(A)
+
+
+@_lapack_eigvals.def_vmap
+def _lapack_eigvals_vmap(axis_size, in_batched, A):
+    # Under vmap, solve the batch in chunks with lax.map rather than in one LAPACK call: jaxlib's
+    # batched geev allocates (unused) eigenvector outputs for the whole batch, and on CPU the chunked
+    # loop runs ~10 % faster for 10⁴–10⁵ 20×20 state matrices (benchmarks/bench_eig.py).
+    (batched,) = in_batched
+    if not batched:
+        return jnp.broadcast_to(jnp.linalg.eigvals(A), (axis_size,) + A.shape[:-1]), True
+    return jax.lax.map(jnp.linalg.eigvals, A, batch_size=min(_EIG_CHUNK, axis_size)), True
 
 
 @partial(jax.custom_jvp, nondiff_argnums=(1,))
 def _eigvals(A, rigid_rtol):
-    return jnp.linalg.eigvals(A)
+    return _lapack_eigvals(A)
 
 
 @_eigvals.defjvp
@@ -412,8 +468,21 @@ def _eig_jvp(rigid_rtol, primals, tangents):
 
 
 def _eigenvalue_order(lam):
-    """Indices sorting λ by |λ| ascending, then Im λ descending, then Re λ ascending."""
-    return jnp.lexsort((lam.real, -lam.imag, jnp.abs(lam)))
+    """Indices sorting λ by |λ| ascending, then Im λ descending, then Re λ ascending (then position).
+
+    Computed from ranks (how many entries come before each one) rather than a sort: for the ~20
+    eigenvalues of a vehicle this is all-pairs comparisons, ~6x faster than lexsort on CPU under vmap.
+    NaN keys (a failed solve) count as +inf, so the result is always a permutation."""
+    n = lam.shape[-1]
+    keys = [jnp.abs(lam), -lam.imag, lam.real]
+    keys = [jnp.where(jnp.isnan(k), jnp.inf, k) for k in keys]
+    idx = jnp.arange(n)
+    before = idx[None, :] < idx[:, None]  # entry j before entry i, built from the last key up
+    for k in reversed(keys):
+        kj, ki = k[None, :], k[:, None]
+        before = (kj < ki) | ((kj == ki) & before)
+    rank = jnp.sum(before, axis=1)
+    return jnp.zeros(n, dtype=idx.dtype).at[rank].set(idx)
 
 
 def complex_eigenvalues(M, C, K, n_massless: int = 0, *, rigid_rtol: float = _RIGID_RTOL_COMPLEX):
@@ -437,9 +506,14 @@ def complex_eigenvalues(M, C, K, n_massless: int = 0, *, rigid_rtol: float = _RI
 
     Notes
     -----
-    Computed by LAPACK ``geev`` (``jnp.linalg.eig``, CPU). The derivative is
-    ``dλ = (wᴴ dA v)/(wᴴ v)`` with left/right eigenvectors ``w``, ``v`` (custom JVP), exact for simple
-    eigenvalues and finite for nearly repeated ones. A defective non-zero root (exactly critical
+    Computed by LAPACK ``geev`` (``jnp.linalg.eigvals``, CPU; under ``vmap`` in chunks of 64 systems).
+    The derivative is ``dλ = (wᴴ dA v)/(wᴴ v)`` with left/right eigenvectors ``w``, ``v`` (custom
+    JVP), exact for simple eigenvalues. Within a cluster of repeated eigenvalues (``|λ_i − λ_j| <=
+    1e-8 · max |λ|``, e.g. the front and rear bogie modes of a symmetric vehicle) each member gets the
+    diagonal of the projected perturbation ``(W_cᴴ V_c)⁻¹ W_cᴴ dA V_c``: finite, with the exact
+    cluster sum, and exact per member when the perturbation keeps the symmetry (a parameter group);
+    for an exactly repeated pair split by a one-sided change, only symmetric functions of the pair
+    (its sum, :func:`soft_min`) have a derivative. A defective non-zero root (exactly critical
     damping) has no derivative; expect very large values there.
 
     Examples

@@ -1,0 +1,112 @@
+"""Batched complex eigenvalues: trackopt (jit + vmap) against numpy's stacked ``np.linalg.eigvals``.
+
+Builds the ICE3 10-DOF pitch-plane model's state matrices for N random designs (every suspension,
+mass and geometry parameter scaled by an independent factor in [0.7, 1.3]) with
+``vmap(model.matrices)`` + ``vmap(modal.state_space)``, then times on the same (N, 20, 20) matrices:
+
+* trackopt: ``jit(vmap(modal.complex_eigenvalues))`` from M, C, K (state matrix, eigenvalues, sorting),
+  warm (compile excluded), ``block_until_ready``;
+* trackopt eigvals: ``jit(vmap(modal._eigvals))`` on the prebuilt A (the eigen-solve alone);
+* numpy: ``np.linalg.eigvals(A)`` on the stacked A.
+
+Each timing is the best of ``--repeat`` interleaved runs, as wall-clock and as CPU time of this
+process (steadier on a shared machine). Prints one row per N.
+
+Usage::
+
+    python benchmarks/bench_eig.py [--sizes 1000 10000 100000] [--repeat 3] [--config configs/ice.yaml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import trackopt  # noqa: E402
+from trackopt import modal  # noqa: E402
+
+
+def random_designs(model, n: int, seed: int = 0) -> dict:
+    """Parameter dicts with leading axis n: each default scaled by U(0.7, 1.3), independently."""
+    rng = np.random.default_rng(seed)
+    return {k: jnp.asarray(v * rng.uniform(0.7, 1.3, n)) for k, v in model.params.items()}
+
+
+def best_times(fns: dict, repeat: int) -> dict:
+    """Best wall-clock and CPU (process) seconds of each no-argument callable, runs interleaved so that
+    load from other processes hits every contender alike. CPU time is the steadier figure on a shared
+    machine; all contenders here run on one thread."""
+    best = {k: [np.inf, np.inf] for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            w0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            w, c = time.perf_counter() - w0, time.process_time() - c0
+            best[k] = [min(best[k][0], w), min(best[k][1], c)]
+    return best
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--config", default=os.path.join(os.path.dirname(__file__), "..", "configs", "ice.yaml"))
+    args = parser.parse_args(argv)
+
+    model = trackopt.load(args.config)
+    n1 = model.n_massless
+
+    @jax.jit
+    def system(params):
+        mats = jax.vmap(model.matrices)(params)
+        return mats.M, mats.C, mats.K
+
+    state = jax.jit(jax.vmap(lambda M, C, K: modal.state_space(M, C, K, n1)))
+    eig_mck = jax.jit(jax.vmap(lambda M, C, K: modal.complex_eigenvalues(M, C, K, n1)))
+    eig_a = jax.jit(jax.vmap(lambda A: modal._eigvals(A, modal._RIGID_RTOL_COMPLEX)))
+
+    print(f"{model.name}: {model.n_dof} DOF, state dimension {2 * model.n_dof - n1}; "
+          f"jax {jax.__version__} on {jax.devices()[0].platform}, numpy {np.__version__}")
+    print("seconds, best of", args.repeat, "(wall clock / CPU time of this process)")
+    header = (f"{'designs':>9} {'trackopt s':>17} {'eigvals(A) s':>17} {'numpy s':>17} "
+              f"{'ratio':>11}")
+    print(header)
+    print(f"{'':>9} {'(from M, C, K)':>17} {'(trackopt, on A)':>17} {'(eigvals on A)':>17} "
+          f"{'trackopt/np':>11}")
+    print("-" * len(header))
+    for n in args.sizes:
+        M, C, K = system(random_designs(model, n))
+        A = state(M, C, K).block_until_ready()
+        A_np = np.asarray(A)
+        eig_mck(M, C, K).block_until_ready()  # compile
+        eig_a(A).block_until_ready()
+        check_same_spectra(np.asarray(eig_mck(M[:64], C[:64], K[:64])), np.linalg.eigvals(A_np[:64]))
+        t = best_times({"full": lambda: eig_mck(M, C, K).block_until_ready(),
+                        "a": lambda: eig_a(A).block_until_ready(),
+                        "np": lambda: np.linalg.eigvals(A_np)}, args.repeat)
+        cell = lambda k: f"{t[k][0]:>7.3f} / {t[k][1]:>7.3f}"  # noqa: E731
+        ratio = f"{t['full'][0] / t['np'][0]:.2f} / {t['full'][1] / t['np'][1]:.2f}"
+        print(f"{n:>9d} {cell('full'):>17} {cell('a'):>17} {cell('np'):>17} {ratio:>11}", flush=True)
+        del M, C, K, A, A_np
+
+
+def check_same_spectra(lam_trackopt, lam_numpy):
+    """Both give the same multiset of eigenvalues per design (sorted by |λ| then Im λ; repeated
+    roots agree to rounding, so their order does not matter)."""
+    for a, b in zip(lam_trackopt, lam_numpy):
+        a = a[np.lexsort((a.imag, np.abs(a)))]
+        b = b[np.lexsort((b.imag, np.abs(b)))]
+        if not np.allclose(a, b, rtol=1e-8, atol=1e-8 * np.abs(b).max()):
+            raise AssertionError("trackopt and numpy spectra differ")
+
+
+if __name__ == "__main__":
+    main()
