@@ -29,5 +29,33 @@ scenario:
   excitations:
     # slab-track units (about 6.5 m), rail welds / short-wave periodic defects and bridge spans
     - {name: slab-track units, wavelength: 6.5 m, harmonics: [1, 2]}
-    - {name: bridge spans, wavelength: 25 m, harmonics: [1, 2, 3]}
+    # bridge deflection under a passing car is close to a half sine: its first harmonic dominates
+    - {name: bridge spans, wavelength: 25 m, harmonics: [1]}
   track_spectrum: german_low
+design:
+  # Tune the primary and secondary suspension for ride comfort at 300 km/h, tare and laden, while the
+  # car-body and bogie modes keep 10 % clear of every excited band. At 200-320 km/h the bridge spans
+  # excite 2.2-3.6 Hz and the slab-track units 8.5-13.7 Hz (and 17-27 Hz): the baseline bogie pitch mode
+  # (10.5 Hz) sits inside the slab band. The bogie modes fit between 3.9 and 7.8 Hz.
+  variables:
+    k_p: {min: 0.6 MN/m, max: 6 MN/m}      # all four primary springs as one (plane values)
+    c_p: {min: 4 kN*s/m, max: 80 kN*s/m}
+    k_s: {min: 0.3 MN/m, max: 1.6 MN/m}    # both secondary air springs as one
+    c_s: {min: 8 kN*s/m, max: 160 kN*s/m}
+  objective:
+    - {type: wb_rms, output: {acceleration: car, x: 0 m}, speed: nominal}
+    - {type: wb_rms, output: {acceleration: car, x: l_c}, speed: nominal}
+  load_case_objective: max
+  constraints:
+    - {type: resonance_avoidance, modes: [1, 2], margin: 0.1}
+    - {type: resonance_avoidance, modes: [3, 4, 5, 6], margin: 0.1}
+    - {type: min_damping_ratio, min: 0.1, max_frequency: 20 Hz}
+    - {type: rms_travel, element: secondary_1, max: 4 mm, speed: nominal}
+    - {type: stability}
+  load_cases:
+    # 47.8 t is the intermediate coach in service; laden adds about 6.4 t of passengers (80 x 80 kg),
+    # with the pitch inertia scaled by the same factor (payload spread like the body mass).
+    - {name: tare, parameters: {m_c: 47.8 t, I_c: 1957888 kg*m^2}}
+    - {name: laden, parameters: {m_c: 54.2 t, I_c: 2220033 kg*m^2}}
+  frequencies: {min: 0.3 Hz, max: 80 Hz, points: 256}
+  optimizer: {method: lbfgs, starts: 8, seed: 0}

@@ -18,3 +18,26 @@ scenario:
   excitations:
     - {name: rail joints, wavelength: 20 m, harmonics: [1, 2, 3]}
   track_spectrum: fra4
+design:
+  # The seed's wagon passes its car-body resonance (0.76 Hz, 54 km/h) inside its 40-120 km/h band.
+  # Moving it below the first-harmonic band (< 0.53 Hz) would need ~0.9 m of static deflection, so
+  # the feasible designs lie above the band: a stiffer, freight-like suspension whose car-body mode
+  # sits above 2*pi*V_max/L. Comfort pulls the mode down, the resonance constraint holds it up: it is
+  # active at the optimum.
+  variables:
+    K_w: {min: 0.5 MN/m, max: 20 MN/m}
+    K_b: {min: 1 MN/m, max: 30 MN/m}
+    D_w: {min: 5 kN*s/m, max: 300 kN*s/m}
+    D_b: {min: 2 kN*s/m, max: 200 kN*s/m}
+  objective:
+    - {type: rms, output: {acceleration: car}, speed: band}
+  constraints:
+    - {type: resonance_avoidance, modes: [1], harmonics: [1], margin: 0.05}
+    - {type: min_damping_ratio, min: 0.1}
+    - {type: static_deflection, element: [secondary, primary], max: 0.1 m}
+    - {type: stability}
+  load_cases:
+    - {name: laden, parameters: {M_w: 40 t}}
+    - {name: tare, parameters: {M_w: 20 t}}
+  frequencies: {min: 0.1 Hz, max: 30 Hz, points: 512}
+  optimizer: {method: lbfgs, starts: 8, seed: 0}

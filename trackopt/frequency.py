@@ -70,6 +70,8 @@ __all__ = [
     "sdof_force_excitation",
     "Output",
     "OutputMatrices",
+    "psd_from_frf",
+    "rms_from_psd",
     "OutputSet",
     "outputs",
     "output_frf",
@@ -940,8 +942,24 @@ def response_psd(model, outs: OutputSet, params, speed_m_s, f_hz, spectrum=None)
     spec = _spectrum(model, spectrum)
     f = jnp.asarray(f_hz, dtype=float)
     h = track_frf(model, outs, params, speed_m_s, 2.0 * jnp.pi * f)
+    return psd_from_frf(h, f, speed_m_s, spec)
+
+
+def psd_from_frf(h, f_hz, speed_m_s, spectrum: TrackSpectrum):
+    """One-sided response PSD ``|H|² S_f(f)`` from a track FRF ``h`` (nf, p) at ``f_hz``, speed V.
+
+    Lets a caller that already holds :func:`track_frf` (one solve for many outputs) reuse it; see
+    :func:`response_psd` for units.
+    """
     h2 = h.real**2 + h.imag**2
-    return h2 * psd_temporal(spec, f, speed_m_s, unit="Hz", sided="one")[:, None]
+    return h2 * psd_temporal(spectrum, jnp.asarray(f_hz, dtype=float), speed_m_s, unit="Hz", sided="one")[:, None]
+
+
+def rms_from_psd(psd, f_hz, speed_m_s, spectrum: TrackSpectrum, band_hz=None):
+    """RMS (p,) from a one-sided PSD (nf, p) on ``f_hz``; band and quadrature as :func:`response_rms`."""
+    if band_hz is None:
+        band_hz = (speed_m_s / spectrum.wavelength_max_m, speed_m_s / spectrum.wavelength_min_m)
+    return jnp.sqrt(_band_integral(f_hz, psd.T, band_hz))
 
 
 def response_rms(model, outs: OutputSet, params, speed_m_s, f_hz, spectrum=None, band_hz=None):
@@ -972,10 +990,8 @@ def response_rms(model, outs: OutputSet, params, speed_m_s, f_hz, spectrum=None,
     ...              jnp.geomspace(0.05, 20, 4000))                          # doctest: +SKIP
     """
     spec = _spectrum(model, spectrum)
-    if band_hz is None:
-        band_hz = (speed_m_s / spec.wavelength_max_m, speed_m_s / spec.wavelength_min_m)
     psd = response_psd(model, outs, params, speed_m_s, f_hz, spec)
-    return jnp.sqrt(_band_integral(f_hz, psd.T, band_hz))
+    return rms_from_psd(psd, f_hz, speed_m_s, spec, band_hz)
 
 
 def ride_comfort(model, output, params, speed_m_s, f_hz, spectrum=None, direction="vertical"):

@@ -81,3 +81,84 @@ def pole_map(analysis):
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+# ----- optimisation results ---------------------------------------------------------------------------
+def _shade_bands(ax, bands_hz, label=True):
+    for i, (lo, hi) in enumerate(bands_hz):
+        ax.axvspan(lo, hi, color="tab:orange", alpha=0.15, lw=0, label="excited bands" if (label and i == 0) else None)
+
+
+def transmissibility_before_after(result):
+    """|H| of the car-body displacement from the track at nominal speed, baseline and optimised."""
+    import jax.numpy as jnp
+
+    from . import frequency
+
+    plt = _plt()
+    pr = result.problem
+    model = pr.model
+    body = "car" if "car" in model.network.body_names else model.network.body_names[0]
+    outs = frequency.outputs(model, [("displacement", body)])
+    f = np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800)
+    v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for d, style, name in ((result.baseline, "--", "baseline"), (result.optimized, "-", "optimised")):
+        theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
+        p_all = pr.params(theta)
+        for c, case in enumerate(pr.case_names):
+            p = {k: val[c] for k, val in p_all.items()}
+            h = np.abs(np.asarray(frequency.track_frf(model, outs, p, v, 2 * np.pi * jnp.asarray(f))[:, 0]))
+            ax.loglog(f, h, style, label=f"{name}" + ("" if pr.n_cases == 1 else f" [{case}]"))
+    _shade_bands(ax, result.bands_hz())
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(f"|{body} bounce / track| [-]")
+    ax.set_title(f"Transmissibility at {v * 3.6:.0f} km/h")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def frequencies_against_bands(result):
+    """Natural frequencies before and after against the excited bands (log frequency axis)."""
+    plt = _plt()
+    pr = result.problem
+    fig, ax = plt.subplots(figsize=(7, 1.2 + 0.5 * 2 * pr.n_cases))
+    _shade_bands(ax, result.bands_hz())
+    rows = []
+    for d, name in ((result.baseline, "baseline"), (result.optimized, "optimised")):
+        for case in pr.case_names:
+            rows.append((f"{name}" + ("" if pr.n_cases == 1 else f" [{case}]"), d["natural_frequencies_hz_by_case"][case]))
+    for y, (label, freqs) in enumerate(rows):
+        fz = [x for x in freqs if x > 0]
+        ax.plot(fz, [y] * len(fz), "|", ms=18, mew=2, color="tab:blue" if "baseline" in label else "tab:green")
+    ax.set_yticks(range(len(rows)))
+    ax.set_yticklabels([r[0] for r in rows], fontsize=8)
+    ax.set_ylim(-0.7, len(rows) - 0.3)
+    ax.set_xscale("log")
+    ax.set_xlabel("natural frequency [Hz]")
+    ax.set_title("Natural frequencies against the excited bands")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def convergence(result):
+    """Objective and maximum constraint violation of the best start per outer iteration."""
+    plt = _plt()
+    hist = result.result.history
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    k = [h["outer"] for h in hist]
+    ax.plot(k, [h["objective"] for h in hist], "o-", label="objective (baseline = weights summed)")
+    ax.set_xlabel("outer (augmented Lagrangian) iteration")
+    ax.set_ylabel("objective")
+    ax2 = ax.twinx()
+    ax2.semilogy(k, [max(h["max_violation"], 1e-16) for h in hist], "s--", color="tab:red", label="max violation")
+    ax2.set_ylabel("max constraint violation")
+    lines = ax.get_legend_handles_labels()
+    lines2 = ax2.get_legend_handles_labels()
+    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=8)
+    ax.set_title("Convergence")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,169 @@
+"""The optimiser and ``python -m trackopt.optimize``.
+
+References: Warburton's closed-form H2 optimum of a dynamic vibration absorber on an undamped primary
+under white-noise force (Earthquake Eng. Struct. Dyn. 10, 1982): tuning f = √(1 + μ/2)/(1 + μ),
+damping ζ = √(μ(1 + 3μ/4) / (4(1 + μ)(1 + μ/2))); scipy.optimize (SLSQP) on the same function for a
+constrained variant; the seed's eq. 17 band edges for the wagon.
+"""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.optimize
+import yaml
+
+import trackopt
+from trackopt import design
+from trackopt.cli import main_wrapper
+from trackopt.optimize import main as optimize_main
+from trackopt.optimization import check_gradients
+from trackopt.optimizer import Box, Settings, minimize, sample_starts
+
+MU = 0.1
+
+
+def dva_h2(theta):
+    """Mean-square primary displacement per unit white force PSD, exact (Lyapunov equation).
+
+    Primary m1 = 1, k1 = 1 (ω1 = 1 rad/s); absorber m2 = μ tuned to f·ω1 with damping ratio ζ.
+    """
+    f, zeta = theta[0], theta[1]
+    k2, c2 = MU * f**2, 2 * zeta * MU * f
+    Minv = jnp.diag(jnp.array([1.0, 1.0 / MU]))
+    K = jnp.array([[1.0 + k2, -k2], [-k2, k2]])
+    C = jnp.array([[c2, -c2], [-c2, c2]])
+    A = jnp.block([[jnp.zeros((2, 2)), jnp.eye(2)], [-Minv @ K, -Minv @ C]])
+    B = jnp.array([0.0, 0.0, 1.0, 0.0])
+    n = 4
+    # A P + P Aᵀ + B Bᵀ = 0 as (I ⊗ A + A ⊗ I) vec P = −vec(B Bᵀ)
+    L = jnp.kron(jnp.eye(n), A) + jnp.kron(A, jnp.eye(n))
+    P = jnp.linalg.solve(L, -jnp.outer(B, B).ravel()).reshape(n, n)
+    return P[0, 0]
+
+
+def warburton():
+    f = np.sqrt(1 + MU / 2) / (1 + MU)
+    z = np.sqrt(MU * (1 + 3 * MU / 4) / (4 * (1 + MU) * (1 + MU / 2)))
+    return np.array([f, z])
+
+
+BOX = Box(np.array([0.5, 0.01]), np.array([1.5, 0.5]), np.array([True, True]))
+
+
+def test_dva_h2_optimum_matches_warburton_closed_form():
+    ref = warburton()
+    f_ref = float(dva_h2(jnp.asarray(ref)))
+    starts = sample_starts(BOX, 4, seed=0)
+    r = minimize(lambda t: (dva_h2(t) / f_ref, jnp.zeros(0)), BOX, starts)
+    assert r.feasible
+    assert r.objective == pytest.approx(1.0, rel=1e-4)  # the optimum value, 1e-4 relative
+    np.testing.assert_allclose(r.theta, ref, rtol=1e-4)
+
+
+def test_constrained_dva_optimum_matches_scipy_slsqp():
+    # With ζ <= 0.08 (below Warburton's 0.1525) the damping bound is active; the best tuning for it
+    # comes from SLSQP on the same function (independent optimiser).
+    f_ref = float(dva_h2(jnp.asarray(warburton())))
+    fun = lambda t: (dva_h2(t) / f_ref, jnp.array([t[1] / 0.08 - 1.0]))  # noqa: E731
+    r = minimize(fun, BOX, sample_starts(BOX, 4, seed=1))
+    h = lambda x: float(dva_h2(jnp.asarray(x))) / f_ref  # noqa: E731
+    ref = scipy.optimize.minimize(h, [0.9, 0.05], method="SLSQP", bounds=[(0.5, 1.5), (0.01, 0.5)],
+                                  constraints=[{"type": "ineq", "fun": lambda x: 0.08 - x[1]}],
+                                  options={"ftol": 1e-14, "maxiter": 500})
+    assert r.feasible and r.constraints[0] <= 1e-6
+    assert r.theta[1] == pytest.approx(0.08, rel=1e-5)
+    assert r.objective == pytest.approx(ref.fun, rel=1e-6)
+
+
+def test_infeasible_problem_is_reported_infeasible():
+    box = Box(np.array([0.1]), np.array([1.0]), np.array([True]))
+    r = minimize(lambda t: (t[0], jnp.array([5.0 - t[0]])), box, sample_starts(box, 3, seed=0),
+                 Settings(outer_iterations=4))
+    assert not r.feasible and not r.converged
+    assert r.theta[0] == pytest.approx(1.0, rel=1e-6)  # least infeasible: pressed to the bound
+
+
+def test_result_stays_inside_the_bounds():
+    # The unconstrained optimum (θ = 3) lies outside the box [0.1, 2]: the answer sits on the bound.
+    box = Box(np.array([0.1]), np.array([2.0]), np.array([False]))
+    r = minimize(lambda t: ((t[0] - 3.0) ** 2, jnp.zeros(0)), box, np.array([[0.5], [1.5]]))
+    assert np.all(r.thetas >= box.lo) and np.all(r.thetas <= box.hi)
+    assert r.theta[0] == pytest.approx(2.0, rel=1e-6)
+
+
+def test_starts_are_deterministic_for_a_seed_and_differ_between_seeds():
+    a = sample_starts(BOX, 5, seed=3, first=[1.0, 0.1])
+    b = sample_starts(BOX, 5, seed=3, first=[1.0, 0.1])
+    c = sample_starts(BOX, 5, seed=4, first=[1.0, 0.1])
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a[1:], c[1:])
+    np.testing.assert_array_equal(a[0], [1.0, 0.1])
+    assert np.all((a >= BOX.lo) & (a <= BOX.hi))
+
+
+# ----- the wagon design problem through the config and the CLI --------------------------------------
+@pytest.fixture(scope="module")
+def quick_wagon(tmp_path_factory):
+    data = yaml.safe_load(open("configs/paper_wagon.yaml"))
+    data["design"]["optimizer"] = {"method": "lbfgs", "starts": 3, "seed": 0, "outer_iterations": 8}
+    path = tmp_path_factory.mktemp("cfg") / "wagon.yaml"
+    path.write_text(yaml.safe_dump(data, allow_unicode=True))
+    return path
+
+
+@pytest.fixture(scope="module")
+def wagon_result(quick_wagon, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    code = main_wrapper(optimize_main, [str(quick_wagon), "--out", str(out)])
+    assert code == 0
+    return json.loads((out / "result.json").read_text()), out
+
+
+def test_wagon_result_json_has_the_documented_schema(wagon_result):
+    res, out = wagon_result
+    for key in ("baseline", "optimized", "bands_hz", "converged", "iterations", "seed"):
+        assert key in res
+    for which in ("baseline", "optimized"):
+        d = res[which]
+        assert {"params", "objective", "natural_frequencies_hz", "constraints"} <= set(d)
+        assert set(d["params"]) == {"K_w", "K_b", "D_w", "D_b"}
+        for c in d["constraints"]:
+            assert {"name", "value", "limit", "satisfied"} <= set(c)
+    for name in ("report.md", "transmissibility.png", "frequencies.png", "convergence.png"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_wagon_optimum_is_feasible_with_the_car_body_mode_above_the_band(wagon_result):
+    res, _ = wagon_result
+    assert res["feasible"]
+    assert all(c["satisfied"] for c in res["optimized"]["constraints"])
+    assert not all(c["satisfied"] for c in res["baseline"]["constraints"])  # starts inside the band
+    # First-harmonic band of 20 m joints at 40–120 km/h: [2π·V_min/L, 2π·V_max/L]; +5 % margin.
+    hi_hz = (120 / 3.6) / 20.0 * 1.05
+    f1 = res["optimized"]["natural_frequencies_hz_by_case"]["laden"][0]
+    assert f1 >= hi_hz * (1 - 1e-6)
+    # The resonance constraint is active: comfort pulls the mode down onto the band edge.
+    assert f1 == pytest.approx(hi_hz, rel=1e-3)
+    row = next(c for c in res["optimized"]["constraints"] if c["name"].startswith("mode 1") and "laden" in c["name"])
+    assert row["active"]
+
+
+def test_gradients_agree_with_finite_differences_on_the_wagon():
+    pr = design.problem(trackopt.load("configs/paper_wagon.yaml"))
+    rows = check_gradients(pr)
+    big = [r for r in rows if max(abs(r["analytic"]), abs(r["fd"])) > 1e-9]
+    assert big and max(r["rel_error"] for r in big) < 1e-5
+
+
+def test_unknown_design_variable_exits_2_with_a_suggestion(tmp_path, capsys):
+    data = yaml.safe_load(open("configs/paper_wagon.yaml"))
+    data["design"]["variables"]["K_ww"] = data["design"]["variables"].pop("K_w")
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data, allow_unicode=True))
+    assert main_wrapper(optimize_main, [str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "design.variables.K_ww" in err and "did you mean 'K_w'" in err
+    assert len(err.strip().splitlines()) == 1

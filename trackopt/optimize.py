@@ -1,0 +1,77 @@
+"""``python -m trackopt.optimize CONFIG [--out DIR] [--seed N] [--starts N] [--check-gradients]``.
+
+Tunes the suspension parameters named in the config's ``design:`` section so that resonances leave the
+excited bands while the objective (body transmissibility, RMS acceleration, ride comfort) falls. A thin
+shell over :func:`trackopt.optimization.optimize`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from .cli import enable_compilation_cache, run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m trackopt.optimize", description=__doc__.splitlines()[2].strip())
+    p.add_argument("config", help="YAML config with a design: section")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/<config name>)")
+    p.add_argument("--seed", type=int, help="seed of the multi-start sample (default: the config's, else 0)")
+    p.add_argument("--starts", type=int, help="number of starts run together (default: the config's, else 8)")
+    p.add_argument("--check-gradients", action="store_true",
+                   help="compare gradients with finite differences at the baseline and exit")
+    return p
+
+
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.starts is not None and args.starts < 1:
+        parser.error("--starts must be at least 1")
+    from .config import load
+    from .design import problem
+
+    model = load(args.config)
+    enable_compilation_cache()
+    pr = problem(model)
+    if args.check_gradients:
+        from .optimization import check_gradients
+
+        _say("checking gradients against central finite differences at the baseline ...")
+        rows = check_gradients(pr)
+        print(f"{'function':<60} {'variable':<12} {'analytic':>13} {'finite diff':>13} {'rel error':>10}")
+        for r in rows:
+            print(f"{r['function'][:60]:<60} {r['variable']:<12} {r['analytic']:>13.6g} {r['fd']:>13.6g} "
+                  f"{r['rel_error']:>10.2e}")
+        worst = max(r["rel_error"] for r in rows if max(abs(r["analytic"]), abs(r["fd"])) > 1e-9)
+        print(f"largest relative error: {worst:.2e}")
+        return 0
+
+    from .optimization import optimize
+
+    out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.config))[0])
+    n_starts = args.starts or pr.starts
+    _say(f"optimising {len(pr.variables)} variables, {len(pr.constraint_labels)} constraint entries, "
+         f"{pr.n_cases} load case(s), {n_starts} starts (compiling on first use) ...")
+
+    def progress(entry):
+        _say(f"  outer {entry['outer']:>2}/{pr.settings.outer_iterations}: objective {entry['objective']:.6g}, "
+             f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
+
+    result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)
+    print(result.table())
+    result.save(out, progress=_say)
+    if result.result.interrupted:
+        _say("interrupted: the best design found so far was written")
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    run(main)
