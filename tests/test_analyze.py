@@ -119,3 +119,23 @@ def test_cli_bad_config_exits_2_without_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "vehicle.parameters.K_w" in proc.stderr and "stiffness" in proc.stderr
+
+
+def test_wagon_peak_transmissibility_matches_the_hand_derived_frf(wagon):
+    # Car-body displacement per unit track displacement (seed eqs 15–16 solved by Cramer's rule):
+    # X_w / Y = (K_w + iωD_w)(K_b + iωD_b) / det(Z), Z = K − ω²M + iωC.
+    f = np.geomspace(0.05, 200.0, 4000)
+    w = 2 * np.pi * f
+    zw, zb = K_W + 1j * w * D_W, K_B + 1j * w * D_B
+    det = (zw - w**2 * M_W) * (zw + zb - w**2 * M_B) - zw**2
+    h = np.abs(zw * zb / det)
+    r = wagon.response
+    assert r["peak_transmissibility"] == pytest.approx(h.max(), rel=1e-10)
+    assert r["peak_frequency_hz"] == pytest.approx(f[np.argmax(h)], rel=1e-12)
+    # Random track: acceleration PSD = ω⁴|H|² S_fra4(f) at 120 km/h, then the Wb-weighted RMS.
+    from trackopt.comfort import weighted_rms
+    from trackopt.track import psd_temporal, track_spectrum
+
+    v = 120 / 3.6
+    psd = w**4 * h**2 * np.asarray(psd_temporal(track_spectrum("fra4"), f, v, unit="Hz", sided="one"))
+    assert r["wb_rms_m_s2"] == pytest.approx(float(weighted_rms(f, psd, "Wb")), rel=1e-9)

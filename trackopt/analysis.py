@@ -53,6 +53,7 @@ class Analysis:
     critical_speeds: list[dict]
     undamped_shapes: np.ndarray  # (n2, n2) real, columns
     eigenvalues: np.ndarray  # all state-space eigenvalues
+    response: dict | None = None  # frequency response at nominal speed (see _response)
 
     # ----- machine-readable -----------------------------------------------------------------------
     def to_json(self) -> dict:
@@ -76,6 +77,8 @@ class Analysis:
             ],
             "critical_speeds": self.critical_speeds,
         }
+        if self.response is not None:
+            out["response"] = {k: v for k, v in self.response.items() if not k.startswith("_")}
         if sc is not None:
             out["operating_band_m_s"] = [sc.speed_min_m_s, sc.speed_max_m_s]
             out["nominal_speed_m_s"] = sc.speed_nominal_m_s
@@ -128,6 +131,21 @@ class Analysis:
                 lines.append(f"  ({hidden} more above 2 × V_max = {2 * sc.speed_max_m_s * 3.6:.0f} km/h; see --json)")
             n_in = sum(c["in_band"] for c in self.critical_speeds)
             lines.append(f"  {n_in} critical speed(s) inside the operating band")
+        r = self.response
+        if r is not None:
+            lines.append("")
+            lines.append(f"Response at nominal speed {r['speed_m_s'] * 3.6:.0f} km/h (all wheels on one track profile)")
+            lines.append(f"  peak transmissibility {r['body']} bounce / track: {r['peak_transmissibility']:.4g} "
+                         f"at {r['peak_frequency_hz']:.3f} Hz")
+            if "rms_body_acceleration_m_s2" in r:
+                lines.append(f"  random track '{r['track_spectrum']}':")
+                lines.append(f"    RMS {r['body']} acceleration:      {r['rms_body_acceleration_m_s2']:.4g} m/s^2")
+                for name, v in r["rms_travel_m"].items():
+                    lines.append(f"    RMS travel {name:<20} {v * 1e3:.4g} mm")
+                for name, v in r["rms_wheel_force_n"].items():
+                    lines.append(f"    RMS dynamic wheel force {name:<8} {v / 1e3:.4g} kN")
+                lines.append(f"    ride comfort: Sperling Wz = {r['sperling_wz']:.3f}, "
+                             f"Wb-weighted RMS = {r['wb_rms_m_s2']:.4g} m/s^2 (EN 12299 / ISO 2631)")
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -145,7 +163,12 @@ class Analysis:
         path = os.path.join(out, "analysis.json")
         write_json(path, self.to_json())
         written.append(path)
-        for name, make in (("mode_shapes.png", plots.mode_shapes), ("pole_map.png", plots.pole_map)):
+        figures = [("mode_shapes.png", plots.mode_shapes), ("pole_map.png", plots.pole_map)]
+        if self.response is not None:
+            figures += [("bode.png", plots.bode), ("speed_sweep.png", plots.speed_sweep)]
+            if "_psd" in self.response:
+                figures.append(("psd.png", plots.response_psd))
+        for name, make in figures:
             path = os.path.join(out, name)
             plots.save(make(self), path)
             written.append(path)
@@ -177,6 +200,55 @@ def _critical_speeds(model: Model, undamped: list[dict]) -> list[dict]:
                     }
                 )
     return rows
+
+
+def _response(model: Model, params: dict) -> dict | None:
+    """Transmissibility, RMS responses and ride comfort at the nominal speed (needs a scenario)."""
+    from . import comfort, frequency
+    from .track import track_spectrum
+
+    sc = model.scenario
+    if sc is None or not model.network.inputs:
+        return None
+    net = model.network
+    body = "car" if "car" in net.body_names else net.body_names[0]
+    travel = [e.name for e in net.elements if e.a.kind == "body" and e.a.name == body] or [net.elements[0].name]
+    specs = [("displacement", body), ("acceleration", body)] + [("travel", e) for e in travel] + [
+        ("wheel_force", i) for i in net.input_names]
+    outs = frequency.outputs(model, specs)
+    v = sc.speed_nominal_m_s
+    f = np.geomspace(0.05, 200.0, 4000)
+    h = np.asarray(frequency.track_frf(model, outs, params, v, 2 * np.pi * jnp.asarray(f)))
+    mag = np.abs(h[:, 0])
+    i = int(np.argmax(mag))
+    out = {
+        "speed_m_s": v,
+        "body": body,
+        "peak_transmissibility": float(mag[i]),
+        "peak_frequency_hz": float(f[i]),
+        "_f_hz": f,
+        "_h_body": h[:, 0],
+    }
+    # speed sweeps for the first harmonic of every excitation (seed fig. 4 generalised)
+    speeds = np.linspace(max(0.3 * sc.speed_min_m_s, 1.0), 1.5 * sc.speed_max_m_s, 600)
+    disp = frequency.outputs(model, [("displacement", body)])
+    out["_sweeps"] = [
+        (e.name, e.wavelength_m, speeds,
+         np.asarray(frequency.speed_sweep(model, disp, params, jnp.asarray(speeds), e.wavelength_m, 1))[:, 0])
+        for e in sc.excitations
+    ]
+    if sc.track_spectrum:
+        spec = track_spectrum(sc.track_spectrum)
+        psd = np.asarray(frequency.psd_from_frf(jnp.asarray(h), f, v, spec))
+        rms = np.asarray(frequency.rms_from_psd(jnp.asarray(psd), f, v, spec))
+        out["track_spectrum"] = sc.track_spectrum
+        out["rms_body_acceleration_m_s2"] = float(rms[1])
+        out["rms_travel_m"] = {e: float(rms[2 + k]) for k, e in enumerate(travel)}
+        out["rms_wheel_force_n"] = {n: float(rms[2 + len(travel) + k]) for k, n in enumerate(net.input_names)}
+        out["sperling_wz"] = float(comfort.sperling_index(f, psd[:, 1]))
+        out["wb_rms_m_s2"] = float(comfort.weighted_rms(f, psd[:, 1], "Wb"))
+        out["_psd"] = psd[:, 1]
+    return out
 
 
 def analyze(model: Model, params: Mapping | None = None) -> Analysis:
@@ -239,4 +311,5 @@ def analyze(model: Model, params: Mapping | None = None) -> Analysis:
         critical_speeds=_critical_speeds(model, undamped),
         undamped_shapes=shapes,
         eigenvalues=np.asarray(cm.eigenvalues),
+        response=_response(model, params),
     )

@@ -105,14 +105,17 @@ class OptimizationResult:
                 lines.append(f"    {name:<46} {tb['values'][case]:>12.5g} {to['values'][case]:>12.5g} {tb['unit']}")
         lines.append("")
         bands = self.bands_hz()
+        sc = pr.model.scenario
+        labels = [] if sc is None else [f"{b.excitation} k={b.harmonic}" for b in sc.bands()]
         if bands:
-            lines.append("  excited bands [Hz]: " + ", ".join(f"{lo:.2f}–{hi:.2f}" for lo, hi in bands))
+            lines.append("  excited bands [Hz]: " + ", ".join(f"{lab} {lo:.2f}–{hi:.2f}" for (lo, hi), lab in zip(bands, labels)))
         for case in pr.case_names:
             fb = self.baseline["natural_frequencies_hz_by_case"][case]
             fo = self.optimized["natural_frequencies_hz_by_case"][case]
             lines.append(f"  natural frequencies [Hz] {'' if len(pr.case_names) == 1 else f'[{case}]'}")
             for i, (a, b) in enumerate(zip(fb, fo), 1):
-                lines.append(f"    mode {i:>2}: {a:>9.3f} -> {b:>9.3f}   {_band_note(a, bands)} -> {_band_note(b, bands)}")
+                lines.append(f"    mode {i:>2}: {a:>9.3f} -> {b:>9.3f}   {_band_note(a, bands, labels)} -> "
+                             f"{_band_note(b, bands, labels)}")
         lines.append("")
         lines.append(f"  {'constraint':<58} {'baseline':>11} {'optimized':>11} {'limit':>11}  status")
         for cb, co in zip(self.baseline["constraints"], self.optimized["constraints"]):
@@ -164,9 +167,10 @@ class OptimizationResult:
         return written
 
 
-def _band_note(f_hz, bands) -> str:
-    inside = any(lo <= f_hz <= hi for lo, hi in bands)
-    return "IN BAND" if inside else "out"
+def _band_note(f_hz, bands, labels=None) -> str:
+    labels = labels or [f"band {i + 1}" for i in range(len(bands))]
+    inside = [lab for (lo, hi), lab in zip(bands, labels) if lo <= f_hz <= hi]
+    return ("in " + ", ".join(inside)) if inside else "out of all bands"
 
 
 def optimize(model: Model, *, seed: int | None = None, starts: int | None = None,

@@ -162,3 +162,69 @@ def convergence(result):
     ax.set_title("Convergence")
     fig.tight_layout()
     return fig
+
+
+# ----- frequency response ------------------------------------------------------------------------------
+def _bands_hz(model):
+    sc = model.scenario
+    return [] if sc is None else [b.hz for b in sc.bands()]
+
+
+def bode(analysis):
+    """Magnitude and phase of car-body displacement / track profile at nominal speed (Hz axis)."""
+    plt = _plt()
+    r = analysis.response
+    f, h = r["_f_hz"], r["_h_body"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    a1.loglog(f, np.abs(h))
+    _shade_bands(a1, _bands_hz(analysis.model))
+    a1.set_ylabel("|H| [-]")
+    a1.grid(True, which="both", alpha=0.3)
+    a1.legend(fontsize=8)
+    a2.semilogx(f, np.degrees(np.unwrap(np.angle(h))))
+    a2.set_ylabel("phase [deg]")
+    a2.set_xlabel("frequency [Hz]")
+    a2.grid(True, which="both", alpha=0.3)
+    a1.set_title(f"{analysis.model.name}: {r['body']} bounce / track at {r['speed_m_s'] * 3.6:.0f} km/h")
+    fig.tight_layout()
+    return fig
+
+
+def speed_sweep(analysis):
+    """Transmissibility against speed for each periodic excitation (first harmonic), band shaded."""
+    plt = _plt()
+    sc = analysis.model.scenario
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for name, wavelength, speeds, amp in analysis.response["_sweeps"]:
+        ax.semilogy(speeds * 3.6, amp, label=f"{name} (L = {wavelength:g} m)")
+    ax.axvspan(sc.speed_min_m_s * 3.6, sc.speed_max_m_s * 3.6, color="tab:orange", alpha=0.15, lw=0,
+               label="operating band")
+    ax.axvline(sc.speed_nominal_m_s * 3.6, color="k", lw=0.8, ls="--", label="nominal")
+    ax.set_xlabel("speed [km/h]")
+    ax.set_ylabel(f"|{analysis.response['body']} bounce / track| [-]")
+    ax.set_title("Transmissibility against speed (seed fig. 4 generalised)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def response_psd(analysis):
+    """Car-body acceleration PSD on the random track, raw and Wb-weighted."""
+    from .comfort import iso_weighting_magnitude
+
+    plt = _plt()
+    r = analysis.response
+    f, psd = r["_f_hz"], r["_psd"]
+    wb = np.asarray(iso_weighting_magnitude(f, "Wb")) ** 2
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    ax.loglog(f, psd, label="acceleration PSD")
+    ax.loglog(f, psd * wb, label="Wb-weighted")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("PSD [(m/s²)²/Hz]")
+    ax.set_title(f"{r['body']} acceleration on '{r['track_spectrum']}' at {r['speed_m_s'] * 3.6:.0f} km/h: "
+                 f"Wb RMS {r['wb_rms_m_s2']:.3g} m/s², Wz {r['sperling_wz']:.2f}", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
