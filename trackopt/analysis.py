@@ -22,24 +22,7 @@ import numpy as np
 from . import modal
 from .model import Model
 
-__all__ = ["Analysis", "analyze", "undamped_modes_condensed"]
-
-
-def undamped_modes_condensed(M, C, K, n_massless: int = 0) -> modal.UndampedModes:
-    """Undamped modes of a model, massless internal nodes condensed out.
-
-    With the dampers removed (C = 0) a spring in series with a damper carries no force; statically
-    condensing the massless DOFs (Schur complement ``K_aa − K_ab K_bb⁻¹ K_ba``) is exactly that limit.
-    The returned shapes cover the mass-carrying DOFs only (the first ``n − n_massless``).
-    """
-    del C
-    n = jnp.shape(M)[-1]
-    n2 = n - n_massless
-    if n_massless:
-        Kaa, Kab, Kba, Kbb = K[:n2, :n2], K[:n2, n2:], K[n2:, :n2], K[n2:, n2:]
-        K = Kaa - Kab @ jnp.linalg.solve(Kbb, Kba)
-        M = M[:n2, :n2]
-    return modal.undamped_modes(M, K)
+__all__ = ["Analysis", "analyze"]
 
 
 @dataclasses.dataclass
@@ -268,7 +251,7 @@ def analyze(model: Model, params: Mapping | None = None) -> Analysis:
     n1 = model.n_massless
     n2 = model.n_dof - n1
 
-    und = undamped_modes_condensed(M, C, K, n1)
+    und = modal.undamped_modes_condensed(M, C, K, n1)
     omega = np.asarray(und.omega_rad_s)
     shapes = np.asarray(und.shapes)
     undamped = []

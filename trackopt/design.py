@@ -186,7 +186,8 @@ class Problem:
                        np.array([v.log for v in self.variables]))
         self.baseline_theta = np.clip(
             np.array([model.value(v.name) for v in self.variables], float), self.box.lo, self.box.hi)
-        raw = np.asarray(jax.jit(self._raw_terms)(jnp.asarray(self.baseline_theta)))
+        self._jit_evaluate = jax.jit(self._evaluate)  # one compiled evaluation for baseline and reports
+        raw = np.asarray(self._jit_evaluate(jnp.asarray(self.baseline_theta))["terms"])
         self._term_scale = np.where(np.abs(raw) > 0, np.abs(raw), 1.0)  # (n_cases, n_terms)
         self.baseline_terms = raw
 
@@ -223,9 +224,7 @@ class Problem:
         out = {"terms": [], "g": [], "value": [], "limit": []}
         shared = {}
         if self._needs_undamped:
-            from .analysis import undamped_modes_condensed
-
-            shared["omega"] = undamped_modes_condensed(mats.M, mats.C, mats.K, n1).omega_rad_s
+            shared["omega"] = modal.undamped_modes_condensed(mats.M, mats.C, mats.K, n1).omega_rad_s
         if self._needs_complex:
             shared["lam"] = modal.complex_eigenvalues(mats.M, mats.C, mats.K, n1)
         if self._needs_static:
@@ -319,9 +318,6 @@ class Problem:
     def _evaluate(self, theta):
         return jax.vmap(self._case)(self.params(theta))
 
-    def _raw_terms(self, theta):
-        return self._evaluate(theta)["terms"]
-
     # ----- what the optimiser sees ---------------------------------------------------------------------
     def _aggregate(self, terms):
         weights = jnp.asarray([t.weight for t in self.terms])
@@ -352,16 +348,14 @@ class Problem:
         """Concrete evaluation at θ for reports: parameters, objective, terms, frequencies, constraints."""
         tol = self.settings.feasibility_tol if tol is None else tol
         theta = jnp.asarray(theta, float)
-        ev = jax.tree_util.tree_map(np.asarray, jax.jit(self._evaluate)(theta))
+        ev = jax.tree_util.tree_map(np.asarray, self._jit_evaluate(theta))
         obj = float(self._aggregate(jnp.asarray(ev["terms"])))
         freqs = []
         p_all = self.params(theta)
         for c in range(self.n_cases):
             pc = {k: v[c] for k, v in p_all.items()}
             mats = self.model.matrices(pc)
-            from .analysis import undamped_modes_condensed
-
-            om = undamped_modes_condensed(mats.M, mats.C, mats.K, self.model.n_massless).omega_rad_s
+            om = modal.undamped_modes_condensed(mats.M, mats.C, mats.K, self.model.n_massless).omega_rad_s
             freqs.append([float(x) / (2 * math.pi) for x in np.asarray(om)])
         rows = []
         g = ev["g"]

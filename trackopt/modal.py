@@ -37,6 +37,7 @@ __all__ = [
     "StateSpace",
     "natural_frequencies",
     "undamped_modes",
+    "undamped_modes_condensed",
     "state_space",
     "state_space_input",
     "complex_eigenvalues",
@@ -223,6 +224,23 @@ def undamped_modes(M, K, *, rigid_rtol: float = _RIGID_RTOL_UNDAMPED) -> Undampe
     biggest = jnp.take_along_axis(phi, jnp.argmax(jnp.abs(phi), axis=0)[None, :], axis=0)
     phi = phi * jnp.where(biggest < 0, -1.0, 1.0)
     return UndampedModes(omega, omega / (2 * jnp.pi), phi, is_rigid)
+
+
+def undamped_modes_condensed(M, C, K, n_massless: int = 0) -> UndampedModes:
+    """Undamped modes of a model, massless internal nodes condensed out.
+
+    With the dampers removed (C = 0) a spring in series with a damper carries no force; statically
+    condensing the massless DOFs (Schur complement ``K_aa − K_ab K_bb⁻¹ K_ba``) is exactly that limit.
+    The returned shapes cover the mass-carrying DOFs only (the first ``n − n_massless``).
+    """
+    del C
+    n = jnp.shape(M)[-1]
+    n2 = n - n_massless
+    if n_massless:
+        Kaa, Kab, Kba, Kbb = K[:n2, :n2], K[:n2, n2:], K[n2:, :n2], K[n2:, n2:]
+        K = Kaa - Kab @ jnp.linalg.solve(Kbb, Kba)
+        M = M[:n2, :n2]
+    return undamped_modes(M, K)
 
 
 # ---------------------------------------------------------------------------------------------------

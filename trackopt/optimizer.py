@@ -225,8 +225,7 @@ def minimize(
 
     z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
     n_starts = z.shape[0]
-    _, g0 = evaluate(z)
-    n_con = g0.shape[1]
+    n_con = jax.eval_shape(fg, z[0])[1].shape[0]  # from shapes alone: no compilation
     lam = jnp.zeros((n_starts, n_con))
     rho = jnp.full((n_starts,), settings.rho_initial)
     prev_violation = jnp.full((n_starts,), jnp.inf)
