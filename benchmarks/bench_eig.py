@@ -2,11 +2,11 @@
 
 Builds the ICE3 10-DOF pitch-plane model's state matrices for N random designs (every suspension,
 mass and geometry parameter scaled by an independent factor in [0.7, 1.3]) with
-``vmap(model.matrices)`` + ``vmap(modal.state_space)``, then times on the same (N, 20, 20) matrices:
+``vmap(model.matrices)`` + ``vmap(state_space.state_space)``, then times on the same (N, 20, 20) matrices:
 
 * trackopt: ``jit(vmap(modal.complex_eigenvalues))`` from M, C, K (state matrix, eigenvalues, sorting),
   warm (compile excluded), ``block_until_ready``;
-* trackopt eigvals: ``jit(vmap(modal._eigvals))`` on the prebuilt A (the eigen-solve alone);
+* trackopt eigvals: ``jit(vmap(trackopt._numerics.eig.eigvals))`` on the prebuilt A (the eigen-solve alone);
 * numpy: ``np.linalg.eigvals(A)`` on the stacked A.
 
 Each timing is the best of ``--repeat`` interleaved runs, as wall-clock and as CPU time of this
@@ -31,7 +31,8 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import trackopt  # noqa: E402
-from trackopt import modal  # noqa: E402
+from trackopt import modal, state_space  # noqa: E402
+from trackopt._numerics import eig  # noqa: E402  (the eigen-solve alone, without the state matrix)
 
 
 def random_designs(model, n: int, seed: int = 0) -> dict:
@@ -69,9 +70,9 @@ def main(argv=None) -> None:
         mats = jax.vmap(model.matrices)(params)
         return mats.M, mats.C, mats.K
 
-    state = jax.jit(jax.vmap(lambda M, C, K: modal.state_space(M, C, K, n1)))
+    state = jax.jit(jax.vmap(lambda M, C, K: state_space.state_space(M, C, K, n1)))
     eig_mck = jax.jit(jax.vmap(lambda M, C, K: modal.complex_eigenvalues(M, C, K, n1)))
-    eig_a = jax.jit(jax.vmap(lambda A: modal._eigvals(A, modal._RIGID_RTOL_COMPLEX)))
+    eig_a = jax.jit(jax.vmap(lambda A: eig.eigvals(A, eig.RIGID_RTOL_COMPLEX)))
 
     print(f"{model.name}: {model.n_dof} DOF, state dimension {2 * model.n_dof - n1}; "
           f"jax {jax.__version__} on {jax.devices()[0].platform}, numpy {np.__version__}")

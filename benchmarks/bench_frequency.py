@@ -30,7 +30,8 @@ import numpy as np
 
 import trackopt
 from trackopt import frequency as fr
-from trackopt.modal import _dof_rows, state_space_input
+from trackopt.outputs import outputs
+from trackopt.state_space import dof_rows, state_space_input
 
 
 def matmul_gflops(n=2000, repeats=3):
@@ -47,7 +48,7 @@ def _timed(fn):
 
 
 def case(model, k_name, c_name, output):
-    outs = fr.outputs(model, [output])
+    outs = outputs(model, [output])
     p0 = model.parameters()
     k0, c0 = model.value(k_name), model.value(c_name)
 
@@ -98,7 +99,7 @@ def control_peak(model, outs, params, ks, cs, speed, w):
     x = np.asarray(model.wheel_positions())
     e = np.exp(1j * w[:, None] * x[None] / speed)
     n, n1 = model.n_dof, model.n_massless
-    rows = _dof_rows(n, n1)
+    rows = dof_rows(n, n1)
     mats, om = batch_matrices(model, outs, params, ks, cs)
     ss = jax.jit(jax.vmap(lambda *m: state_space_input(*m, n_massless=n1)))(
         *(mats[f] for f in ("M", "C", "K", "M_u", "C_u", "K_u")))

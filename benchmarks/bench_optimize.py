@@ -20,13 +20,13 @@ import scipy.optimize
 
 import trackopt
 from trackopt import design
-from trackopt.optimization import optimize
+from trackopt.design import Box, optimize
 
 
 def main(path="configs/paper_wagon.yaml"):
     model = trackopt.load(path)
     pr = design.problem(model)
-    box = pr.box
+    box = Box(*pr.bounds)
     fun = jax.jit(pr.objective)
     con = jax.jit(pr.constraints)
     # SLSQP in the same scaled coordinates trackopt uses for bounds: s in [0, 1], log or linear.
@@ -58,7 +58,7 @@ def main(path="configs/paper_wagon.yaml"):
     viol_ref = float(np.max(np.maximum(-g(ref.x), 0.0)))
 
     # SLSQP from the same starts trackopt uses (the baseline and a seeded Latin hypercube), in a loop.
-    from trackopt.optimizer import sample_starts
+    from trackopt.design import sample_starts
 
     starts = sample_starts(box, pr.starts, pr.seed, first=pr.baseline_theta)
     count.update(f=0, g=0)

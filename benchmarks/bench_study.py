@@ -39,6 +39,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 
 import trackopt  # noqa: E402
 from trackopt import study as st  # noqa: E402
+from trackopt.cli import ProgressBar  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(HERE), "configs", "paper_wagon.yaml")
 OUTPUTS = ["frequencies", "peak_transmissibility"]
@@ -123,7 +124,7 @@ def main(argv=None):
             big = make_study(args.million, args.chunk, args.freqs)
             before = maxrss_mib()
             t = time.perf_counter()
-            res = st.run(big, os.path.join(tmp, "big"), progress=st.ProgressBar("10^6 designs "))
+            res = st.run(big, os.path.join(tmp, "big"), progress=ProgressBar("10^6 designs "))
             dt = time.perf_counter() - t
             after = maxrss_mib()
             table_mib = big.n * len(res["columns"]) * 8 / 2**20

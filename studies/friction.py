@@ -47,7 +47,7 @@ def eigs(system, values, p):
 
 
 def main():
-    plt = plots._plt()
+    plt = plots.pyplot()
     # ---- 1. mode coupling: root locus against μ --------------------------------------------------------
     mus = np.linspace(0.0, 0.6, 400)
     mu_c = float(critical_value(friction.mode_coupling_system, 0.0, 2.0, MC))

@@ -109,7 +109,7 @@ def main():
         print(f"| {speeds[i]:.3g} | {L_free[i]:.6f} | {L_free[i] / klingel - 1:+.2e} | {L_susp[i]:.3f} | "
               f"{L_bogie[i]:.3f} |")
     print(f"\nRigid bogie limit (Klingel × √(1 + a²/b²)): {rigid_bogie:.3f} m")
-    plt = plots._plt()
+    plt = plots.pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax.semilogx(speeds * KMH, L_free, label="free wheelset (k_y = k_ψ = 0)")
     ax.semilogx(speeds * KMH, L_susp, label="wheelset on its primary springs")

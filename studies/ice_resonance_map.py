@@ -26,16 +26,17 @@ import jax.numpy as jnp  # noqa: E402
 
 import trackopt  # noqa: E402
 from trackopt import frequency  # noqa: E402
+from trackopt.outputs import outputs  # noqa: E402
 from trackopt.analysis import analyze  # noqa: E402
-from trackopt.cli import save_figure, write_text  # noqa: E402
-from trackopt.study_plots import resonance_map  # noqa: E402
+from trackopt.io import save_figure, write_text  # noqa: E402
+from trackopt.plots import resonance_map  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(HERE), "configs", "ice.yaml")
 
 
 def amplitude_map(model, speeds_m_s, wavelengths_m):
     """|H| (nL, nV): car-body displacement over the front bogie per unit amplitude of a harmonic profile."""
-    outs = frequency.outputs(model, [("displacement", "car", model.value("l_c"))])
+    outs = outputs(model, [("displacement", "car", model.value("l_c"))])
     p = model.parameters()
     sweep = jax.jit(jax.vmap(lambda L: frequency.speed_sweep(model, outs, p, jnp.asarray(speeds_m_s), L, 1)[:, 0]))
     return np.asarray(sweep(jnp.asarray(wavelengths_m)))

@@ -4,7 +4,7 @@ Run: ``python studies/paper_wagon_kd_map.py`` (about 15 s). It runs the study ``
 with :func:`trackopt.study.run` (41 × 31 grid, results in ``out/studies/paper_wagon_kd``), draws contour
 maps of the natural frequencies, the peak car-body transmissibility, the critical speed of the car-body
 mode on the 20 m rail joints (seed eq. 17) and the Wb-weighted ride comfort, and the elasticities of the outputs to all six parameters at the paper
-wagon (``trackopt.sensitivity``), into ``studies/figures/kd_*.png``, and writes the tables to
+wagon (``trackopt.study.sensitivity``), into ``studies/figures/kd_*.png``, and writes the tables to
 ``studies/kd_map.md``. A second grid, ``paper_wagon_kk.yaml`` (K_w × K_b), maps the critical speed where
 the damping does not enter.
 """
@@ -21,8 +21,9 @@ sys.path.insert(0, os.path.dirname(HERE))
 
 import trackopt  # noqa: E402
 from trackopt import study as st  # noqa: E402
-from trackopt.cli import save_figure, write_text  # noqa: E402
-from trackopt.study_plots import contour_map  # noqa: E402
+from trackopt.cli import ProgressBar  # noqa: E402
+from trackopt.io import save_figure, write_text  # noqa: E402
+from trackopt.plots import contour_map  # noqa: E402
 
 FIGURES = os.path.join(HERE, "figures")
 OUT = os.path.join(os.path.dirname(HERE), "out", "studies", "paper_wagon_kd")
@@ -36,7 +37,7 @@ def main() -> str:
     import matplotlib.pyplot as plt
 
     study = st.load_study(os.path.join(HERE, "paper_wagon_kd.yaml"))
-    st.run(study, OUT, restart=True, progress=st.ProgressBar("K-D map "))
+    st.run(study, OUT, restart=True, progress=ProgressBar("K-D map "))
     r = st.load_results(OUT)
     model = study.model
     sc = model.scenario
@@ -65,7 +66,7 @@ def main() -> str:
 
     # The undamped critical speed does not depend on D_w: the second panel maps it over K_w × K_b.
     kk = st.load_study(os.path.join(HERE, "paper_wagon_kk.yaml"))
-    st.run(kk, OUT_KK, restart=True, progress=st.ProgressBar("K-K map "))
+    st.run(kk, OUT_KK, restart=True, progress=ProgressBar("K-K map "))
     rk = st.load_results(OUT_KK)
     band = [sc.speed_min_m_s * 3.6, sc.speed_max_m_s * 3.6]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
@@ -90,8 +91,8 @@ def main() -> str:
                             f"{sc.speed_nominal_m_s * 3.6:.0f} km/h", **labels)
     save_figure(fig, os.path.join(FIGURES, "kd_comfort.png"))
 
-    # Local sensitivities at the paper wagon to all six parameters (autodiff, trackopt.sensitivity)
-    from trackopt.sensitivity import elasticities
+    # Local sensitivities at the paper wagon to all six parameters (autodiff, trackopt.study.sensitivity)
+    from trackopt.study import elasticities
 
     names = ("M_w", "M_b", "K_w", "K_b", "D_w", "D_b")
     ev = st.evaluate_fn(model, names, ["frequencies", "damping_ratios", "peak_transmissibility", "rms", "sperling",

@@ -25,7 +25,9 @@ import numpy as np  # noqa: E402
 
 import trackopt  # noqa: E402
 from trackopt import frequency, modal  # noqa: E402
-from trackopt.cli import save_figure  # noqa: E402
+from trackopt.outputs import outputs  # noqa: E402
+from trackopt import sdof  # noqa: E402
+from trackopt.io import save_figure  # noqa: E402
 from trackopt.config import from_dict  # noqa: E402
 from trackopt.profiles import Flat, Harmonic, JointDips, Ramp  # noqa: E402
 from trackopt.simulation import simulator  # noqa: E402
@@ -95,7 +97,7 @@ def figure4():
         mats = model.matrices(model.parameters(C=2 * D * M * wn))
         h = np.abs(np.asarray(frequency.base_response(mats.M, mats.C, mats.K, mats.C_u, mats.K_u,
                                                       jnp.asarray(r * wn))))[:, 0, 0]
-        closed = np.asarray(frequency.sdof_transmissibility(r, D))
+        closed = np.asarray(sdof.sdof_transmissibility(r, D))
         err = max(err, float(np.max(np.abs(h - closed) / closed)))
         # the peak of eq. 5 lies below v_k: r_peak = √(√(1 + 8D²) − 1) / (2D)
         peaks.append((D, math.sqrt(math.sqrt(1 + 8 * D * D) - 1) / (2 * D), float(r[np.argmax(h)])))
@@ -140,7 +142,7 @@ def figure10(model):
 # ----- figure 11: Bode plot ----------------------------------------------------------------------------
 def figure11(model, w1, w2):
     w = np.geomspace(0.5, 100.0, 2000)
-    outs = frequency.outputs(model, [("displacement", "car"), ("displacement", "bogie")])
+    outs = outputs(model, [("displacement", "car"), ("displacement", "bogie")])
     H = np.asarray(frequency.output_frf(model, outs, model.params, jnp.asarray(w)))[:, :, 0]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True)
     for j, name in enumerate(("car body Y_w/Y", "bogie Y_b/Y")):
@@ -168,7 +170,7 @@ def figure12(model):
     amplitude from the simulation (least-squares fit over the last 20 s) against |H(ω)| from the FRF."""
     V = model.scenario.speed_nominal_m_s
     t = np.linspace(0.0, 60.0, 6001)
-    outs = frequency.outputs(model, [("displacement", "car")])
+    outs = outputs(model, [("displacement", "car")])
     run = jax.jit(simulator(model, outs, rtol=1e-10, atol=1e-13), static_argnums=())
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.6))
     rows = []

@@ -132,10 +132,17 @@ def test_wagon_peak_transmissibility_matches_the_hand_derived_frf(wagon):
     r = wagon.response
     assert r["peak_transmissibility"] == pytest.approx(h.max(), rel=1e-10)
     assert r["peak_frequency_hz"] == pytest.approx(f[np.argmax(h)], rel=1e-12)
-    # Random track: acceleration PSD = ω⁴|H|² S_fra4(f) at 120 km/h, then the Wb-weighted RMS.
+    # Random track: acceleration PSD = ω⁴|H|² S_fra4(f) at 120 km/h, then the Wb-weighted RMS over the band
+    # where FRA 4 defines the input (wavelengths 1.5–300 m: V/300 ≈ 0.11 Hz to V/1.5 ≈ 22 Hz; from 0.1 Hz
+    # up, the weighting's own filters acting) and the unweighted RMS over the same band.
     from trackopt.comfort import weighted_rms
     from trackopt.track import psd_temporal, track_spectrum
 
     v = 120 / 3.6
+    band = (max(0.1, v / 300.0), v / 1.5)
     psd = w**4 * h**2 * np.asarray(psd_temporal(track_spectrum("fra4"), f, v, unit="Hz", sided="one"))
-    assert r["wb_rms_m_s2"] == pytest.approx(float(weighted_rms(f, psd, "Wb")), rel=1e-9)
+    assert r["wb_rms_m_s2"] == pytest.approx(float(weighted_rms(f, psd, "Wb", band=band)), rel=1e-9)
+    inside = (f >= band[0]) & (f <= band[1])
+    unweighted = np.sqrt(np.trapezoid(psd[inside], f[inside]))
+    assert r["rms_body_acceleration_m_s2"] == pytest.approx(unweighted, rel=2e-3)  # grid points vs exact band edges
+    assert r["rms_body_acceleration_m_s2"] >= r["wb_rms_m_s2"] / 1.06

@@ -1,7 +1,7 @@
 """Specification of trackopt.frequency: receptance, base and track FRFs, speed sweeps, random-track response.
 
 Independent references: python-control's frequency_response on the state space of
-trackopt.modal.state_space_input; the seed paper's 1-DOF closed forms (eqs 2–5) and the 2-DOF bogie–car
+trackopt.state_space.state_space_input; the seed paper's 1-DOF closed forms (eqs 2–5) and the 2-DOF bogie–car
 equations (eqs 15–16) solved by Cramer's rule by hand; numpy solves of hand-built matrices; Newton's
 second law for the whole vehicle; scipy.integrate.quad; central finite differences.
 """
@@ -17,8 +17,12 @@ from scipy import integrate
 
 import trackopt
 from trackopt import frequency as fr
+from trackopt.outputs import Output, outputs
+from trackopt import sdof
+from trackopt import random_response as rr
+from trackopt.track import track_spectrum
 from trackopt.config import from_dict
-from trackopt.modal import _dof_rows, state_space_input
+from trackopt.state_space import dof_rows, state_space_input
 from trackopt.network import Body, Network, TrackInput, assemble, at, param, series_spring_damper, \
     spring_damper, track
 from trackopt.track import psd_temporal, track_spectrum
@@ -47,11 +51,11 @@ CASES = {
 
 
 def control_frf(net, params, w):
-    """(nw, n, m) DOF response per unit input from python-control on modal.state_space_input."""
+    """(nw, n, m) DOF response per unit input from python-control on state_space.state_space_input."""
     mats = assemble(net)(params)
     n1 = net.n_massless
     ss = state_space_input(*mats, n_massless=n1)
-    rows = _dof_rows(net.n_dof, n1)
+    rows = dof_rows(net.n_dof, n1)
     sys = control.ss(np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C)[rows], np.asarray(ss.D)[rows])
     return np.moveaxis(np.asarray(control.frequency_response(sys, w).frdata), -1, 0)
 
@@ -71,8 +75,8 @@ def dof_outputs(net):
     for name in net.dof_names:
         body, _, dof = name.rpartition(".")
         if dof != "node":
-            specs.append(fr.Output("displacement", body, direction=dof))
-    return fr.outputs(net, specs)
+            specs.append(Output("displacement", body, direction=dof))
+    return outputs(net, specs)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -110,14 +114,14 @@ ONE_DOF = from_dict({"vehicle": {"template": "one_dof", "parameters": {"M": 2.0,
 def test_sdof_transmissibility_eq5_matches_core():
     """Seed eq. 5 and the phase of (Ds + K)/(Ms² + Ds + K) vs base_response of the one_dof model."""
     p = ONE_DOF.params
-    wn = float(fr.sdof_natural_frequency(p["M"], p["K"]))
-    zeta = float(fr.sdof_damping_ratio(p["M"], p["C"], p["K"]))
+    wn = float(sdof.sdof_natural_frequency(p["M"], p["K"]))
+    zeta = float(sdof.sdof_damping_ratio(p["M"], p["C"], p["K"]))
     assert wn == pytest.approx(20.0, rel=1e-15) and zeta == pytest.approx(0.1, rel=1e-15)
     r = np.linspace(0.0, 4.0, 201)
     mats = ONE_DOF.matrices()
     h = np.asarray(fr.base_response(mats.M, mats.C, mats.K, mats.C_u, mats.K_u, r * wn))[:, 0, 0]
-    np.testing.assert_allclose(np.abs(h), fr.sdof_transmissibility(r, zeta), rtol=1e-13)
-    np.testing.assert_allclose(np.angle(h), np.angle(fr.sdof_base_excitation(r, zeta)), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(np.abs(h), sdof.sdof_transmissibility(r, zeta), rtol=1e-13)
+    np.testing.assert_allclose(np.angle(h), np.angle(sdof.sdof_base_excitation(r, zeta)), rtol=1e-12, atol=1e-14)
 
 
 def test_sdof_force_excitation_matches_receptance_and_peaks_at_eq4():
@@ -127,18 +131,18 @@ def test_sdof_force_excitation_matches_receptance_and_peaks_at_eq4():
     mats = ONE_DOF.matrices()
     r = np.linspace(0.0, 4.0, 201)
     h = np.asarray(fr.receptance(mats.M, mats.C, mats.K, r * wn))[:, 0, 0]
-    np.testing.assert_allclose(p["K"] * h, fr.sdof_force_excitation(r, zeta), rtol=1e-13)
+    np.testing.assert_allclose(p["K"] * h, sdof.sdof_force_excitation(r, zeta), rtol=1e-13)
     slope = jax.grad(lambda w: jnp.abs(fr.receptance(mats.M, mats.C, mats.K, w[None])[0, 0, 0]))
-    w_r = fr.sdof_resonance_frequency(wn, zeta)
+    w_r = sdof.sdof_resonance_frequency(wn, zeta)
     assert abs(float(slope(w_r))) < 1e-12 * float(jnp.abs(fr.receptance(mats.M, mats.C, mats.K, w_r[None])[0, 0, 0]))
 
 
 def test_sdof_transmitted_force_is_mass_times_acceleration():
     """|M ω² X|/(K a_0) = r² × eq. 5: the force on the mass of the one_dof model per unit K a_0."""
-    outs = fr.outputs(ONE_DOF, [("acceleration", "mass")])
+    outs = outputs(ONE_DOF, [("acceleration", "mass")])
     r = np.linspace(0.1, 4.0, 40)
     a = np.abs(np.asarray(fr.track_frf(ONE_DOF, outs, ONE_DOF.params, 10.0, 20.0 * r))[:, 0])
-    np.testing.assert_allclose(2.0 * a / 800.0, fr.sdof_transmitted_force(r, 0.1), rtol=1e-13)
+    np.testing.assert_allclose(2.0 * a / 800.0, sdof.sdof_transmitted_force(r, 0.1), rtol=1e-13)
 
 
 def test_wagon_transmissibility_matches_cramer_closed_form():
@@ -149,7 +153,7 @@ def test_wagon_transmissibility_matches_cramer_closed_form():
     s = 1j * w
     det = (Mw * s**2 + Dw * s + Kw) * (Mb * s**2 + (Db + Dw) * s + Kb + Kw) - (Kw + Dw * s) ** 2
     ref = (Kw + Dw * s) * (Kb + Db * s) / det
-    outs = fr.outputs(WAGON, [("displacement", "car")])
+    outs = outputs(WAGON, [("displacement", "car")])
     h = np.asarray(fr.track_frf(WAGON, outs, WAGON.params, 33.3, w))[:, 0]
     np.testing.assert_allclose(h, ref, rtol=1e-12)
 
@@ -171,7 +175,7 @@ def test_track_frf_is_sum_of_wheel_frfs_with_delays():
     x = np.array([10.25, 7.75, -7.75, -10.25])  # l_c + l_b, l_c − l_b, ...
     q = np.einsum("wni,wi->wn", per_wheel, np.exp(1j * w[:, None] * x[None] / V))
     ref = np.stack([q[:, 0], q[:, 1], q[:, 0] - 9.0 * q[:, 1]], axis=1)
-    outs = fr.outputs(RIGID, [("displacement", "car"), fr.Output("displacement", "car", direction="pitch"),
+    outs = outputs(RIGID, [("displacement", "car"), Output("displacement", "car", direction="pitch"),
                               ("displacement", "car", 9.0)])
     np.testing.assert_allclose(np.asarray(fr.track_frf(RIGID, outs, p, V, w)), ref, rtol=1e-11)
 
@@ -190,7 +194,7 @@ def test_bounce_vanishes_where_cos_pi_2a_over_L_is_zero(j):
     L = 4a/(2j+1) the bounce transmissibility is 0 at every speed while pitch is not."""
     p = {"m": 40e3, "I": 1.5e6, "a": 8.0, "k": 2e6, "c": 5e4}
     L = 4 * p["a"] / (2 * j + 1)
-    outs = fr.outputs(RIGID_BODY_2, [("displacement", "car"), fr.Output("displacement", "car", direction="pitch")])
+    outs = outputs(RIGID_BODY_2, [("displacement", "car"), Output("displacement", "car", direction="pitch")])
     amp = np.asarray(fr.speed_sweep(RIGID_BODY_2, outs, p, np.linspace(5.0, 100.0, 50), L))
     assert np.all(amp[:, 0] < 1e-13)
     assert np.all(amp[:, 1] * p["a"] > 1e-3)
@@ -201,7 +205,7 @@ def test_wheel_forces_equal_vehicle_momentum_balance():
     w = np.linspace(0.5, 600.0, 300)
     V = 80.0
     bodies = [("car", 47800.0), ("bogie_1", 3500.0), ("bogie_2", 3500.0)] + [(f"wheelset_{j}", 1800.0) for j in range(1, 5)]
-    outs = fr.outputs(ICE, [("wheel_force", f"wheel_{j}") for j in range(1, 5)] + [("displacement", b) for b, _ in bodies])
+    outs = outputs(ICE, [("wheel_force", f"wheel_{j}") for j in range(1, 5)] + [("displacement", b) for b, _ in bodies])
     y = np.asarray(fr.track_frf(ICE, outs, ICE.params, V, w))
     inertia = sum(m * (-(w**2)) * y[:, 4 + k] for k, (_, m) in enumerate(bodies))
     np.testing.assert_allclose(y[:, :4].sum(axis=1), inertia, rtol=1e-9)
@@ -210,7 +214,7 @@ def test_wheel_forces_equal_vehicle_momentum_balance():
 def test_travel_and_force_follow_element_law():
     """Wagon: secondary travel = Q_car − Q_bogie; secondary force = (K_w + iω D_w) × travel."""
     w = np.linspace(0.1, 60.0, 200)
-    outs = fr.outputs(WAGON, [("displacement", "car"), ("displacement", "bogie"), ("travel", "secondary"),
+    outs = outputs(WAGON, [("displacement", "car"), ("displacement", "bogie"), ("travel", "secondary"),
                               ("force", "secondary")])
     y = np.asarray(fr.track_frf(WAGON, outs, WAGON.params, 30.0, w))
     np.testing.assert_allclose(y[:, 2], y[:, 0] - y[:, 1], rtol=1e-12)
@@ -223,7 +227,7 @@ def test_series_spring_force_equals_damper_force():
     mats = {k: np.asarray(v) for k, v in assemble(SERIES_NET)(SERIES_PARAMS)._asdict().items()}
     Z = mats["K"][None] - w[:, None, None] ** 2 * mats["M"] + 1j * w[:, None, None] * mats["C"]
     q = np.linalg.solve(Z, (mats["K_u"][None] + 1j * w[:, None, None] * mats["C_u"]))[:, :, 0]
-    outs = fr.outputs(SERIES_NET, [("force", "damper"), ("travel", "damper")])
+    outs = outputs(SERIES_NET, [("force", "damper"), ("travel", "damper")])
     y = np.asarray(fr.track_frf(SERIES_NET, outs, SERIES_PARAMS, 30.0, w))
     # q_car − q_node cancels: the reference itself carries round-off ~ε·k_m|q_car|, so that is the scale.
     scale = 4e6 * np.abs(q[:, 0])
@@ -239,11 +243,11 @@ def test_resonance_speed_matches_closed_form_peak(harmonic):
     d/dr of eq. 5 = 0), i.e. V = L ω_n r* / (2πk) (seed eq. 17 with damping)."""
     L, wn, zeta = 20.0, 20.0, 0.1
     r_star = math.sqrt(math.sqrt(1 + 8 * zeta**2) - 1) / (2 * zeta)
-    outs = fr.outputs(ONE_DOF, [("displacement", "mass")])
+    outs = outputs(ONE_DOF, [("displacement", "mass")])
     (v, a), = fr.resonance_speeds(ONE_DOF, outs, ONE_DOF.params, L, harmonic, (10.0, 100.0), 9001)
     assert v.shape == (1,)
     assert v[0] == pytest.approx(L * wn * r_star / (2 * math.pi * harmonic), rel=1e-6)
-    assert a[0] == pytest.approx(float(fr.sdof_transmissibility(r_star, zeta)), rel=1e-8)
+    assert a[0] == pytest.approx(float(sdof.sdof_transmissibility(r_star, zeta)), rel=1e-8)
 
 
 def test_speed_band_margin_is_relative_gap():
@@ -273,9 +277,9 @@ def test_response_rms_matches_quad_integral():
 
     ref, _ = integrate.quad(integrand, lo, hi, points=[4.66 / (2 * np.pi), 20.43 / (2 * np.pi)],
                             limit=400, epsabs=0, epsrel=1e-12)
-    outs = fr.outputs(WAGON, [("acceleration", "car")])
+    outs = outputs(WAGON, [("acceleration", "car")])
     f = np.geomspace(lo, hi, 20000)
-    rms = fr.response_rms(WAGON, outs, WAGON.params, V, f, "fra4")
+    rms = rr.response_rms(WAGON, outs, WAGON.params, V, f, "fra4")
     assert float(rms[0]) ** 2 == pytest.approx(ref, rel=1e-7)
 
 
@@ -285,13 +289,13 @@ def test_response_psd_is_frf_squared_times_temporal_spectrum():
     spec = track_spectrum("fra4")
     s_n = 2 * np.pi * 0.25 * spec.A_v * 0.8245**2 / ((2 * np.pi * f / V) ** 2 * ((2 * np.pi * f / V) ** 2 + 0.8245**2))
     ref = np.abs(wagon_accel_frf(2 * np.pi * f)) ** 2 * s_n / V
-    psd = fr.response_psd(WAGON, fr.outputs(WAGON, [("acceleration", "car")]), WAGON.params, V, f, spec)
+    psd = rr.response_psd(WAGON, outputs(WAGON, [("acceleration", "car")]), WAGON.params, V, f, spec)
     np.testing.assert_allclose(np.asarray(psd)[:, 0], ref, rtol=1e-12)
 
 
 # ----------------------------------------------------------------------------------------------------
 GRID = jnp.linspace(0.5, 40.0, 400)
-WAGON_OUTS = fr.outputs(WAGON, [("acceleration", "car"), ("travel", "secondary"), ("wheel_force", "track")])
+WAGON_OUTS = outputs(WAGON, [("acceleration", "car"), ("travel", "secondary"), ("wheel_force", "track")])
 
 
 def wagon_objective(kind, k, d):
@@ -300,7 +304,7 @@ def wagon_objective(kind, k, d):
         return fr.peak_response(WAGON, WAGON_OUTS, p, 30.0, GRID)[0]
     if kind == "soft_peak":
         return fr.peak_response(WAGON, WAGON_OUTS, p, 30.0, GRID, temperature=0.05)[0]
-    return fr.response_rms(WAGON, WAGON_OUTS, p, 30.0, jnp.geomspace(0.1, 20.0, 2000), "fra4")[2]
+    return rr.response_rms(WAGON, WAGON_OUTS, p, 30.0, jnp.geomspace(0.1, 20.0, 2000), "fra4")[2]
 
 
 @pytest.mark.parametrize("kind", ["peak", "soft_peak", "rms"])
@@ -332,7 +336,7 @@ def test_jit_batch_map_equals_python_loop():
 
 def test_track_frf_is_differentiable_in_speed():
     """d|H|/dV of the rigid pitch-plane car vs central differences (speed is a traced scalar)."""
-    outs = fr.outputs(RIGID, [("displacement", "car", 9.0)])
+    outs = outputs(RIGID, [("displacement", "car", 9.0)])
     w = jnp.array([3.0, 7.0, 12.0])
     f = lambda v: jnp.sum(jnp.abs(fr.track_frf(RIGID, outs, RIGID.params, v, w)))  # noqa: E731
     v = 50.0

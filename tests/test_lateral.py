@@ -16,6 +16,7 @@ import pytest
 import scipy.linalg
 
 import trackopt
+from trackopt.outputs import outputs
 from trackopt import hunting
 from trackopt.config import from_dict
 from trackopt.design import problem
@@ -308,7 +309,7 @@ def test_free_wheelset_steers_along_a_long_alignment_wave():
 
     model = _wheelset_on_alignment(k_y=1.0, k_psi=1.0)
     V = 30.0
-    outs = frequency.outputs(model, [("displacement", "wheelset", 0.0, 0.0, 0.0, "y"),
+    outs = outputs(model, [("displacement", "wheelset", 0.0, 0.0, 0.0, "y"),
                                      ("displacement", "wheelset", 0.0, 0.0, 0.0, "yaw")])
     errors = []
     for L in (200.0, 1000.0, 5000.0):
@@ -331,7 +332,7 @@ def test_alignment_steady_state_equals_track_frf_with_creep_at_the_running_speed
 
     model = bogie_comfort
     V, w = 200 / 3.6, 2 * np.pi * 1.1
-    outs = frequency.outputs(model, [("acceleration", "car", 0.0, 0.0, 0.0, "y"),
+    outs = outputs(model, [("acceleration", "car", 0.0, 0.0, 0.0, "y"),
                                      ("displacement", "frame", 0.0, 0.0, 0.0, "yaw")])
     t = np.linspace(0.0, 30.0, 6001)
     tr = jax.jit(simulator(model, outs))(model.params, Harmonic.at_frequency(1e-3, w, V, np.pi / 2), V, t)
@@ -351,7 +352,7 @@ def test_lateral_comfort_objective_and_hunting_constraint_gradients(bogie_comfor
     """The Wd-weighted car-body acceleration (EN 12299 horizontal comfort) and the critical-speed margin of
     configs/bogie_comfort.yaml: AD gradients against central finite differences (trackopt.optimize
     --check-gradients does the same)."""
-    from trackopt.optimization import check_gradients
+    from trackopt.design import check_gradients
 
     pr = problem(bogie_comfort)
     assert [t.type for t in pr.terms] == ["wd_rms"]

@@ -20,7 +20,7 @@ import scipy.linalg as sl
 from scipy.optimize import linear_sum_assignment
 
 import trackopt
-from trackopt import modal
+from trackopt import aggregates, modal, state_space
 from trackopt.network import (Body, Network, TrackInput, assemble, at, param, series_spring_damper, spring_damper,
                               track)
 
@@ -171,7 +171,7 @@ def test_complex_modes_match_python_control_damp(n, symmetric):
     M, C, K = random_system(n, seed=300 + n, symmetric=symmetric)
     rng = np.random.default_rng(n)
     C_u, K_u = rng.standard_normal((n, 2)), rng.standard_normal((n, 2))
-    ss = modal.state_space_input(M, C, K, None, C_u, K_u)
+    ss = state_space.state_space_input(M, C, K, None, C_u, K_u)
     wn_ref, zeta_ref, poles = control.damp(control.ss(*(np.asarray(x) for x in ss)), doprint=False)
     modes = modal.complex_modes(M, C, K)
     mine, ref = linear_sum_assignment(np.abs(np.asarray(modes.eigenvalues)[:, None] - poles[None, :]))
@@ -296,7 +296,7 @@ def test_state_space_input_transfer_function_matches_direct_solve():
     net, p = series_damper_ice()
     mats = assemble(net)(p)
     M, C, K, C_u, K_u = (np.asarray(x) for x in (mats.M, mats.C, mats.K, mats.C_u, mats.K_u))
-    ss = modal.state_space_input(mats.M, mats.C, mats.K, mats.M_u, mats.C_u, mats.K_u, n_massless=2)
+    ss = state_space.state_space_input(mats.M, mats.C, mats.K, mats.M_u, mats.C_u, mats.K_u, n_massless=2)
     A, B, D = (np.asarray(x) for x in (ss.A, ss.B, ss.D))
     for s in (2j * np.pi * 1.0, 2j * np.pi * 12.0, 2j * np.pi * 150.0):
         H = np.linalg.solve(s * np.eye(A.shape[0]) - A, B) + D
@@ -403,7 +403,7 @@ def test_one_element_gradient_of_soft_min_over_repeated_pair_matches_fd():
     def f(params):
         mats = model.matrices(params)
         modes = modal.complex_modes(mats.M, mats.C, mats.K)
-        return modal.soft_min(modes.natural_frequencies[8:12], T)  # both members, each listed twice
+        return aggregates.soft_min(modes.natural_frequencies[8:12], T)  # both members, each listed twice
 
     g = jax.jit(jax.grad(f))(model.params)["primary_1.k"]
     p0 = model.params["primary_1.k"]
@@ -483,8 +483,8 @@ def test_jit_vmap_over_designs_equals_loop():
     def objective(params):
         mats = model.matrices(params)
         lam = modal.complex_eigenvalues(mats.M, mats.C, mats.K)
-        return (modal.soft_min(modal.complex_modes(mats.M, mats.C, mats.K).damping_ratios, 0.01)
-                + modal.soft_max(lam.real, 1.0))
+        return (aggregates.soft_min(modal.complex_modes(mats.M, mats.C, mats.K).damping_ratios, 0.01)
+                + aggregates.soft_max(lam.real, 1.0))
 
     batched = jax.jit(jax.vmap(analyse))(batch)
     grads = jax.jit(jax.vmap(jax.grad(objective)))(batch)
@@ -504,21 +504,21 @@ def test_soft_min_and_soft_max_bounds_and_permutation_invariance():
     rng = np.random.default_rng(0)
     x = rng.uniform(0.0, 10.0, 12)
     for T in (0.01, 0.5, 3.0):
-        lo, hi = modal.soft_min(x, T), modal.soft_max(x, T)
+        lo, hi = aggregates.soft_min(x, T), aggregates.soft_max(x, T)
         assert x.min() - T * np.log(x.size) <= lo <= x.min()
         assert x.max() <= hi <= x.max() + T * np.log(x.size)
         perm = rng.permutation(x.size)
-        assert modal.soft_min(x[perm], T) == pytest.approx(float(lo), rel=1e-14)
-        assert modal.soft_max(x[perm], T) == pytest.approx(float(hi), rel=1e-14)
+        assert aggregates.soft_min(x[perm], T) == pytest.approx(float(lo), rel=1e-14)
+        assert aggregates.soft_max(x[perm], T) == pytest.approx(float(hi), rel=1e-14)
     # closed form for two equal values: soft_min = x − T ln 2
-    np.testing.assert_allclose(modal.soft_min(np.array([2.0, 2.0]), 0.5), 2.0 - 0.5 * np.log(2), rtol=1e-15)
+    np.testing.assert_allclose(aggregates.soft_min(np.array([2.0, 2.0]), 0.5), 2.0 - 0.5 * np.log(2), rtol=1e-15)
 
 
 def test_band_distance_closed_form():
     """max(ln(lo_w/ω), ln(ω/hi_w)) minimised over bands, bands widened to [lo(1−m), hi(1+m)]."""
     bands = np.array([[8.0, 20.0], [50.0, 60.0]])
     omega = np.array([5.0, 10.0, 30.0, 55.0, 100.0, 0.0])
-    got = np.asarray(modal.band_distance(omega, bands, margin=0.1))
+    got = np.asarray(aggregates.band_distance(omega, bands, margin=0.1))
     lo, hi = bands[:, 0] * 0.9, bands[:, 1] * 1.1
     want = [min(max(np.log(l / w), np.log(w / h)) for l, h in zip(lo, hi)) for w in omega[:5]]
     np.testing.assert_allclose(got[:5], want, rtol=1e-14)
@@ -533,17 +533,17 @@ def test_band_violation_closed_form_and_zero_outside():
     u = np.log(inside / bands[:, 0])
     v = np.log(bands[:, 1] / inside)
     want = np.sum((u * v / np.log(bands[:, 1] / bands[:, 0])) ** 2)
-    np.testing.assert_allclose(modal.band_violation(np.array([10.0, 30.0, 55.0]), bands), want, rtol=1e-14)
-    assert modal.band_violation(np.array([0.0, 5.0, 30.0, 45.0, 70.0]), bands, margin=0.05) == 0.0
-    assert modal.band_violation(np.array([7.9, 20.1]), bands) == 0.0
+    np.testing.assert_allclose(aggregates.band_violation(np.array([10.0, 30.0, 55.0]), bands), want, rtol=1e-14)
+    assert aggregates.band_violation(np.array([0.0, 5.0, 30.0, 45.0, 70.0]), bands, margin=0.05) == 0.0
+    assert aggregates.band_violation(np.array([7.9, 20.1]), bands) == 0.0
 
 
 def test_band_functions_gradients_are_finite_and_match_closed_form():
     """d/dω of band_violation = Σ 2p (v − u)/(W ω) inside; 0 outside, at an edge and at ω = 0."""
     bands = np.array([[8.0, 20.0]])
-    g = jax.grad(lambda w: modal.band_violation(w, bands))(jnp.array([10.0, 30.0, 8.0, 0.0]))
+    g = jax.grad(lambda w: aggregates.band_violation(w, bands))(jnp.array([10.0, 30.0, 8.0, 0.0]))
     u, v, W = np.log(10.0 / 8.0), np.log(20.0 / 10.0), np.log(20.0 / 8.0)
     np.testing.assert_allclose(g[0], 2 * (u * v / W) * (v - u) / (W * 10.0), rtol=1e-13)
     np.testing.assert_array_equal(g[1:], [0.0, 0.0, 0.0])
-    gd = jax.grad(lambda w: jnp.sum(modal.band_distance(w, bands)))(jnp.array([5.0, 12.0, 0.0]))
+    gd = jax.grad(lambda w: jnp.sum(aggregates.band_distance(w, bands)))(jnp.array([5.0, 12.0, 0.0]))
     np.testing.assert_allclose(gd, [-1 / 5.0, -1 / 12.0, 0.0], rtol=1e-14)

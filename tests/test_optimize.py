@@ -19,8 +19,8 @@ import trackopt
 from trackopt import design
 from trackopt.cli import main_wrapper
 from trackopt.optimize import main as optimize_main
-from trackopt.optimization import check_gradients
-from trackopt.optimizer import Box, Settings, minimize, sample_starts
+from trackopt.design import check_gradients
+from trackopt.design import Box, Settings, minimize, sample_starts
 
 MU = 0.1
 

@@ -16,7 +16,7 @@ import scipy.linalg
 
 import trackopt
 from trackopt import study as st
-from trackopt.sensitivity import elasticities
+from trackopt.study import elasticities
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WAGON = os.path.join(ROOT, "configs", "paper_wagon.yaml")

@@ -1,5 +1,6 @@
 """Time-domain simulation (trackopt.simulation) against frequency-domain and closed-form references."""
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -11,6 +12,9 @@ import pytest
 
 import trackopt
 from trackopt import frequency
+from trackopt.outputs import outputs
+from trackopt import random_response as rr
+from trackopt.track import track_spectrum
 from trackopt.config import from_dict
 from trackopt.network import parse_expr
 from trackopt.profiles import Flat, Harmonic, JointDips, Ramp, Sampled, random_profile
@@ -45,7 +49,7 @@ def _fit_harmonic(t, y, w):
 def test_harmonic_steady_state_equals_frf_wagon(wagon):
     """Reference: trackopt.frequency.track_frf (frequency domain, itself checked against python-control)."""
     V, w, a = 33.3, 4.0, 1e-3
-    outs = frequency.outputs(wagon, [("acceleration", "car"), ("travel", "primary")])
+    outs = outputs(wagon, [("acceleration", "car"), ("travel", "primary")])
     t = np.linspace(0.0, 150.0, 15001)
     run = simulator(wagon, outs, rtol=1e-10, atol=1e-13)
     tr = jax.jit(run)(wagon.params, Harmonic.at_frequency(a, w, V, phase_rad=np.pi / 2), V, t)
@@ -63,7 +67,7 @@ def test_harmonic_steady_state_with_wheel_delays_ice(ice):
     p = ice.params
     V = 250 / 3.6
     w = 2 * np.pi * 1.3
-    outs = frequency.outputs(ice, [("acceleration", "car", "l_c"), ("acceleration", "car", parse_expr("-l_c"))])
+    outs = outputs(ice, [("acceleration", "car", "l_c"), ("acceleration", "car", parse_expr("-l_c"))])
     t = np.linspace(0.0, 20.0, 4001)
     prof = Harmonic.at_frequency(1e-3, w, V, phase_rad=np.pi / 2)
     tr = jax.jit(simulator(ice, outs))(p, prof, V, t)
@@ -87,7 +91,7 @@ def test_random_track_rms_equals_psd_prediction(wagon):
     T = L / V
     band = (2 * np.pi / 100.0, 2 * np.pi / 2.0)  # wavelengths 2–100 m: 0.33–16.7 Hz at 120 km/h
     profiles_ = jax.vmap(lambda s: random_profile("german_low", s, L, 0.25, band))(jnp.arange(4))
-    outs = frequency.outputs(wagon, [("acceleration", "car"), ("displacement", "car")])
+    outs = outputs(wagon, [("acceleration", "car"), ("displacement", "car")])
     t = np.linspace(0.0, 2 * T, 24001)
     run = jax.jit(jax.vmap(simulator(wagon, outs), in_axes=(None, 0, None, None)))
     tr = run(wagon.params, profiles_, V, t)
@@ -95,8 +99,9 @@ def test_random_track_rms_equals_psd_prediction(wagon):
     ms = np.mean(np.asarray(tr.y)[:, second][:, :-1] ** 2, axis=1)  # a whole period of samples
     band_hz = (V * band[0] / (2 * np.pi), V * band[1] / (2 * np.pi))
     f = np.linspace(*band_hz, 20001)
-    rms_pred = np.asarray(frequency.response_rms(wagon, outs, wagon.params, V, jnp.asarray(f), "german_low",
-                                                 band_hz=band_hz))
+    # the profile carries 2–100 m, beyond the spectrum's stated 80 m: the prediction uses the same range
+    spec = dataclasses.replace(track_spectrum("german_low"), wavelength_min_m=2.0, wavelength_max_m=100.0)
+    rms_pred = np.asarray(rr.response_rms(wagon, outs, wagon.params, V, jnp.asarray(f), spec))
     np.testing.assert_allclose(np.sqrt(ms), np.broadcast_to(rms_pred, ms.shape), rtol=5e-3)
 
 
@@ -179,7 +184,7 @@ def test_periodic_joint_dips_steady_state_equals_fourier_series(ice):
     prof = JointDips(L, 0.004, 2.0, first_m=3.0, angular=1.0)
     w0 = 2 * np.pi * V / L
     period = L / V
-    outs = frequency.outputs(ice, [("acceleration", "car")])
+    outs = outputs(ice, [("acceleration", "car")])
     t = np.linspace(0.0, 40 * period, 40 * 200 + 1)
     tr = jax.jit(simulator(ice, outs, rtol=1e-9))(p, prof, V, t)
     n = 8192

@@ -21,7 +21,8 @@ import yaml
 
 import trackopt
 from trackopt import study as st
-from trackopt.doe import Axis, Design
+from trackopt.study import Axis, Design
+from trackopt.study.runner import KILL_ENV
 from trackopt.errors import ConfigError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -51,7 +52,7 @@ def _write_study(tmp_path, name="s.yaml", **over):
 
 def _cli(args, env_extra=None, check=True):
     env = dict(os.environ)
-    env.pop(st.KILL_ENV, None)
+    env.pop(KILL_ENV, None)
     env.update(env_extra or {})
     env.setdefault("MPLBACKEND", "Agg")
     proc = subprocess.run([sys.executable, "-m", "trackopt.study", *args], cwd=ROOT, env=env,
@@ -204,7 +205,7 @@ def test_killed_study_resumes_to_the_uninterrupted_result_bit_for_bit(reference_
     path, ref_out = reference_run
     out = str(tmp_path / "out")
     # SIGKILL right after chunk 2 is on disk and before its CSV rows: a crash at the worst moment
-    killed = _cli([path, "--out", out, "--quiet"], {st.KILL_ENV: "2"}, check=False)
+    killed = _cli([path, "--out", out, "--quiet"], {KILL_ENV: "2"}, check=False)
     assert killed.returncode == -signal.SIGKILL
     assert sorted(os.listdir(os.path.join(out, "chunks"))) == ["chunk-000000.npy", "chunk-000001.npy"]
     resumed = _cli([path, "--out", out])
@@ -246,7 +247,7 @@ def test_ctrl_c_exits_130_with_how_to_resume(tmp_path):
         "parameters": {"K_w": {"min": "750 kN/m", "max": "3000 kN/m"}}})
     out = tmp_path / "out"
     env = dict(os.environ, MPLBACKEND="Agg")
-    env.pop(st.KILL_ENV, None)
+    env.pop(KILL_ENV, None)
     proc = subprocess.Popen([sys.executable, "-m", "trackopt.study", path, "--out", str(out), "--quiet"], cwd=ROOT,
                             env=env, stderr=subprocess.PIPE, text=True)
     first = out / "chunks" / "chunk-000000.npy"
@@ -313,7 +314,7 @@ def test_lateral_model_records_lateral_motion_and_wd_comfort():
     motion with Wd (not zeros of its absent bounce), the travels of the secondary elements on the car
     body, no wheel loads; the same values as trackopt.analysis reports at the nominal speed."""
     from trackopt.analysis import analyze
-    from trackopt.study_outputs import evaluate_fn
+    from trackopt.study import evaluate_fn
 
     model = trackopt.load("configs/bogie_comfort.yaml")
     ev = evaluate_fn(model, ["k_px"], ["rms", "wb"], f_hz=np.geomspace(0.05, 200.0, 4000))
@@ -323,6 +324,6 @@ def test_lateral_model_records_lateral_motion_and_wd_comfort():
     np.testing.assert_allclose(row["wd_rms car [m/s^2]"], r["wd_rms_m_s2"], rtol=1e-9)
     np.testing.assert_allclose(row["rms acceleration car [m/s^2]"], r["rms_body_acceleration_m_s2"], rtol=1e-9)
     with pytest.raises(trackopt.ConfigError, match="undamped modes"):
-        from trackopt.study_outputs import check_outputs
+        from trackopt.study import check_outputs
 
         check_outputs(model, ["frequencies"], "study.outputs")

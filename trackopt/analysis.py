@@ -28,6 +28,7 @@ import numpy as np
 
 from . import modal
 from .model import Model
+from .outputs import outputs as outputs_of
 
 __all__ = ["Analysis", "analyze"]
 
@@ -138,7 +139,7 @@ class Analysis:
             lines.append(f"  peak transmissibility {r['body']} {r['motion']} / track: {r['peak_transmissibility']:.4g} "
                          f"at {r['peak_frequency_hz']:.3f} Hz")
             if "rms_body_acceleration_m_s2" in r:
-                lines.append(f"  random track '{r['track_spectrum']}':")
+                lines.append(f"  random track: {r['band_note']}")
                 lines.append(f"    RMS {r['body']} acceleration:      {r['rms_body_acceleration_m_s2']:.4g} m/s^2")
                 for name, v in r["rms_travel_m"].items():
                     lines.append(f"    RMS travel {name:<20} {v * 1e3:.4g} mm")
@@ -153,37 +154,42 @@ class Analysis:
         return self.table()
 
     # ----- files ----------------------------------------------------------------------------------
+    def plot(self) -> dict:
+        """The figures of the analysis: {file name: matplotlib figure}."""
+        from . import plots
+
+        figs = {}
+        if self.undamped_modes:
+            figs["mode_shapes.png"] = plots.mode_shapes(self)
+        figs["pole_map.png"] = plots.pole_map(self)
+        hu = self.hunting
+        if hu is not None:
+            sc = self.model.scenario
+            band = None if sc is None else (sc.speed_min_m_s, sc.speed_max_m_s)
+            figs["root_locus.png"] = plots.root_locus(hu["_speeds_m_s"], hu["_eigenvalues"], hu["critical_speed_m_s"],
+                                                      title=self.model.name)
+            figs["damping_vs_speed.png"] = plots.damping_against_speed(
+                hu["_speeds_m_s"], hu["_eigenvalues"], hu["critical_speed_m_s"], band, title=self.model.name)
+        if self.response is not None:
+            figs["bode.png"] = plots.bode(self)
+            figs["speed_sweep.png"] = plots.speed_sweep(self)
+            if "_psd" in self.response:
+                figs["psd.png"] = plots.response_psd(self)
+        return figs
+
     def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
         """Write ``analysis.json`` and the figures into ``out``; returns the paths written."""
         from . import plots
-        from .cli import write_json
+        from .io import write_json
 
         os.makedirs(out, exist_ok=True)
         say = progress or (lambda msg: None)
-        written = []
         path = os.path.join(out, "analysis.json")
         write_json(path, self.to_json())
-        written.append(path)
-        figures = [("pole_map.png", plots.pole_map)]
-        if self.undamped_modes:
-            figures.insert(0, ("mode_shapes.png", plots.mode_shapes))
-        if self.hunting is not None:
-            hu = self.hunting
-            band = None if self.model.scenario is None else (self.model.scenario.speed_min_m_s,
-                                                             self.model.scenario.speed_max_m_s)
-            figures += [
-                ("root_locus.png", lambda a: plots.root_locus(hu["_speeds_m_s"], hu["_eigenvalues"],
-                                                              hu["critical_speed_m_s"], title=a.model.name)),
-                ("damping_vs_speed.png", lambda a: plots.damping_against_speed(
-                    hu["_speeds_m_s"], hu["_eigenvalues"], hu["critical_speed_m_s"], band, title=a.model.name)),
-            ]
-        if self.response is not None:
-            figures += [("bode.png", plots.bode), ("speed_sweep.png", plots.speed_sweep)]
-            if "_psd" in self.response:
-                figures.append(("psd.png", plots.response_psd))
-        for name, make in figures:
+        written = [path]
+        for name, fig in self.plot().items():
             path = os.path.join(out, name)
-            plots.save(make(self), path)
+            plots.save(fig, path)
             written.append(path)
             say(f"wrote {path}")
         return written
@@ -269,59 +275,63 @@ def _critical_speeds(model: Model, undamped: list[dict]) -> list[dict]:
     return rows
 
 
-def _response(model: Model, params: dict) -> dict | None:
+#: The analysis frequency grid, Hz: log-spaced, from below any car-body mode to above the wheelset modes.
+DEFAULT_F_HZ = (0.05, 200.0, 4000)
+
+
+def _response(model: Model, params: dict, f_hz=None) -> dict | None:
     """Transmissibility, RMS responses and ride comfort at the nominal speed (needs a scenario)."""
-    from . import comfort, frequency
-    from .design import reported_response
-    from .track import track_spectrum
+    from . import frequency
+    from .response import band_note, reported_response, response_outputs, response_summary
 
     sc = model.scenario
     if sc is None or not model.network.inputs:
         return None
     rep = reported_response(model)  # lateral models: lateral motion and Wd comfort
-    body, d, travel, wheels = rep.body, rep.direction, list(rep.travel), list(rep.wheels)
-    specs = [("displacement", body, 0.0, 0.0, 0.0, d), ("acceleration", body, 0.0, 0.0, 0.0, d)] + [
-        ("travel", e) for e in travel] + [("wheel_force", i) for i in wheels]
-    outs = frequency.outputs(model, specs)
+    outs = response_outputs(model, rep)
     v = sc.speed_nominal_m_s
-    f = np.geomspace(0.05, 200.0, 4000)
-    h = np.asarray(frequency.track_frf(model, outs, params, v, 2 * np.pi * jnp.asarray(f)))
-    mag = np.abs(h[:, 0])
-    i = int(np.argmax(mag))
+    f = np.geomspace(*DEFAULT_F_HZ) if f_hz is None else np.asarray(f_hz, float)
+    s = response_summary(model, params, v, f, rep=rep, outs=outs)
+    h = np.asarray(s.h)
     out = {
         "speed_m_s": v,
-        "body": body,
+        "body": rep.body,
         "motion": rep.motion,
-        "peak_transmissibility": float(mag[i]),
-        "peak_frequency_hz": float(f[i]),
+        "peak_transmissibility": float(s.peak_transmissibility),
+        "peak_frequency_hz": float(s.peak_frequency_hz),
         "_f_hz": f,
         "_h_body": h[:, 0],
     }
     # speed sweeps for the first harmonic of every excitation (seed fig. 4 generalised)
     speeds = np.linspace(max(0.3 * sc.speed_min_m_s, 1.0), 1.5 * sc.speed_max_m_s, 600)
-    disp = frequency.outputs(model, [("displacement", body, 0.0, 0.0, 0.0, d)])
+    disp = outs.outputs[0]
     out["_sweeps"] = [
         (e.name, e.wavelength_m, speeds,
-         np.asarray(frequency.speed_sweep(model, disp, params, jnp.asarray(speeds), e.wavelength_m, 1))[:, 0])
+         np.asarray(frequency.speed_sweep(model, outputs_of(model, [disp]), params, jnp.asarray(speeds),
+                                          e.wavelength_m, 1))[:, 0])
         for e in sc.excitations
     ]
-    if sc.track_spectrum:
-        spec = track_spectrum(sc.track_spectrum)
-        psd = np.asarray(frequency.psd_from_frf(jnp.asarray(h), f, v, spec))
-        rms = np.asarray(frequency.rms_from_psd(jnp.asarray(psd), f, v, spec))
+    if s.psd is not None:
+        rms = np.asarray(s.rms)
+        travel, wheels = list(rep.travel), list(rep.wheels)
         out["track_spectrum"] = sc.track_spectrum
+        out["band_hz"] = [float(x) for x in np.asarray(s.band_hz)]
+        out["band_note"] = band_note(model, v, f)
         out["rms_body_acceleration_m_s2"] = float(rms[1])
         out["rms_travel_m"] = {e: float(rms[2 + k]) for k, e in enumerate(travel)}
         out["rms_wheel_force_n"] = {n: float(rms[2 + len(travel) + k]) for k, n in enumerate(wheels)}
-        out["sperling_wz"] = float(comfort.sperling_index(f, psd[:, 1], rep.sperling))
+        out["sperling_wz"] = float(s.sperling)
         out["weighting"] = rep.weighting
-        out[f"{out['weighting'].lower()}_rms_m_s2"] = float(comfort.weighted_rms(f, psd[:, 1], out["weighting"]))
-        out["_psd"] = psd[:, 1]
+        out[f"{rep.weighting.lower()}_rms_m_s2"] = float(s.comfort_rms)
+        out["_psd"] = np.asarray(s.psd)[:, 1]
     return out
 
 
-def analyze(model: Model, params: Mapping | None = None) -> Analysis:
-    """Modes, complex modes and critical speeds of ``model`` at ``params`` (defaults when None).
+def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
+    """Modes, complex modes, resonance speeds and the response to the track of ``model`` at ``params``.
+
+    ``params`` default to the model's; ``f_hz`` is the response grid (default :data:`DEFAULT_F_HZ`,
+    log-spaced). The response (at the nominal speed) comes from :func:`trackopt.response.response_summary`.
 
     Examples
     --------
@@ -380,6 +390,6 @@ def analyze(model: Model, params: Mapping | None = None) -> Analysis:
         critical_speeds=_critical_speeds(model, undamped),
         undamped_shapes=shapes,
         eigenvalues=np.asarray(cm.eigenvalues),
-        response=_response(model, params),
+        response=_response(model, params, f_hz),
         hunting=_hunting(model, params),
     )

@@ -9,7 +9,8 @@ import argparse
 import json
 import sys
 
-from .cli import enable_compilation_cache, run
+from .cli import run
+from .io import enable_compilation_cache
 
 
 def build_parser() -> argparse.ArgumentParser:

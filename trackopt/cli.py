@@ -1,96 +1,79 @@
-"""What every ``python -m trackopt.X`` command shares: error handling, the compilation cache, atomic output.
+"""What every ``python -m trackopt.X`` command shares: error handling, progress messages and the progress bar.
 
-Bad input is a one-line message on stderr and exit code 2, never a traceback; outputs are written to a
-temporary file and renamed, so an interrupted run leaves nothing half-written; they get the mode of any new
-file (``0o666 & ~umask``), not the temporary file's 0600.
+Bad input is a one-line message on stderr and exit code 2, never a traceback: ConfigError from the input
+files and ValueError from the library (a bad option value reaching a core function) alike. File output
+and the compilation cache are in :mod:`trackopt.io`.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import sys
-import tempfile
+import time
 from typing import Callable
 
 from .errors import ConfigError
 
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "main_wrapper", "run", "say", "ProgressBar"]
+
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
-def enable_compilation_cache() -> None:
-    """Use JAX's persistent compilation cache (``$TRACKOPT_CACHE`` or ~/.cache/trackopt/jax)."""
-    import jax
-
-    path = os.environ.get("TRACKOPT_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "trackopt", "jax")
-    try:
-        os.makedirs(path, exist_ok=True)
-        jax.config.update("jax_compilation_cache_dir", path)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
-    except (OSError, AttributeError):  # read-only home or an old JAX: run without the cache
-        pass
+def say(msg: str) -> None:
+    """A progress or status line on stderr (stdout carries the tables)."""
+    print(msg, file=sys.stderr, flush=True)
 
 
 def main_wrapper(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
-    """Run ``main(argv)``; ConfigError (and other bad-input errors) → one line on stderr, exit 2."""
+    """Run ``main(argv)``; bad input (ConfigError, ValueError) → one line on stderr, exit 2; Ctrl-C → 130."""
     prog = os.path.basename(sys.argv[0]) if sys.argv else "trackopt"
     try:
         return int(main(argv) or 0)
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (ConfigError, ValueError) as exc:
+        print(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 def run(main: Callable[[list[str] | None], int]) -> None:
-    """Entry point for ``if __name__ == "__main__"``."""
+    """Entry point for ``if __name__ == "__main__"``: the XLA workaround, then :func:`main_wrapper`."""
+    from ._xla import configure_xla_cpu
+
+    configure_xla_cpu()
     sys.exit(main_wrapper(main))
 
 
-# ----- atomic output ------------------------------------------------------------------------------------
-def _new_file_mode() -> int:
-    """The mode ``open()`` gives a new file, ``0o666 & ~umask``; the umask can only be read by setting it."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
+class ProgressBar:
+    """A plain-text progress bar on stderr: redrawn in place on a terminal, a line per 10 % otherwise."""
 
+    def __init__(self, label: str = "", stream=None, width: int = 30):
+        self.stream = stream or sys.stderr
+        self.label = label
+        self.width = width
+        self.t0 = time.perf_counter()
+        self.start = None
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self._last_decile = -1
 
-def _atomic(path: str, write: Callable[[str], None]) -> None:
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=directory)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, _new_file_mode())  # mkstemp creates 0600; the output should read like any other file
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def write_text(path: str, text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
-
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-
-    _atomic(path, write)
-
-
-def write_json(path: str, obj) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically."""
-    write_text(path, json.dumps(obj, indent=2) + "\n")
-
-
-def save_figure(fig, path: str, dpi: int = 120) -> None:
-    """Save a matplotlib figure atomically and close it."""
-    import matplotlib.pyplot as plt
-
-    fmt = os.path.splitext(path)[1].lstrip(".") or "png"
-    _atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight"))
-    plt.close(fig)
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if self.start is None:
+            self.start, self.t0 = done, now
+        rate = (done - self.start) / (now - self.t0) if now > self.t0 and done > self.start else 0.0
+        frac = done / total if total else 1.0
+        eta = f", ETA {(total - done) / rate:.0f} s" if rate > 0 and done < total else ""
+        filled = int(round(frac * self.width))
+        line = (f"{self.label}[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} designs "
+                f"({100 * frac:.0f} %), {rate:.0f} designs/s{eta}")
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if done >= total else ""))
+        else:
+            decile = int(10 * frac)
+            if decile == self._last_decile and done < total:
+                return
+            self._last_decile = decile
+            self.stream.write(line + "\n")
+        self.stream.flush()

@@ -19,6 +19,9 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
+from ._numerics.quadrature import band_integral
+from .schema import check_choice
+
 __all__ = [
     "SPERLING_EXPONENT",
     "ISO_WEIGHTING_NAMES",
@@ -40,13 +43,8 @@ _M_TO_CM_PSD = 1e4  # (cm/s²)²/Hz per (m/s²)²/Hz
 _LATERAL_FACTOR = 1.25
 
 
-def _check_choice(value, valid, what):
-    if value not in valid:
-        raise ValueError(f"{what} must be one of {', '.join(map(repr, valid))}, got {value!r}")
-
-
 def _sperling_weighting_sq(f_hz, direction):
-    _check_choice(direction, ("vertical", "lateral"), "direction")
+    check_choice(direction, ("vertical", "lateral"), "direction")
     f = jnp.asarray(f_hz, dtype=float)
     f2 = f * f
     num = 1.911 * f2 + (0.25 * f2) ** 2
@@ -169,23 +167,6 @@ def _weighting_sq(f_hz, name):
     return jnp.real(h) ** 2 + jnp.imag(h) ** 2  # |W|², smooth where |W| = 0
 
 
-def _band_integral(f_hz, g, band):
-    """∫_{f_lo}^{f_hi} of the piecewise-linear interpolant of samples g on the ascending grid f_hz."""
-    f = jnp.asarray(f_hz, dtype=float)
-    g = jnp.asarray(g, dtype=float)
-    f_lo, f_hi = band
-    f0, f1 = f[..., :-1], f[..., 1:]
-    g0, g1 = g[..., :-1], g[..., 1:]
-    a = jnp.clip(f0, f_lo, f_hi)
-    b = jnp.clip(f1, f_lo, f_hi)
-    width = f1 - f0
-    width_safe = jnp.where(width > 0, width, 1.0)
-    slope = jnp.where(width > 0, (g1 - g0) / width_safe, 0.0)
-    ga = g0 + slope * (a - f0)
-    gb = g0 + slope * (b - f0)
-    return jnp.sum(0.5 * (b - a) * (ga + gb), axis=-1)
-
-
 def sperling_index(f_hz, accel_psd, direction: str = "vertical", band=(0.5, 30.0)):
     """Spectral Sperling ride index ``Wz = [∫_band B(f)² S_a(f) df]^(1/6.67)``, S_a in (cm/s²)²/Hz.
 
@@ -217,7 +198,7 @@ def sperling_index(f_hz, accel_psd, direction: str = "vertical", band=(0.5, 30.0
     """
     b2 = _sperling_weighting_sq(f_hz, direction)
     s_cm = _M_TO_CM_PSD * jnp.asarray(accel_psd, dtype=float)
-    return _band_integral(f_hz, b2 * s_cm, band) ** SPERLING_EXPONENT
+    return band_integral(f_hz, b2 * s_cm, band) ** SPERLING_EXPONENT
 
 
 def weighted_rms(f_hz, accel_psd, name: str = "Wb", band=(0.5, 80.0)):
@@ -247,7 +228,7 @@ def weighted_rms(f_hz, accel_psd, name: str = "Wb", band=(0.5, 80.0)):
     0.152
     """
     w2 = _weighting_sq(f_hz, name)
-    return jnp.sqrt(_band_integral(f_hz, w2 * jnp.asarray(accel_psd, dtype=float), band))
+    return jnp.sqrt(band_integral(f_hz, w2 * jnp.asarray(accel_psd, dtype=float), band))
 
 
 def mean_comfort_nmv(a_xp95_wd, a_yp95_wd, a_zp95_wb):

@@ -53,10 +53,11 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError, suggest
-from .model import Excitation, Model, Scenario
+from .model import Excitation, Model, ParamSpec, Scenario
 from .network import (DIRECTIONS, DOFS, GROUND, ROTATIONS, SPEED_PARAM, Body, Element, End, Expr, Network,
                       TrackInput, WheelRailContact, parse_expr)
-from .templates import TEMPLATES, ParamSpec, expand
+from .templates import TEMPLATES, expand
+from .schema import check_choices, check_keys, check_value, join
 from .units import parse_quantity
 
 TOP_KEYS = ("name", "description", "vehicle", "scenario", "design", "study")
@@ -67,54 +68,12 @@ CONTACT_KINDS = {"f11": "force", "f22": "force", "conicity": "dimensionless", "r
 SCENARIO_KEYS = ("speed", "excitations", "track_spectrum")
 SPEED_KEYS = ("nominal", "min", "max")
 EXCITATION_KEYS = ("name", "wavelength", "harmonics")
+TRACK_SPECTRUM_KEYS = ("name", "wavelength_min", "wavelength_max")
 BODY_KEYS = ("dofs", "mass", "inertia", "label", "points")
 INPUT_KEYS = ("x", "direction", "label")
 POINT_KEYS = ("x", "y", "z")
 ELEMENT_KEYS = ("type", "from", "to", "direction", "k", "c", "b", "label")
 ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "series")
-
-POSITIVE_KINDS = ("mass", "inertia")
-NON_NEGATIVE_KINDS = ("stiffness", "damping", "inertance", "rotational_stiffness", "rotational_damping",
-                      "rotational_inertance")
-
-
-def _join(path: str, key) -> str:
-    return f"{path}.{key}" if path else str(key)
-
-
-def check_keys(mapping, allowed, path: str, required=()) -> None:
-    """Unknown keys (with the nearest valid one suggested) and missing required keys."""
-    if not isinstance(mapping, dict):
-        raise ConfigError(path, f"expected a mapping, got {mapping!r}")
-    for key in mapping:
-        if key not in allowed:
-            raise ConfigError(_join(path, key), f"unknown key '{key}'{suggest(str(key), allowed)}")
-    for key in required:
-        if key not in mapping:
-            raise ConfigError(_join(path, key), "missing required key")
-
-
-def check_choices(values, allowed, path: str, what: str) -> list:
-    """A non-empty list of names from ``allowed`` (a single string counts as a list of one); else ConfigError
-    naming ``what`` the list holds and the nearest valid name."""
-    if isinstance(values, str):
-        values = [values]
-    if not isinstance(values, list) or not values:
-        raise ConfigError(path, f"expected a list of {what} from {', '.join(allowed)}, got {values!r}")
-    for v in values:
-        if v not in allowed:
-            raise ConfigError(path, f"unknown {what[:-1] if what.endswith('s') else what} '{v}'"
-                                    f"{suggest(str(v), allowed)}")
-    return values
-
-
-def check_value(value: float, kind: str, path: str) -> None:
-    """Masses and inertias must be positive; stiffness, damping and inertance non-negative."""
-    if kind in POSITIVE_KINDS and not value > 0:
-        raise ConfigError(path, f"expected a positive {kind}, got {value:g}")
-    if kind in NON_NEGATIVE_KINDS and value < 0:
-        raise ConfigError(path, f"expected a non-negative {kind.replace('_', ' ')}, got {value:g}")
-
 
 # ----------------------------------------------------------------------------------------------------
 def load(path: str | os.PathLike) -> Model:
@@ -462,20 +421,34 @@ def _scenario(raw, path) -> Scenario:
                 or not all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in harmonics)):
             raise ConfigError(f"{epath}.harmonics", f"expected a list of positive integers, got {harmonics!r}")
         excitations.append(Excitation(str(e.get("name", f"excitation {i + 1}")), L, tuple(harmonics)))
-    spectrum = raw.get("track_spectrum")
-    if spectrum is not None:
-        spectrum = _check_spectrum(spectrum, f"{path}.track_spectrum")
-    return Scenario(nominal, vmin, vmax, tuple(excitations), spectrum)
+    spectrum, limits = None, None
+    if raw.get("track_spectrum") is not None:
+        spectrum, limits = _spectrum(raw["track_spectrum"], f"{path}.track_spectrum")
+    return Scenario(nominal, vmin, vmax, tuple(excitations), spectrum, limits)
 
 
-def _check_spectrum(name, path) -> str:
+def _spectrum(raw, path) -> tuple[str, tuple[float, float] | None]:
+    """``name`` or ``{name, wavelength_min, wavelength_max}`` → (canonical name, wavelength range or None).
+
+    A range beyond the spectrum's stated validity is an explicit extrapolation, which reports state.
+    """
+    from . import track
+
+    limits = None
+    if isinstance(raw, dict):
+        check_keys(raw, TRACK_SPECTRUM_KEYS, path, required=("name",))
+        name = raw["name"]
+    else:
+        name = raw
     try:
-        from . import track
-    except ImportError:  # pragma: no cover - track spectra module not present
-        return str(name)
-    try:
-        track.track_spectrum(str(name))
-    except (ValueError, KeyError):
-        valid = getattr(track, "SPECTRA", None) or ()
-        raise ConfigError(path, f"unknown track spectrum '{name}'{suggest(str(name), valid)}") from None
-    return str(name)
+        spec = track.track_spectrum(str(name))
+    except ValueError:
+        raise ConfigError(join(path, "name") if isinstance(raw, dict) else path,
+                          f"unknown track spectrum '{name}'{suggest(str(name), track.SPECTRUM_NAMES)}") from None
+    if isinstance(raw, dict) and ("wavelength_min" in raw or "wavelength_max" in raw):
+        lo = parse_quantity(raw.get("wavelength_min", spec.wavelength_min_m), "length", join(path, "wavelength_min"))
+        hi = parse_quantity(raw.get("wavelength_max", spec.wavelength_max_m), "length", join(path, "wavelength_max"))
+        if not 0 < lo < hi:
+            raise ConfigError(path, f"expected 0 < wavelength_min < wavelength_max, got {lo:g} m and {hi:g} m")
+        limits = (lo, hi)
+    return spec.name, limits

@@ -37,7 +37,9 @@ from typing import Mapping, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from .modal import complex_eigenvalues
+from ._numerics.eig import STABLE_RTOL
+from ._numerics.safe import is_concrete
+from .modal import complex_eigenvalues, damping_ratio
 from .network import SPEED_PARAM, assemble, with_speed
 from .stability import check, critical_value
 
@@ -82,7 +84,7 @@ def _require_contacts(model):
 def _unstable(fn, p, V):
     M, C, K, n1 = fn(V, p)
     lam = complex_eigenvalues(M, C, K, n1)
-    return jnp.max(lam.real) > 1e-9 * jnp.max(jnp.abs(lam))
+    return jnp.max(lam.real) > STABLE_RTOL * jnp.max(jnp.abs(lam))
 
 
 def _first_unstable_bracket(fn, p, lo, hi, n_scan):
@@ -154,7 +156,7 @@ def critical_speed(model, params: Mapping | None = None, lo: float = 1.0, hi: fl
     p = dict(_params(model, params))
     run = _critical_speed_jit(model.network, float(rtol), int(n_scan), False)
     v = run(p, jnp.asarray(lo, float), jnp.asarray(hi, float))
-    if not isinstance(v, jax.core.Tracer) and not bool(jnp.isfinite(jax.lax.stop_gradient(v))):
+    if is_concrete(v) and not bool(jnp.isfinite(jax.lax.stop_gradient(v))):
         m = model.matrices(with_speed(model.network, p, float(lo)))
         if not bool(check(m.M, m.C, m.K, model.n_massless).stable):
             raise ValueError(f"critical_speed: the system is already unstable at lo = {float(lo):.6g} m/s; "
@@ -204,10 +206,9 @@ def speed_sweep_eigenvalues(model, params: Mapping | None, speeds):
     return jax.vmap(one)(jnp.asarray(speeds, float))
 
 
-def damping_ratios(eigenvalues):
-    """ζ = −Re λ/|λ| (dimensionless, same shape as ``eigenvalues``); 0 where λ = 0."""
-    mag = jnp.abs(eigenvalues)
-    return jnp.where(mag > 0, -eigenvalues.real / jnp.where(mag > 0, mag, 1.0), 0.0)
+#: ζ = −Re λ/|λ| of eigenvalues of any shape, 0 where λ = 0: :func:`trackopt.modal.damping_ratio` (one
+#: formula; the plural name is kept for the eigenvalues-against-speed arrays of this module).
+damping_ratios = damping_ratio
 
 
 def kinematic_wavelength(model, params: Mapping | None = None, speed: float = 1.0):

@@ -10,12 +10,22 @@ import dataclasses
 import math
 from typing import Mapping
 
-import jax.numpy as jnp
 import numpy as np
 
 from .errors import ConfigError, suggest
 from .network import Matrices, Network, assemble, wheel_positions
-from .templates import ParamSpec
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamSpec:
+    """A template parameter: its kind (see :data:`trackopt.units.KINDS`), default (SI, or None when
+    required), description, and the element parameters it sets when it is a group."""
+
+    kind: str
+    default: float | None = None
+    description: str = ""
+    members: tuple[str, ...] = ()
+    positive: bool = False  # must be > 0 whatever its kind (creep coefficients, conicity, radii, speed)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,13 +59,32 @@ class Band:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """Operating scenario: speed band (m/s), nominal speed, periodic excitations and a track spectrum."""
+    """Operating scenario: speed band (m/s), nominal speed, periodic excitations and a track spectrum.
+
+    ``track_spectrum`` is a name from :mod:`trackopt.track`; ``track_wavelengths_m`` (min, max), when set,
+    replaces the spectrum's stated wavelength range, which is where the track input is defined: outside it
+    the input is taken as zero (see :mod:`trackopt.response`). A range beyond the stated one is an
+    explicit extrapolation (``track_spectrum: {name: german_low, wavelength_max: 150 m}``).
+    """
 
     speed_nominal_m_s: float
     speed_min_m_s: float
     speed_max_m_s: float
     excitations: tuple[Excitation, ...] = ()
     track_spectrum: str | None = None
+    track_wavelengths_m: tuple[float, float] | None = None
+
+    def spectrum(self):
+        """The :class:`~trackopt.track.TrackSpectrum` with the configured wavelength range, or None."""
+        if self.track_spectrum is None:
+            return None
+        from .track import track_spectrum
+
+        spec = track_spectrum(self.track_spectrum)
+        if self.track_wavelengths_m is None:
+            return spec
+        lo, hi = self.track_wavelengths_m
+        return dataclasses.replace(spec, wavelength_min_m=float(lo), wavelength_max_m=float(hi))
 
     def bands(self) -> tuple[Band, ...]:
         """[2πkV_min/L, 2πkV_max/L] for every excitation and harmonic, rad/s."""
@@ -82,7 +111,7 @@ class Model:
     params : dict
         Default parameter values, SI (name -> float). Every name the network refers to is present.
     specs : dict
-        name -> :class:`~trackopt.templates.ParamSpec` (kind, description, group members) for every
+        name -> :class:`ParamSpec` (kind, description, group members) for every
         parameter and group name.
     scenario : Scenario | None
     design : dict | None

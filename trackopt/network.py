@@ -581,3 +581,15 @@ def wheel_positions(net: Network, params):
     if not net.inputs:
         return jnp.zeros(0)
     return jnp.stack([jnp.asarray(i.x(params), dtype=float) for i in net.inputs])
+
+
+def network_of(model) -> Network:
+    """The :class:`Network` of a Model (its ``network``) or of a Network (itself)."""
+    return getattr(model, "network", model)
+
+
+def matrices_of(model, params) -> Matrices:
+    """``model.matrices(params)`` for a Model (its cached assembly), ``assemble(net)(params)`` for a Network."""
+    if hasattr(model, "matrices"):
+        return model.matrices(params)
+    return assemble(model)(params)

@@ -2,7 +2,7 @@
 
 Tunes the suspension parameters named in the config's ``design:`` section so that resonances leave the
 excited bands while the objective (body transmissibility, RMS acceleration, ride comfort) falls. A thin
-shell over :func:`trackopt.optimization.optimize`.
+shell over :func:`trackopt.design.optimize`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ import argparse
 import os
 import sys
 
-from .cli import enable_compilation_cache, run
+from .cli import run
+from .io import enable_compilation_cache
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     enable_compilation_cache()
     pr = problem(model)
     if args.check_gradients:
-        from .optimization import check_gradients
+        from .design import check_gradients
 
         _say("checking gradients against central finite differences at the baseline ...")
         rows = check_gradients(pr)
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"largest relative error: {worst:.2e}")
         return 0
 
-    from .optimization import optimize
+    from .design import optimize
 
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.config))[0])
     n_starts = args.starts or pr.starts
@@ -61,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
          f"{pr.n_cases} load case(s), {n_starts} starts (compiling on first use) ...")
 
     def progress(entry):
-        _say(f"  outer {entry['outer']:>2}/{pr.settings.outer_iterations}: objective {entry['objective']:.6g}, "
+        _say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "
              f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
 
     result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)

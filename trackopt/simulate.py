@@ -24,7 +24,8 @@ import sys
 
 import numpy as np
 
-from .cli import enable_compilation_cache, run, save_figure, write_json, write_text
+from .cli import run
+from .io import enable_compilation_cache, save_figure, write_json, write_text
 from .errors import ConfigError
 from .simulation import Simulation, simulate  # noqa: F401  (trackopt.simulate.simulate)
 from .units import parse_quantity
@@ -153,9 +154,10 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input"):
     if kind == "random":
         from .track import track_spectrum
 
-        name = f.get("spectrum") or (model.scenario.track_spectrum if model.scenario else None) or "german_low"
-        try:
-            spec_obj = track_spectrum(name)
+        scenario_spec = model.scenario.spectrum() if model.scenario is not None else None
+        try:  # the scenario's spectrum keeps its configured wavelength range, as in the frequency domain
+            spec_obj = (track_spectrum(f["spectrum"]) if f.get("spectrum")
+                        else scenario_spec or track_spectrum("german_low"))
         except (KeyError, ValueError) as exc:
             raise ConfigError(f"{where} random.spectrum", str(exc).strip("'\"")) from None
         try:
@@ -245,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     specs = None
     if args.output:
         specs = [_output_spec(o, "--output") for o in args.output]
-        from .frequency import outputs as _outs
+        from .outputs import outputs as _outs
 
         try:
             _outs(model, specs)

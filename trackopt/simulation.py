@@ -6,7 +6,7 @@ The model ``M q'' + C q' + K q = C_u u' + K_u u`` runs at constant speed V over 
 
 State and why
 -------------
-The first-order form of :func:`trackopt.modal.state_space_input` is integrated: ``x = [q₂, q₂', q₁]``
+The first-order form of :func:`trackopt.state_space.state_space_input` is integrated: ``x = [q₂, q₂', q₁]``
 (massive DOFs, their velocities, massless internal nodes) written as ``x = z + D u`` with
 
     z' = A z + B u,      D = B_f C_u,   B = A D + B_f K_u,
@@ -47,8 +47,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .frequency import OutputSet, outputs as _outputs
-from .modal import _check_n_massless, state_space_input
+from ._numerics.safe import check_n_massless, is_concrete
+from .outputs import OutputSet, outputs as _outputs
+from .state_space import state_space_input
 from .network import SPEED_PARAM, Matrices, gravity_load, with_speed
 from .profiles import Flat, jump_positions
 
@@ -183,7 +184,7 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
     net = model.network
     _check_no_track_inerter(net)
     n = net.n_dof
-    n1 = _check_n_massless(n, net.n_massless)
+    n1 = check_n_massless(n, net.n_massless)
     n2 = n - n1
     outs = outputs if isinstance(outputs, OutputSet) else _outputs(model, list(outputs))
     solv = solver_named(solver)
@@ -195,7 +196,7 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
         if speed_m_s is None:  # a lateral model's own speed parameter, else standing still
             speed_m_s = params.get(SPEED_PARAM, 0.0) if net.has_contacts else 0.0
         V = jnp.asarray(speed_m_s, float)
-        if net.has_contacts and not isinstance(V, jax.core.Tracer) and not float(V) > 0:
+        if net.has_contacts and is_concrete(V) and not float(V) > 0:
             raise ValueError(f"simulate: a model with wheel-rail creep needs a positive speed, got {float(V)} m/s")
         params = with_speed(net, params, V)  # creep forces of lateral models at the simulated speed
         mats = model.matrices(params)
@@ -258,11 +259,10 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
 
 def _jump_times(profile, xw, V, t0, t1):
     """Times in (t0, t1) when a wheel passes a kink of the profile, or None (traced numbers, no kinks)."""
-    try:
-        xw_c = np.asarray(xw, float)
-        V_c, t0_c, t1_c = float(V), float(t0), float(t1)
-    except (TypeError, jax.errors.ConcretizationTypeError, jax.errors.TracerArrayConversionError):
+    if not is_concrete((xw, V, t0, t1)):
         return None
+    xw_c = np.asarray(xw, float)
+    V_c, t0_c, t1_c = float(V), float(t0), float(t1)
     if V_c <= 0 or xw_c.size == 0:  # standing still, or a model without track inputs
         return None
     s0, s1 = V_c * t0_c + xw_c.min(), V_c * t1_c + xw_c.max()
@@ -356,9 +356,9 @@ class Simulation:
 
     def plot(self, max_panels: int = 4):
         """A matplotlib figure: the wheel inputs, then the outputs grouped by unit (one panel each)."""
-        from .plots import _plt
+        from .plots import pyplot
 
-        plt = _plt()
+        plt = pyplot()
 
         tr = self.trajectory
         t = np.asarray(tr.t)

@@ -42,7 +42,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .modal import _RIGID_RTOL_COMPLEX, complex_eigenvalues, complex_modes
+from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
+from ._numerics.safe import is_concrete
+from .modal import complex_eigenvalues, complex_modes
 
 __all__ = [
     "StabilityReport",
@@ -51,8 +53,6 @@ __all__ = [
     "critical_value",
     "stability_margin",
 ]
-
-_DEFAULT_RTOL = 1e-9
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -107,7 +107,7 @@ class StabilityReport(NamedTuple):
         Columns: mode number, eigenvalue λ (rad/s), damped frequency (Hz), damping ratio ζ, status
         (``stable``, ``marginal``, ``rigid``, ``UNSTABLE``); then a verdict line. Not jittable.
         """
-        if _is_traced(self):
+        if not is_concrete(self):
             return "StabilityReport (traced: values not available inside jit/vmap)"
         lam = np.asarray(self.eigenvalues)
         if lam.ndim != 1:
@@ -162,12 +162,8 @@ class StabilityReport(NamedTuple):
         return self.table()
 
 
-def _is_traced(tree) -> bool:
-    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
-
-
-def check(M, C, K, n_massless: int = 0, *, rtol: float = _DEFAULT_RTOL,
-          rigid_rtol: float = _RIGID_RTOL_COMPLEX) -> StabilityReport:
+def check(M, C, K, n_massless: int = 0, *, rtol: float = STABLE_RTOL,
+          rigid_rtol: float = RIGID_RTOL_COMPLEX) -> StabilityReport:
     """Stability of ``M q'' + C q' + K q = 0`` from its state-space eigenvalues.
 
     Parameters
@@ -176,7 +172,7 @@ def check(M, C, K, n_massless: int = 0, *, rtol: float = _DEFAULT_RTOL,
         Mass, damping and stiffness matrices (SI: kg, N·s/m, N/m or rotational counterparts);
         ``C`` and ``K`` may be non-symmetric (creep, circulatory and gyroscopic terms).
     n_massless : int, static
-        Number of trailing massless DOFs (see :func:`trackopt.modal.state_space`).
+        Number of trailing massless DOFs (see :func:`trackopt.state_space.state_space`).
     rtol : float
         A root is unstable when ``Re λ > rtol · max|λ|``; the default 1e-9 sits above the round-off of
         ``geev`` so that undamped systems are reported stable.
@@ -254,7 +250,7 @@ def _margin_and_threshold(system_fn, p, args, stable_rtol):
 
 
 def critical_value(system_fn, lo, hi, args=None, *, rtol: float = 1e-10,
-                   stable_rtol: float = _DEFAULT_RTOL, max_iter: int = 200):
+                   stable_rtol: float = STABLE_RTOL, max_iter: int = 200):
     """The parameter value in ``[lo, hi]`` where a system changes between stable and unstable.
 
     The stability margin is ``g(p) = max Re λ(p)`` over the state-space eigenvalues of the system
@@ -335,7 +331,7 @@ def critical_value(system_fn, lo, hi, args=None, *, rtol: float = 1e-10,
     # plain eager grad concrete).
     g_lo, t_lo = jax.lax.stop_gradient(conv(lo, args, *consts))
     g_hi, t_hi = jax.lax.stop_gradient(conv(hi, args, *consts))
-    if not _is_traced((g_lo, g_hi, t_lo, t_hi)):
+    if is_concrete((g_lo, g_hi, t_lo, t_hi)):
         u_lo, u_hi = bool(g_lo > t_lo), bool(g_hi > t_hi)
         if u_lo == u_hi:
             word = "unstable" if u_lo else "stable"
@@ -434,7 +430,7 @@ def _bracketed_root(fun, lo, hi, rtol, max_iter):
 
 
 def stability_margin(M, C, K, n_massless: int = 0, *, temperature=None, normalize: bool = False,
-                     rigid_rtol: float = _RIGID_RTOL_COMPLEX):
+                     rigid_rtol: float = RIGID_RTOL_COMPLEX):
     """Smooth, differentiable stability margin: a soft maximum of the eigenvalue real parts.
 
     ``margin = T · log Σ_i exp(x_i / T)`` over the non-rigid state-space roots, with

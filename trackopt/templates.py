@@ -29,20 +29,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable
 
+from .model import ParamSpec
 from .network import (GROUND, SPEED_PARAM, Body, Network, TrackInput, at, param, spring_damper, track,
                       wheelset_contact)
-
-
-@dataclasses.dataclass(frozen=True)
-class ParamSpec:
-    """A template parameter: its kind (see :data:`trackopt.units.KINDS`), default (SI, or None when
-    required), description, and the element parameters it sets when it is a group."""
-
-    kind: str
-    default: float | None = None
-    description: str = ""
-    members: tuple[str, ...] = ()
-    positive: bool = False  # must be > 0 whatever its kind (creep coefficients, conicity, radii, speed)
 
 
 @dataclasses.dataclass(frozen=True)

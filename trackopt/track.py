@@ -35,6 +35,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._numerics.safe import is_concrete
+from .schema import check_choice
+
 __all__ = [
     "TrackSpectrum",
     "SPECTRUM_NAMES",
@@ -191,11 +194,6 @@ def _psd_rad_per_m_one_sided(spec: TrackSpectrum, omega):
     return spec.k * spec.A_v * spec.Omega_c**2 / ((om2 + spec.Omega_r**2) * (om2 + spec.Omega_c**2))
 
 
-def _check_choice(value, valid, what):
-    if value not in valid:
-        raise ValueError(f"{what} must be one of {', '.join(map(repr, valid))}, got {value!r}")
-
-
 def psd_spatial(spec: TrackSpectrum, x, unit: str = "rad/m", sided: str = "one"):
     """Spatial PSD of the track profile.
 
@@ -222,8 +220,8 @@ def psd_spatial(spec: TrackSpectrum, x, unit: str = "rad/m", sided: str = "one")
     >>> bool(jnp.isclose(s_n, 2 * math.pi * s_omega))
     True
     """
-    _check_choice(unit, ("rad/m", "cycles/m"), "unit")
-    _check_choice(sided, ("one", "two"), "sided")
+    check_choice(unit, ("rad/m", "cycles/m"), "unit")
+    check_choice(sided, ("one", "two"), "sided")
     x = jnp.asarray(x, dtype=float)
     if unit == "cycles/m":
         s = 2.0 * jnp.pi * _psd_rad_per_m_one_sided(spec, 2.0 * jnp.pi * jnp.abs(x))
@@ -262,7 +260,7 @@ def psd_temporal(spec: TrackSpectrum, f_or_w, speed_m_s, unit: str = "Hz", sided
     >>> bool(jnp.isclose(s_f, psd_spatial(spec, 2.0 / v, unit="cycles/m") / v))
     True
     """
-    _check_choice(unit, ("Hz", "rad/s"), "unit")
+    check_choice(unit, ("Hz", "rad/s"), "unit")
     v = jnp.asarray(speed_m_s, dtype=float)
     spatial_unit = "cycles/m" if unit == "Hz" else "rad/m"
     return psd_spatial(spec, jnp.asarray(f_or_w, dtype=float) / v, unit=spatial_unit, sided=sided) / v
@@ -376,10 +374,7 @@ def _as_key(key_or_seed):
 
 def _concrete_float(v):
     """float(v), or None when v is a tracer (checks are then skipped)."""
-    try:
-        return float(v)
-    except (jax.errors.ConcretizationTypeError, jax.errors.TracerArrayConversionError, TypeError):
-        return None
+    return float(v) if is_concrete(v) else None
 
 
 def synthesize_profile(spec: TrackSpectrum, key_or_seed, length_m: float, dx_m: float,

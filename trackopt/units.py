@@ -117,3 +117,8 @@ def format_quantity(value: float, kind: str, digits: int = 4) -> str:
         if abs(value) >= scale or scale == display[-1][0]:
             return f"{value / scale:.{digits}g} {unit}"
     return f"{value:.{digits}g}"  # pragma: no cover
+
+
+def si_unit(kind: str) -> str:
+    """The SI unit of a parameter kind as shown in tables and column names (``"-"`` when dimensionless)."""
+    return KINDS[kind][1] or "-"

@@ -17,7 +17,7 @@ Outputs (columns, SI; one row per design)
   forces (N) on the scenario's track spectrum (:func:`trackopt.frequency.rms_from_psd`).
 * ``sperling``, ``wb``: Sperling Wz and the Wb-weighted RMS car-body acceleration (m/s²) of that PSD
   (:mod:`trackopt.comfort`; the grid should reach 30 Hz / 80 Hz). A lateral model (alignment inputs
-  only, :func:`trackopt.design.reported_response`) records the lateral motion instead, with the lateral
+  only, :func:`trackopt.response.reported_response`) records the lateral motion instead, with the lateral
   Sperling weighting and Wd (column ``wd_rms``), and no wheel loads.
 * ``critical_speeds``: seed eq. 17, ``V = L ω_i / (2π k)`` (m/s) for every configured excitation,
   harmonic k and undamped mode i, as :mod:`trackopt.analysis` lists them. Models with wheel–rail creep
@@ -36,10 +36,11 @@ from typing import Callable, Mapping, Sequence
 import jax.numpy as jnp
 import numpy as np
 
-from . import comfort, frequency, modal
-from .errors import ConfigError
-from .model import Model
-from .network import with_speed
+from .. import modal
+from ..errors import ConfigError
+from ..model import Model
+from ..network import with_speed
+from ..response import reported_response, response_outputs, response_summary
 
 __all__ = ["OUTPUTS", "Evaluator", "evaluate_fn", "check_outputs"]
 
@@ -105,8 +106,6 @@ def evaluate_fn(model: Model, parameters: Sequence[str], outputs: Sequence[str] 
     n1 = model.n_massless
     n2 = model.n_dof - n1
     net = model.network
-    from .design import reported_response  # what analyses and objectives report: one rule
-
     rep = reported_response(model)  # lateral models: lateral motion, Wd comfort, no wheel loads
     body, d, travel, wheels = rep.body, rep.direction, list(rep.travel), list(rep.wheels)
     columns: list[str] = []
@@ -133,11 +132,8 @@ def evaluate_fn(model: Model, parameters: Sequence[str], outputs: Sequence[str] 
         columns += [f"margin {lab} [-]" for lab in pr.constraint_labels]
 
     needs_frf = bool({"peak_transmissibility", "rms", "sperling", "wb"} & set(outs))
-    frf_outs = frequency.outputs(model, [("displacement", body, 0.0, 0.0, 0.0, d),
-                                         ("acceleration", body, 0.0, 0.0, 0.0, d)]
-                                 + [("travel", e) for e in travel] + [("wheel_force", i) for i in wheels])
-    spectrum = frequency.track_spectrum(sc.track_spectrum) if sc is not None and sc.track_spectrum else None
-    w = 2 * np.pi * f
+    frf_outs = response_outputs(model, rep)
+    spectrum = sc.spectrum() if sc is not None else None
     crit_factor = np.array([L / (2 * np.pi * k) for L, k, _ in crit], float)  # V = L ω / (2π k)
 
     def fn(x):
@@ -157,19 +153,16 @@ def evaluate_fn(model: Model, parameters: Sequence[str], outputs: Sequence[str] 
             order = jnp.argsort(key)[:n2]
             zeta = modal.damping_ratio(lam[order])
             cols.append(jnp.where(jnp.isfinite(key[order]), zeta, jnp.nan))
-        if needs_frf:
-            h = frequency.track_frf(model, frf_outs, p, v, jnp.asarray(w))  # (nf, p): one solve for all
+        if needs_frf:  # one solve for every output: the pipeline analyses and designs use
+            s = response_summary(model, p, v, f, rep=rep, outs=frf_outs, spectrum=spectrum)
         if "peak_transmissibility" in outs:
-            mag = jnp.abs(h[:, 0])
-            cols.append(jnp.stack([jnp.max(mag), jnp.asarray(f)[jnp.argmax(mag)]]))
-        if {"rms", "sperling", "wb"} & set(outs):
-            psd = frequency.psd_from_frf(h, f, v, spectrum)
-            if "rms" in outs:
-                cols.append(frequency.rms_from_psd(psd, f, v, spectrum)[1:])
-            if "sperling" in outs:
-                cols.append(comfort.sperling_index(f, psd[:, 1], rep.sperling)[None])
-            if "wb" in outs:
-                cols.append(comfort.weighted_rms(f, psd[:, 1], rep.weighting)[None])
+            cols.append(jnp.stack([s.peak_transmissibility, s.peak_frequency_hz]))
+        if "rms" in outs:
+            cols.append(s.rms[1:])
+        if "sperling" in outs:
+            cols.append(s.sperling[None])
+        if "wb" in outs:
+            cols.append(s.comfort_rms[None])
         if crit:  # seed eq. 17: V = L ω / (2π k), per excitation harmonic and mode
             cols.append((crit_factor[:, None] * omega[None, :]).ravel())
         if pr is not None:
@@ -181,7 +174,7 @@ def evaluate_fn(model: Model, parameters: Sequence[str], outputs: Sequence[str] 
 
 def _problem(model: Model, names):
     """The config's design problem with the study's parameters as its design variables (bounds unused)."""
-    from .design import problem
+    from ..design import problem
 
     variables = {}
     for n in names:

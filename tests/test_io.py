@@ -1,4 +1,4 @@
-"""The shared CLI helpers: atomic output.
+"""Atomic file output (trackopt.io).
 
 Reference: POSIX open(2), whose new files get the mode 0o666 & ~umask.
 """
@@ -10,7 +10,7 @@ import stat
 
 import pytest
 
-from trackopt import cli
+from trackopt import io as tio
 
 
 @pytest.fixture
@@ -22,7 +22,7 @@ def umask_022():
 
 def test_write_text_gives_the_file_the_mode_of_a_new_file(tmp_path, umask_022):
     path = tmp_path / "out" / "a.txt"
-    cli.write_text(str(path), "hello\n")
+    tio.write_text(str(path), "hello\n")
     assert stat.S_IMODE(os.stat(path).st_mode) == 0o666 & ~umask_022
     assert path.read_text() == "hello\n"
 
@@ -30,7 +30,7 @@ def test_write_text_gives_the_file_the_mode_of_a_new_file(tmp_path, umask_022):
 def test_write_text_follows_the_umask_and_restores_it(tmp_path):
     old = os.umask(0o027)
     try:
-        cli.write_text(str(tmp_path / "b.txt"), "x")
+        tio.write_text(str(tmp_path / "b.txt"), "x")
         assert os.umask(0o027) == 0o027  # the umask cli read is the one in force afterwards
     finally:
         os.umask(old)
@@ -38,5 +38,5 @@ def test_write_text_follows_the_umask_and_restores_it(tmp_path):
 
 
 def test_write_text_leaves_no_temporary_file(tmp_path):
-    cli.write_text(str(tmp_path / "c.json"), "{}")
+    tio.write_text(str(tmp_path / "c.json"), "{}")
     assert os.listdir(tmp_path) == ["c.json"]

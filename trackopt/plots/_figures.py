@@ -10,30 +10,12 @@ import math
 
 import numpy as np
 
-
-def _plt():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
-        try:
-            matplotlib.use("Agg")
-        except Exception:  # an interactive session already chose a backend
-            pass
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save(fig, path: str) -> None:
-    """Save ``fig`` to ``path`` atomically and close it."""
-    from .cli import save_figure
-
-    save_figure(fig, path)
+from ._base import pyplot
 
 
 def mode_shapes(analysis, max_modes: int = 12):
     """Bar charts of the undamped mode shapes (mass-normalised, scaled to a peak of 1), one per mode."""
-    plt = _plt()
+    plt = pyplot()
     modes = analysis.undamped_modes[:max_modes]
     shapes = np.asarray(analysis.undamped_shapes)
     n2 = shapes.shape[0]
@@ -60,7 +42,7 @@ def mode_shapes(analysis, max_modes: int = 12):
 
 def pole_map(analysis):
     """Eigenvalues in the complex plane (rad/s) with lines of constant damping ratio."""
-    plt = _plt()
+    plt = pyplot()
     lam = np.asarray(analysis.eigenvalues)
     fig, ax = plt.subplots(figsize=(6.5, 5))
     stable = lam.real <= 0
@@ -89,74 +71,38 @@ def _shade_bands(ax, bands_hz, label=True):
         ax.axvspan(lo, hi, color="tab:orange", alpha=0.15, lw=0, label="excited bands" if (label and i == 0) else None)
 
 
-def transmissibility_before_after(result):
-    """|H| of the car-body displacement from the track at nominal speed, baseline and optimised."""
-    import jax.numpy as jnp
+def transmissibility_before_after(before_after: dict, bands_hz=()):
+    """Baseline against optimised design: the transmissibility at nominal speed (models with track inputs)
+    or the least damping ratio against speed (lateral models without track inputs).
 
-    from . import frequency
-    from .design import reported_response
-
-    plt = _plt()
-    pr = result.problem
-    model = pr.model
-    if not model.network.inputs:
-        return _least_damping_before_after(result)
-    rep = reported_response(model)
-    body = rep.body
-    outs = frequency.outputs(model, [("displacement", body, 0.0, 0.0, 0.0, rep.direction)])
-    f = np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800)
-    v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
+    ``before_after`` is :meth:`trackopt.design.OptimizationResult.before_after`: ``kind`` (``"frf"``,
+    ``"damping"`` or ``"none"``) and the curves it carries.
+    """
+    plt = pyplot()
+    d = before_after
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for d, style, name in ((result.baseline, "--", "baseline"), (result.optimized, "-", "optimised")):
-        theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
-        p_all = pr.params(theta)
-        for c, case in enumerate(pr.case_names):
-            p = {k: val[c] for k, val in p_all.items()}
-            h = np.abs(np.asarray(frequency.track_frf(model, outs, p, v, 2 * np.pi * jnp.asarray(f))[:, 0]))
-            ax.loglog(f, h, style, label=f"{name}" + ("" if pr.n_cases == 1 else f" [{case}]"))
-    _shade_bands(ax, result.bands_hz())
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel(f"|{body} {rep.motion} / track| [-]")
-    ax.set_title(f"Transmissibility at {v * 3.6:.0f} km/h")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def _least_damping_before_after(result):
-    """For a model without track inputs (a lateral model with wheel–rail contacts): the least damping ratio
-    against speed, baseline and optimised (there is no transmissibility to show)."""
-    import jax.numpy as jnp
-
-    from . import hunting
-
-    plt = _plt()
-    pr = result.problem
-    model = pr.model
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    if not model.network.has_contacts:
+    if d["kind"] == "none":
         ax.text(0.5, 0.5, "no track inputs: no transmissibility", ha="center", va="center", transform=ax.transAxes)
         return fig
-    sc = model.scenario
-    vmax = sc.speed_max_m_s if sc is not None else model.params.get("speed", 50.0)
-    v = np.linspace(1.0, 2.0 * vmax, 300)
-    for d, style, name in ((result.baseline, "--", "baseline"), (result.optimized, "-", "optimised")):
-        theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
-        p_all = pr.params(theta)
-        p = {k: val[0] for k, val in p_all.items()}
-        lam = np.asarray(hunting.speed_sweep_eigenvalues(model, p, v))
-        mag = np.abs(lam)
-        zeta = np.where((lam.imag > 1e-9 * mag.max()), -lam.real / np.where(mag > 0, mag, 1.0), np.inf)
-        ax.plot(v * 3.6, zeta.min(axis=1), style, label=name)
-    if sc is not None:
-        ax.axvspan(sc.speed_min_m_s * 3.6, sc.speed_max_m_s * 3.6, color="tab:orange", alpha=0.15, lw=0,
-                   label="operating band")
-    ax.axhline(0, color="k", lw=0.8)
-    ax.set_xlabel("speed [km/h]")
-    ax.set_ylabel("least damping ratio ζ [-]")
-    ax.set_title("Hunting: least damping ratio against speed (no track inputs: no transmissibility)", fontsize=9)
-    ax.grid(True, alpha=0.3)
+    if d["kind"] == "frf":
+        for label, style, h in d["curves"]:
+            ax.loglog(d["f_hz"], h, style, label=label)
+        _shade_bands(ax, bands_hz)
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel(f"|{d['body']} {d['motion']} / track| [-]")
+        ax.set_title(f"Transmissibility at {d['speed_m_s'] * 3.6:.0f} km/h")
+        ax.grid(True, which="both", alpha=0.3)
+    else:
+        for label, style, zeta in d["curves"]:
+            ax.plot(np.asarray(d["speeds_m_s"]) * 3.6, zeta, style, label=label)
+        if d.get("band_m_s") is not None:
+            lo, hi = d["band_m_s"]
+            ax.axvspan(lo * 3.6, hi * 3.6, color="tab:orange", alpha=0.15, lw=0, label="operating band")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xlabel("speed [km/h]")
+        ax.set_ylabel("least damping ratio ζ [-]")
+        ax.set_title("Hunting: least damping ratio against speed (no track inputs: no transmissibility)", fontsize=9)
+        ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
@@ -164,7 +110,7 @@ def _least_damping_before_after(result):
 
 def frequencies_against_bands(result):
     """Natural frequencies before and after against the excited bands (log frequency axis)."""
-    plt = _plt()
+    plt = pyplot()
     pr = result.problem
     fig, ax = plt.subplots(figsize=(7, 1.2 + 0.5 * 2 * pr.n_cases))
     _shade_bands(ax, result.bands_hz())
@@ -189,7 +135,7 @@ def frequencies_against_bands(result):
 
 def convergence(result):
     """Objective and maximum constraint violation of the best start per outer iteration."""
-    plt = _plt()
+    plt = pyplot()
     hist = result.result.history
     fig, ax = plt.subplots(figsize=(6.5, 4))
     k = [h["outer"] for h in hist]
@@ -215,7 +161,7 @@ def _bands_hz(model):
 
 def bode(analysis):
     """Magnitude and phase of car-body displacement / track profile at nominal speed (Hz axis)."""
-    plt = _plt()
+    plt = pyplot()
     r = analysis.response
     f, h = r["_f_hz"], r["_h_body"]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
@@ -236,7 +182,7 @@ def bode(analysis):
 
 def speed_sweep(analysis):
     """Transmissibility against speed for each periodic excitation (first harmonic), band shaded."""
-    plt = _plt()
+    plt = pyplot()
     sc = analysis.model.scenario
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for name, wavelength, speeds, amp in analysis.response["_sweeps"]:
@@ -255,9 +201,9 @@ def speed_sweep(analysis):
 
 def response_psd(analysis):
     """Car-body acceleration PSD on the random track, raw and comfort-weighted (Wb vertical, Wd lateral)."""
-    from .comfort import iso_weighting_magnitude
+    from ..comfort import iso_weighting_magnitude
 
-    plt = _plt()
+    plt = pyplot()
     r = analysis.response
     f, psd = r["_f_hz"], r["_psd"]
     w = r.get("weighting", "Wb")
@@ -292,7 +238,7 @@ def root_locus(parameter, eigenvalues, critical=None, *, parameter_label="speed"
         Clip the real axis to [−max_abs_real, ...]: the heavily damped creep roots of a slow wheelset lie
         far left. ``"auto"``: the largest damped frequency (a square view of the oscillatory roots).
     """
-    plt = _plt()
+    plt = pyplot()
     p = np.asarray(parameter, float)
     lam = np.asarray(eigenvalues)
     fig, ax = plt.subplots(figsize=(6.8, 5))
@@ -340,7 +286,7 @@ def damping_against_speed(speeds_m_s, eigenvalues, critical_speed_m_s=None, band
     max_frequency_rad_s : float or None
         Leave out roots with |λ| above this (the fast, heavily damped creep roots).
     """
-    plt = _plt()
+    plt = pyplot()
     v = np.asarray(speeds_m_s, float)
     lam = np.asarray(eigenvalues)
     mag = np.abs(lam)

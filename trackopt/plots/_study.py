@@ -7,16 +7,16 @@ import numpy as np
 __all__ = ["elasticity_heatmap", "contour_map", "resonance_map"]
 
 
-from .plots import _plt  # one backend rule for every figure
+from ._base import pyplot
 
 
 def elasticity_heatmap(el, title: str | None = None, max_abs: float | None = None):
-    """Heatmap of :class:`trackopt.sensitivity.Elasticities`: outputs (rows) × parameters (columns).
+    """Heatmap of :class:`trackopt.study.sensitivity.Elasticities`: outputs (rows) × parameters (columns).
 
     A diverging colour map centred on 0 (red: the output rises with the parameter); each cell shows the
     value. ``max_abs`` clips the colour scale (default: the largest finite |value|, at most 2).
     """
-    plt = _plt()
+    plt = pyplot()
     v = np.asarray(el.values, float)
     m, d = v.shape
     lim = max_abs or float(min(2.0, np.nanmax(np.abs(v)) if np.isfinite(v).any() else 1.0)) or 1.0
@@ -44,7 +44,7 @@ def contour_map(x, y, z, *, xlabel: str, ylabel: str, zlabel: str, title: str = 
     ``mark``: optional (x, y, label) of a point to show (e.g. the baseline design). ``lines``: optional
     list of (z2 (nx, ny), level, label) contours drawn on top (e.g. a constraint boundary at 0).
     """
-    plt = _plt()
+    plt = pyplot()
     if ax is None:
         fig, ax = plt.subplots(figsize=(6.0, 4.6))
     else:
@@ -103,7 +103,7 @@ def resonance_map(speeds_km_h, wavelengths_m, amplitude, freqs_hz, mode_labels, 
     excitations : list of (name, wavelength_m, harmonics)
         Configured periodic excitations: harmonic h acts at the effective wavelength L / h.
     """
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 7.5))
     v = np.asarray(speeds_km_h, float)
     L = np.asarray(wavelengths_m, float)

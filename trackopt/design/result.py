@@ -16,12 +16,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import design as design_mod
-from .model import Model
-from .optimizer import Result, minimize, sample_starts
-from .units import format_quantity
+from . import problem as design_mod
+from ..model import Model
+from .optimizer import Box, Result, Settings, minimize, sample_starts
+from ..units import format_quantity
 
-__all__ = ["OptimizationResult", "optimize", "check_gradients"]
+__all__ = ["OptimizationResult", "optimize", "check_gradients", "settings_of"]
 
 
 @dataclasses.dataclass
@@ -47,6 +47,64 @@ class OptimizationResult:
     def bands_hz(self) -> list[list[float]]:
         sc = self.problem.model.scenario
         return [] if sc is None else [[b.lo_rad_s / (2 * math.pi), b.hi_rad_s / (2 * math.pi)] for b in sc.bands()]
+
+    def before_after(self) -> dict:
+        """The curves of the before/after figure, computed here so that figures compute no physics.
+
+        Models with track inputs: ``kind "frf"``, the transmissibility |H| of the reported body's
+        displacement at nominal speed on a log grid over the problem's band, per design and load case.
+        Lateral models without track inputs: ``kind "damping"``, the least damping ratio of the oscillating
+        roots against speed (1 m/s to 2 V_max). Otherwise ``kind "none"``.
+        """
+        import jax.numpy as jnp
+
+        from .. import frequency, hunting
+        from .._numerics.eig import STABLE_RTOL
+        from ..outputs import outputs
+        from ..response import reported_response
+
+        pr = self.problem
+        model = pr.model
+        designs = ((self.baseline, "--", "baseline"), (self.optimized, "-", "optimised"))
+
+        def case_params(d):
+            theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
+            p_all = pr.params(theta)
+            return [{k: val[c] for k, val in p_all.items()} for c in range(pr.n_cases)]
+
+        if model.network.inputs:
+            rep = reported_response(model)
+            outs = outputs(model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
+            f = np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800)
+            v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
+            curves = []
+            for d, style, name in designs:
+                for case, p in zip(pr.case_names, case_params(d)):
+                    h = np.abs(np.asarray(frequency.track_frf(model, outs, p, v, 2 * np.pi * jnp.asarray(f))[:, 0]))
+                    curves.append((name + ("" if pr.n_cases == 1 else f" [{case}]"), style, h))
+            return {"kind": "frf", "f_hz": f, "curves": curves, "body": rep.body, "motion": rep.motion,
+                    "speed_m_s": v}
+        if not model.network.has_contacts:
+            return {"kind": "none"}
+        sc = model.scenario
+        vmax = sc.speed_max_m_s if sc is not None else model.params.get("speed", 50.0)
+        v = np.linspace(1.0, 2.0 * vmax, 300)
+        curves = []
+        for d, style, name in designs:
+            lam = np.asarray(hunting.speed_sweep_eigenvalues(model, case_params(d)[0], v))
+            mag = np.abs(lam)
+            zeta = np.where(lam.imag > STABLE_RTOL * mag.max(), -lam.real / np.where(mag > 0, mag, 1.0), np.inf)
+            curves.append((name, style, zeta.min(axis=1)))
+        return {"kind": "damping", "speeds_m_s": v, "curves": curves,
+                "band_m_s": None if sc is None else (sc.speed_min_m_s, sc.speed_max_m_s)}
+
+    def plot(self) -> dict:
+        """The figures of the result: {file name: matplotlib figure}."""
+        from .. import plots
+
+        return {"transmissibility.png": plots.transmissibility_before_after(self.before_after(), self.bands_hz()),
+                "frequencies.png": plots.frequencies_against_bands(self),
+                "convergence.png": plots.convergence(self)}
 
     def to_json(self) -> dict:
         def design(d):
@@ -147,8 +205,8 @@ class OptimizationResult:
 
     def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
         """Write ``result.json``, ``report.md`` and the figures into ``out`` (each atomically)."""
-        from . import plots
-        from .cli import write_json, write_text
+        from .. import plots
+        from ..io import write_json, write_text
 
         say = progress or (lambda msg: None)
         os.makedirs(out, exist_ok=True)
@@ -159,11 +217,9 @@ class OptimizationResult:
         path = os.path.join(out, "report.md")
         write_text(path, self.markdown())
         written.append(path)
-        for name, make in (("transmissibility.png", plots.transmissibility_before_after),
-                           ("frequencies.png", plots.frequencies_against_bands),
-                           ("convergence.png", plots.convergence)):
+        for name, fig in self.plot().items():
             path = os.path.join(out, name)
-            plots.save(make(self), path)
+            plots.save(fig, path)
             written.append(path)
         for p in written:
             say(f"wrote {p}")
@@ -176,9 +232,15 @@ def _band_note(f_hz, bands, labels=None) -> str:
     return ("in " + ", ".join(inside)) if inside else "out of all bands"
 
 
+def settings_of(driver) -> Settings:
+    """The optimiser :class:`~trackopt.design.optimizer.Settings` of a ``design.optimizer`` DriverSpec."""
+    return Settings(method=driver.method, outer_iterations=driver.outer_iterations,
+                    inner_iterations=driver.inner_iterations, learning_rate=driver.learning_rate)
+
+
 def optimize(model: Model, *, seed: int | None = None, starts: int | None = None,
-             progress: Callable[[dict], None] | None = None, problem: design_mod.Problem | None = None
-             ) -> OptimizationResult:
+             progress: Callable[[dict], None] | None = None, problem: design_mod.Problem | None = None,
+             settings: Settings | None = None) -> OptimizationResult:
     """Run the design problem of ``model`` (its ``design:`` section) from many starts at once.
 
     Parameters
@@ -188,15 +250,21 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
         Override the config's ``design.optimizer`` seed and number of starts.
     progress : callable, optional
         Receives a dict after each outer (augmented-Lagrangian) iteration.
+    problem : Problem, optional
+        An already built problem of ``model`` (default: built from its ``design:`` section).
+    settings : Settings, optional
+        Optimiser settings replacing those of the config's ``design.optimizer`` (the driver spec).
     """
     t0 = time.perf_counter()
     pr = design_mod.problem(model) if problem is None else problem
     seed = pr.seed if seed is None else int(seed)
     n_starts = pr.starts if starts is None else int(starts)
-    x0 = sample_starts(pr.box, n_starts, seed, first=pr.baseline_theta)
-    res = minimize(pr.objective_and_constraints, pr.box, x0, pr.settings, progress=progress)
-    baseline = pr.report(pr.baseline_theta)
-    optimized = pr.report(res.theta)
+    settings = settings_of(pr.driver) if settings is None else settings
+    box = Box(*pr.bounds)
+    x0 = sample_starts(box, n_starts, seed, first=pr.baseline_theta)
+    res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress)
+    baseline = pr.report(pr.baseline_theta, settings.feasibility_tol)
+    optimized = pr.report(res.theta, settings.feasibility_tol)
     # Active: the augmented-Lagrangian multiplier of the entry is positive (the constraint pushes back).
     for row, lam in zip(optimized["constraints"], np.asarray(res.multipliers).ravel()):
         row["multiplier"] = float(lam)

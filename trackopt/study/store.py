@@ -28,8 +28,8 @@ from typing import Mapping
 
 import numpy as np
 
-from .cli import write_json
-from .errors import suggest
+from ..io import write_json
+from ..errors import suggest
 
 __all__ = ["Results", "load_results", "fingerprint", "prepare", "chunk_path", "save_npy", "rebuild_csv",
            "append_rows", "finish", "COMPLETE", "MISMATCH", "MANIFEST", "CSV", "NPY"]

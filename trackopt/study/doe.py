@@ -10,7 +10,7 @@ so a study of 10⁶ designs holds one chunk at a time. Every row depends only on
 * ``lhs``: a Latin hypercube (McKay et al. 1979): per parameter, one point in each of the ``n`` equal
   strata of [0, 1), the strata shuffled independently. Held as ``d`` permutations of ``n`` (4 bytes
   per design and parameter).
-* ``sobol``: a scrambled Sobol sequence (``scipy.stats.qmc.Sobol``, imported on first use); chunk
+* ``sobol``: a scrambled Sobol sequence (``scipy.stats.qmc.Sobol``); chunk
   ``start`` is reached with ``fast_forward``, so memory is one chunk. Choose n = 2^m for the sequence's
   balance properties.
 
@@ -124,11 +124,9 @@ class Design:
         return cached
 
     def _sobol(self, start, stop):
-        try:
-            from scipy.stats import qmc
-        except ImportError:  # pragma: no cover - scipy is installed in the test environment
-            raise ImportError("a sobol design needs scipy (pip install scipy); use type: lhs or grid without it") from None
         import warnings
+
+        from scipy.stats import qmc
 
         engine = qmc.Sobol(d=len(self.axes), scramble=True, seed=self.seed)
         if start:

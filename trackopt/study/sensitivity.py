@@ -76,13 +76,13 @@ class Elasticities:
 
     def plot(self, **kwargs):
         """Heatmap (outputs × parameters), see :func:`trackopt.study_plots.elasticity_heatmap`."""
-        from .study_plots import elasticity_heatmap
+        from ..plots import elasticity_heatmap
 
         return elasticity_heatmap(self, **kwargs)
 
     def save(self, out: str, stem: str = "elasticities") -> list[str]:
         """Write ``<stem>.csv``, ``<stem>.md`` and ``<stem>.png`` into ``out``; returns the paths."""
-        from .cli import save_figure, write_text
+        from ..io import save_figure, write_text
 
         paths = [os.path.join(out, f"{stem}.{ext}") for ext in ("csv", "md", "png")]
         write_text(paths[0], self.to_csv())
@@ -137,7 +137,7 @@ def elasticities(fn: Callable, params: Mapping[str, float], output_names: Sequen
 
 def study_elasticities(study, at: Mapping[str, float] | None = None) -> Elasticities:
     """Elasticities of a study's outputs to its parameters at ``at`` (default: the config's values)."""
-    from .study_outputs import evaluate_fn
+    from .outputs import evaluate_fn
 
     model = study.model
     ev = evaluate_fn(model, study.design.names, study.outputs, f_hz=study.f_hz, speed_m_s=study.speed_m_s)

@@ -1,0 +1,204 @@
+"""Linear solves of dynamic stiffness ``Z(ω) = K − ω²M + iωC`` over a frequency axis.
+
+* :func:`solve` — a hand-unrolled, vectorised LU with partial pivoting (each matrix entry an array over
+  frequency, which XLA fuses into one loop), with the derivative rule ``dX = Z⁻¹ (dF − dZ X)``
+  reusing the factors.
+* :func:`sparse_plan` / :func:`sparse_solve` — Gaussian elimination over the structurally non-zero
+  entries of a network's matrices, in a greedy minimum-degree order, without pivoting.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["solve", "SparsePlan", "sparse_plan", "sparse_solve", "dynamic_stiffness_nnw", "input_matrix_nmw"]
+
+
+def _abs1(z):
+    """|Re z| + |Im z| (LAPACK's pivot measure for complex matrices; no square root)."""
+    return jnp.abs(z.real) + jnp.abs(z.imag)
+
+
+def _lu_factor(Z):
+    """LU with partial pivoting of ``Z`` (n, n, nw), one array operation per elimination step.
+
+    Returns a list of (one_hot_pivot (s, nw) or None, 1/pivot (nw,), multipliers (s−1, nw),
+    U row (s−1, nw)) per step, s = n − k the size of the trailing block.
+    """
+    n = Z.shape[0]
+    A = Z
+    factors = []
+    for k in range(n):
+        size = n - k
+        one_hot = None
+        if size > 1:
+            p = jnp.argmax(_abs1(A[:, 0]), axis=0)
+            one_hot = jnp.arange(size)[:, None] == p[None]
+            row_p = jnp.take_along_axis(A, p[None, None, :], axis=0)[0]
+            A = jnp.where(one_hot[:, None], A[0][None], A).at[0].set(row_p)
+        inv = 1.0 / A[0, 0]
+        mult = A[1:, 0] * inv
+        u = A[0, 1:]
+        factors.append((one_hot, inv, mult, u))
+        A = A[1:, 1:] - mult[:, None] * u[None]
+    return factors
+
+
+def _lu_solve(factors, b):
+    """Solve with :func:`_lu_factor`'s factors; ``b`` (n, nw, r) → x (n, nw, r)."""
+    ys = []
+    for one_hot, inv, mult, u in factors:
+        if one_hot is not None:
+            sel = one_hot[:, :, None]
+            row_p = jnp.sum(jnp.where(sel, b, 0), axis=0)
+            b = jnp.where(sel, b[0][None], b).at[0].set(row_p)
+        ys.append(b[0])
+        b = b[1:] - mult[:, :, None] * b[0][None]
+    x = None
+    for (one_hot, inv, mult, u), y in zip(reversed(factors), reversed(ys)):
+        if x is not None:
+            y = y - jnp.sum(u[:, :, None] * x, axis=0)
+        xk = (y * inv[:, None])[None]
+        x = xk if x is None else jnp.concatenate([xk, x], axis=0)
+    return x
+
+
+@jax.custom_jvp
+def solve(Z, F):
+    """X = Z⁻¹ F per frequency. Z: (n, n, nw) complex; F: (n, nw, r) complex; X: (n, nw, r)."""
+    return _lu_solve(_lu_factor(Z), F)
+
+
+@solve.defjvp
+def _solve_jvp(primals, tangents):
+    # dX = Z⁻¹ (dF − dZ X): the derivative of the inverse (dH = −H dZ H) applied to F, reusing the
+    # factors. Linear in (dZ, dF), so reverse mode transposes it into one adjoint solve.
+    Z, F = primals
+    dZ, dF = tangents
+    factors = _lu_factor(Z)
+    X = _lu_solve(factors, F)
+    return X, _lu_solve(factors, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
+
+
+@dataclasses.dataclass(frozen=True)
+class SparsePlan:
+    """Static structure of a network's dynamic stiffness for :func:`sparse_solve`.
+
+    ``m_pattern, c_pattern, k_pattern``: structurally non-zero (i, j) of M, C, K; ``rhs_rows``: DOFs
+    that track inputs load directly; ``order``: elimination order (greedy minimum degree).
+    """
+
+    n: int
+    m_pattern: frozenset
+    c_pattern: frozenset
+    k_pattern: frozenset
+    rhs_rows: frozenset
+    order: tuple
+
+
+def _pattern(a):
+    rows, cols = np.nonzero(np.asarray(a))
+    return frozenset((int(i), int(j)) for i, j in zip(rows, cols))
+
+
+def sparse_plan(M, C, K, M_u, C_u, K_u) -> SparsePlan:
+    """The elimination plan of the structure of concrete matrices (numpy arrays, one parameter set).
+
+    Callers pass matrices at generic parameter values (see :mod:`trackopt.frequency`), so that an entry
+    that is zero there is structurally zero for every parameter value.
+    """
+    mats = [np.asarray(a) for a in (M, C, K, M_u, C_u, K_u)]
+    M, C, K, M_u, C_u, K_u = mats
+    n = M.shape[0]
+    m_p, c_p, k_p = _pattern(M), _pattern(C), _pattern(K)
+    rhs = np.abs(M_u).sum(1) + np.abs(C_u).sum(1) + np.abs(K_u).sum(1)
+    adj = {i: set() for i in range(n)}
+    for i, j in m_p | c_p | k_p:
+        if i != j:
+            adj[i].add(j)
+            adj[j].add(i)
+    order, remaining = [], set(range(n))
+    while remaining:
+        v = min(remaining, key=lambda i: (len(adj[i] & remaining), i))
+        nb = adj[v] & remaining
+        for a in nb:
+            adj[a] |= nb - {a}
+        order.append(v)
+        remaining.remove(v)
+    return SparsePlan(n, m_p, c_p, k_p, frozenset(int(i) for i in np.flatnonzero(rhs)), tuple(order))
+
+
+def sparse_solve(plan: SparsePlan, M, C, K, w, F):
+    """X = Z(ω)⁻¹ F for ``Z = K − ω²M + iωC`` with the static structure of ``plan``.
+
+    Gaussian elimination in the plan's order without pivoting, unrolled over the structurally non-zero
+    entries only (each an array over frequency), so that XLA fuses it. F: dict row -> (nw, r) array for
+    the structurally non-zero rows. Returns (n, nw, r).
+
+    Without pivoting the pivots are Schur complements of Z. For a passive network Z is complex symmetric
+    with Im Z = ωC ⪰ 0, and every body DOF of a railway model carries damping, so the pivots stay away
+    from 0. Creep models (wheel–rail contacts) have a non-symmetric, non-passive K, where that argument
+    does not hold: their FRFs are checked against the pivoted :func:`solve` in the tests (lateral
+    models), and a zero pivot shows as inf/NaN, never as a silently wrong finite value.
+    """
+    w2, iw = w**2, 1j * w
+    A = {}
+    for ij in plan.m_pattern | plan.c_pattern | plan.k_pattern:
+        z = 0.0
+        if ij in plan.k_pattern:
+            z = z + K[ij]
+        if ij in plan.m_pattern:
+            z = z - w2 * M[ij]
+        if ij in plan.c_pattern:
+            z = z + iw * C[ij]
+        A[ij] = jnp.broadcast_to(jnp.asarray(z) + 0j, w.shape)
+    b = dict(F)
+    done, inv_pivot, u_rows = set(), {}, {}
+    for k in plan.order:
+        done.add(k)
+        inv = 1.0 / A[(k, k)]
+        rows = [i for i in plan.order if i not in done and (i, k) in A]
+        cols = [j for j in plan.order if j not in done and (k, j) in A]
+        for i in rows:
+            m = A.pop((i, k)) * inv
+            for j in cols:
+                upd = m * A[(k, j)]
+                A[(i, j)] = A[(i, j)] - upd if (i, j) in A else -upd
+            if k in b:
+                upd = m[:, None] * b[k]
+                b[i] = b[i] - upd if i in b else -upd
+        inv_pivot[k] = inv
+        u_rows[k] = [(j, A[(k, j)]) for j in cols]
+    x = {}
+    for k in reversed(plan.order):
+        s = b.get(k)
+        for j, u in u_rows[k]:
+            if x[j] is not None:
+                t = u[:, None] * x[j]
+                s = -t if s is None else s - t
+        x[k] = None if s is None else s * inv_pivot[k][:, None]
+    shape = next(v for v in x.values() if v is not None).shape
+    zero = jnp.zeros(shape, dtype=complex)
+    return jnp.stack([zero if x[i] is None else x[i] for i in range(plan.n)])
+
+
+def dynamic_stiffness_nnw(M, C, K, w):
+    """Z(ω) = K − ω²M + iωC laid out (n, n, nw)."""
+    w = jnp.asarray(w, dtype=float)
+    K, C, M = (jnp.asarray(a, dtype=float)[..., None] for a in (K, C, M))
+    return (K - w**2 * M) + 1j * (w * C)
+
+
+def input_matrix_nmw(M_u, C_u, K_u, w):
+    """K_u + iω C_u − ω² M_u laid out (n, m, nw)."""
+    w = jnp.asarray(w, dtype=float)
+    K_u = jnp.asarray(K_u, dtype=float)[..., None]
+    B = K_u + 1j * (w * jnp.asarray(C_u, dtype=float)[..., None])
+    if M_u is not None:
+        B = B - w**2 * jnp.asarray(M_u, dtype=float)[..., None]
+    return B
+

@@ -1,0 +1,95 @@
+"""The shared solves of one load case: what every objective and constraint function reads.
+
+A :class:`Case` is built inside the problem's evaluation (under ``jax.vmap`` over load cases) from one
+parameter set; it holds the solves that the problem's terms and constraints declared they need — and only
+those — so that one FRF solve serves every response term:
+
+* ``"undamped"`` — undamped natural frequencies ``omega`` (rad/s, ascending, massless nodes condensed);
+* ``"complex"`` — complex eigenvalues ``lam`` (rad/s; for creep models at the top operating speed);
+* ``"static"`` — static deflection under gravity ``q_static`` (m, rad);
+* ``"frf"`` — the track FRF of every response output at every speed the terms ask for.
+
+Response integrals follow the band rule of :mod:`trackopt.random_response` (the same functions analyses
+and studies use through :mod:`trackopt.response`).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..random_response import psd_from_frf, rms_from_psd, sperling_from_psd, weighted_rms_from_psd
+
+__all__ = ["NEEDS", "Case", "GRAVITY"]
+
+#: The solves a term or constraint may declare.
+NEEDS = ("undamped", "complex", "static", "frf")
+GRAVITY = 9.80665  # m/s², standard gravity
+
+
+class Case:
+    """Shared solves of one load case (pure JAX values; see the module docstring).
+
+    Attributes
+    ----------
+    params : dict
+        The case's parameters, SI.
+    matrices : trackopt.network.Matrices
+        At ``params`` (creep models: at the top operating speed).
+    omega, lam, q_static : arrays or None
+        As declared (see :data:`NEEDS`).
+    f_hz : (nf,) numpy array
+        The problem's frequency grid, Hz.
+    spectrum : TrackSpectrum or None
+        The scenario's spectrum with its wavelength range.
+    """
+
+    def __init__(self, model, params, matrices, f_hz, spectrum, frf_outs=None, frf_speeds=(), H=None,
+                 omega=None, lam=None, q_static=None):
+        self.model = model
+        self.params = params
+        self.matrices = matrices
+        self.f_hz = np.asarray(f_hz, float)
+        self.spectrum = spectrum
+        self._frf_outs = frf_outs
+        self._frf_speeds = tuple(frf_speeds)
+        self._H = H
+        self.omega = omega
+        self.lam = lam
+        self.q_static = q_static
+
+    # ----- response ---------------------------------------------------------------------------------
+    def frf(self, outs, speeds):
+        """H (len(speeds), nf, len(outs)) from the shared solve, per m of track profile."""
+        si = np.array([self._frf_speeds.index(v) for v in speeds])
+        oi = np.array([self._frf_outs.outputs.index(o) for o in outs.outputs])
+        return self._H[si][:, :, oi]
+
+    def psd(self, outs, speeds):
+        """One-sided response PSDs (len(speeds), nf, len(outs)) on the scenario's spectrum."""
+        f = jnp.asarray(self.f_hz)
+        h = self.frf(outs, speeds)
+        return jax.vmap(lambda hv, v: psd_from_frf(hv, f, v, self.spectrum))(h, jnp.asarray(speeds))
+
+    def rms(self, outs, speeds, band_hz=None):
+        """RMS (len(outs),) over the input band (within ``band_hz`` if given), mean square over the speeds."""
+        f = jnp.asarray(self.f_hz)
+        psd = self.psd(outs, speeds)
+        rms = jax.vmap(lambda s, v: rms_from_psd(s, f, v, self.spectrum, band_hz))(psd, jnp.asarray(speeds))
+        return jnp.sqrt(jnp.mean(rms**2, axis=0))
+
+    def weighted_rms(self, outs, speeds, weighting):
+        """Weighted RMS (``"Wb"``, ``"Wd"``) of the first output, m/s², mean square over the speeds."""
+        f = jnp.asarray(self.f_hz)
+        psd = self.psd(outs, speeds)[:, :, 0]
+        vals = jax.vmap(lambda s, v: weighted_rms_from_psd(s, f, v, self.spectrum, weighting))(
+            psd, jnp.asarray(speeds))
+        return jnp.sqrt(jnp.mean(vals**2))
+
+    def sperling(self, outs, speeds, direction="vertical"):
+        """Sperling Wz of the first output over the speeds, combined as Wz = (mean Wz_i^10)^(1/10)."""
+        f = jnp.asarray(self.f_hz)
+        psd = self.psd(outs, speeds)[:, :, 0]
+        vals = jax.vmap(lambda s, v: sperling_from_psd(s, f, v, self.spectrum, direction))(psd, jnp.asarray(speeds))
+        return jnp.mean(vals**10) ** 0.1

@@ -1,0 +1,246 @@
+"""Objective terms: one pure function per type, registered by name.
+
+An objective is a weighted sum of terms, each divided by its value at the baseline design (so terms of
+different units add up), aggregated over load cases (worst case or mean). A term type is a function
+``evaluate(term, case) -> scalar`` of the parsed :class:`Term` and the load case's shared solves
+(:class:`~trackopt.design.case.Case`), registered with :func:`register_objective`, which also says what the
+term needs (solves, a track spectrum), which output quantities it accepts and how it is labelled.
+
+Adding a type is one function and one registration, e.g. the RMS of any output over the band rule::
+
+    from trackopt.design import register_objective
+
+    @register_objective("floor_rms", needs=("frf",), spectrum=True, quantities=("acceleration",))
+    def floor_rms(term, case):
+        return case.rms(term.outs, term.speeds)[0]
+
+after which ``{type: floor_rms, output: {acceleration: car, x: 8 m}}`` works in a ``design:`` section.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..aggregates import soft_max
+from ..errors import ConfigError, suggest
+from ..outputs import QUANTITIES, Output, OutputSet, outputs
+from ..response import default_body
+from ..schema import check_keys, join, number, speeds as parse_speeds
+from ..units import parse_quantity, si_unit
+
+__all__ = ["Term", "ObjectiveType", "OBJECTIVES", "TERM_KEYS", "register_objective", "parse_term", "parse_output",
+           "PEAK_TEMPERATURE"]
+
+TERM_KEYS = ("type", "output", "speed", "band", "weight", "parameter")
+PEAK_TEMPERATURE = 0.002  # log-sum-exp temperature on ln|H|: the soft peak overestimates by <= 0.2 %·ln N
+
+
+@dataclasses.dataclass(frozen=True)
+class Term:
+    """A parsed objective term.
+
+    ``outs`` (one output) and ``speeds`` (m/s) for response terms; ``band_hz`` an optional band (Hz);
+    ``parameter`` the member parameter of a ``parameter`` term; ``label`` and ``unit`` for reports.
+    """
+
+    type: str
+    label: str
+    unit: str
+    weight: float
+    outs: OutputSet | None = None
+    speeds: tuple = ()
+    band_hz: tuple | None = None
+    parameter: str | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectiveType:
+    """A registered objective type (see :func:`register_objective`)."""
+
+    name: str
+    evaluate: Callable
+    needs: frozenset
+    spectrum: bool
+    quantities: tuple | None
+    default_output: Callable
+    label: Callable
+    unit: Callable
+    parse: Callable | None = None
+
+
+#: name → :class:`ObjectiveType`.
+OBJECTIVES: dict[str, ObjectiveType] = {}
+
+
+def _default_output(model, name):
+    return {"acceleration": default_body(model)}
+
+
+def register_objective(name: str, *, needs=("frf",), spectrum: bool = False, quantities=None,
+                       default_output: Callable | None = None, label: Callable | None = None,
+                       unit: Callable | None = None, parse: Callable | None = None):
+    """Register ``evaluate(term, case) -> scalar`` as objective type ``name`` (a decorator).
+
+    Parameters
+    ----------
+    needs : sequence of str
+        Shared solves (:data:`trackopt.design.case.NEEDS`).
+    spectrum : bool
+        The term needs the scenario's track spectrum.
+    quantities : tuple of str, optional
+        Output quantities the term accepts (default: any).
+    default_output : callable, optional
+        ``(model, name) -> output mapping`` when the term gives none (default: the reported body's
+        acceleration).
+    label, unit : callable, optional
+        ``(name, output_set) -> str`` for reports (default ``"<name> <output>"`` and the output's unit).
+    parse : callable, optional
+        ``(model, raw, path, weight) -> Term`` replacing the generic output/speed/band parser.
+    """
+
+    def deco(fn):
+        OBJECTIVES[name] = ObjectiveType(
+            name, fn, frozenset(needs), spectrum, tuple(quantities) if quantities else None,
+            default_output or _default_output,
+            label or (lambda typ, outs: f"{typ} {outs.names[0]}"),
+            unit or (lambda typ, outs: outs.units[0]), parse)
+        return fn
+
+    return deco
+
+
+# ----- parsing ------------------------------------------------------------------------------------------
+def parse_output(model, raw, path, allowed=QUANTITIES) -> OutputSet:
+    """``{acceleration: car, x: 8 m, direction: z}`` (one quantity and its target) → an OutputSet of one."""
+    if not isinstance(raw, dict):
+        raise ConfigError(path, f"expected a mapping such as {{acceleration: car, x: 0 m}}, got {raw!r}")
+    quantities = [k for k in raw if k in QUANTITIES]
+    for k in raw:
+        if k not in QUANTITIES + ("x", "y", "z", "direction"):
+            raise ConfigError(join(path, k), f"unknown key '{k}'{suggest(str(k), QUANTITIES + ('x', 'y', 'z', 'direction'))}")
+    if len(quantities) != 1:
+        raise ConfigError(path, f"expected exactly one of {', '.join(allowed)}")
+    q = quantities[0]
+    if q not in allowed:
+        raise ConfigError(join(path, q), f"expected one of {', '.join(allowed)} here")
+    target = raw[q]
+    coords = {}
+    for axis in ("x", "y", "z"):
+        if axis in raw:
+            v = raw[axis]
+            coords[axis] = v if (isinstance(v, str) and v in model.params) else parse_quantity(v, "length", join(path, axis))
+    try:
+        if q in ("displacement", "velocity", "acceleration"):
+            spec = Output(q, target, coords.get("x", 0.0), coords.get("y", 0.0), coords.get("z", 0.0),
+                          raw.get("direction", "z"))
+        else:
+            spec = Output(q, target)
+        return outputs(model, [spec])
+    except ValueError as exc:
+        raise ConfigError(join(path, q), str(exc)) from None
+
+
+def _band(raw, path):
+    if "band" not in raw:
+        return None
+    b = raw["band"]
+    if not isinstance(b, list) or len(b) != 2:
+        raise ConfigError(join(path, "band"), f"expected [low, high] frequencies, got {b!r}")
+    band = tuple(parse_quantity(x, "frequency", join(path, f"band.{i}")) for i, x in enumerate(b))
+    if not 0 <= band[0] < band[1]:
+        raise ConfigError(join(path, "band"), f"expected 0 <= low < high, got {b!r}")
+    return band
+
+
+def parse_term(model, raw, path) -> Term:
+    """One entry of ``design.objective`` → :class:`Term` (ConfigError naming the key on bad input)."""
+    if not isinstance(raw, dict):
+        raise ConfigError(path, f"expected a mapping with a type, got {raw!r}")
+    check_keys(raw, TERM_KEYS, path, required=("type",))
+    typ = raw["type"]
+    if typ not in OBJECTIVES:
+        raise ConfigError(join(path, "type"), f"unknown objective '{typ}'{suggest(str(typ), list(OBJECTIVES))}")
+    kind = OBJECTIVES[typ]
+    weight = number(raw.get("weight", 1.0), join(path, "weight"), positive=True)
+    if "parameter" in raw and typ != "parameter":
+        raise ConfigError(join(path, "parameter"), "only a 'parameter' term takes parameter")
+    if kind.parse is not None:
+        return kind.parse(model, raw, path, weight)
+    if kind.spectrum and (model.scenario is None or model.scenario.track_spectrum is None):
+        raise ConfigError(join(path, "type"), f"'{typ}' needs scenario.track_spectrum")
+    speeds = parse_speeds(model, raw.get("speed"), join(path, "speed"))
+    allowed = kind.quantities or QUANTITIES
+    outs = parse_output(model, raw.get("output", kind.default_output(model, typ)), join(path, "output"), allowed)
+    return Term(typ, kind.label(typ, outs), kind.unit(typ, outs), weight, outs, speeds, _band(raw, path))
+
+
+# ----- the built-in types -------------------------------------------------------------------------------
+def _peak_parse(model, raw, path, weight) -> Term:
+    speeds = parse_speeds(model, raw.get("speed"), join(path, "speed"))
+    outs = parse_output(model, raw.get("output", {"displacement": default_body(model)}), join(path, "output"),
+                        ("displacement", "velocity", "acceleration"))
+    o = outs.outputs[0]  # transmissibility: the point's displacement per m of track, whatever was named
+    outs = outputs(model, [Output("displacement", o.target, o.x, o.y, o.z, o.direction)])
+    return Term("peak_transmissibility", f"peak transmissibility {o.target} {o.direction}", "-", weight, outs,
+                speeds, _band(raw, path))
+
+
+@register_objective("peak_transmissibility", parse=_peak_parse)
+def peak_transmissibility(term: Term, case):
+    """Smooth peak (log-sum-exp of ln|H|) of the transmissibility over the grid (within ``band``) and speeds."""
+    f = case.f_hz
+    mask = np.ones_like(f, bool) if term.band_hz is None else ((f >= term.band_hz[0]) & (f <= term.band_hz[1]))
+    h = case.frf(term.outs, term.speeds)[:, np.flatnonzero(mask), 0]
+    return jnp.exp(soft_max(jnp.log(jnp.abs(h)).ravel(), PEAK_TEMPERATURE))
+
+
+@register_objective("rms", spectrum=True, label=lambda typ, outs: f"RMS {outs.names[0]}")
+def rms(term: Term, case):
+    """RMS of the output on the track spectrum (band rule), mean square over the speeds."""
+    return case.rms(term.outs, term.speeds, term.band_hz)[0]
+
+
+@register_objective("sperling", spectrum=True, quantities=("acceleration",),
+                    label=lambda typ, outs: f"Sperling Wz {outs.names[0]}", unit=lambda typ, outs: "-")
+def sperling(term: Term, case):
+    """Sperling ride index Wz of an acceleration (lateral weighting for a ``y`` direction)."""
+    direction = "lateral" if term.outs.outputs[0].direction == "y" else "vertical"
+    return case.sperling(term.outs, term.speeds, direction)
+
+
+@register_objective("wb_rms", spectrum=True, quantities=("acceleration",),
+                    label=lambda typ, outs: f"Wb-weighted RMS {outs.names[0]}", unit=lambda typ, outs: "m/s^2")
+def wb_rms(term: Term, case):
+    """Wb-weighted RMS acceleration (vertical comfort, EN 12299 / ISO 2631), m/s²."""
+    return case.weighted_rms(term.outs, term.speeds, "Wb")
+
+
+@register_objective("wd_rms", spectrum=True, quantities=("acceleration",),
+                    default_output=lambda model, name: {"acceleration": default_body(model), "direction": "y"},
+                    label=lambda typ, outs: f"Wd-weighted RMS {outs.names[0]}", unit=lambda typ, outs: "m/s^2")
+def wd_rms(term: Term, case):
+    """Wd-weighted RMS acceleration (horizontal comfort), m/s²."""
+    return case.weighted_rms(term.outs, term.speeds, "Wd")
+
+
+def _parameter_parse(model, raw, path, weight) -> Term:
+    for k in raw:
+        if k not in ("type", "parameter", "weight"):
+            raise ConfigError(join(path, k), "a parameter term takes parameter and weight only")
+    if "parameter" not in raw:
+        raise ConfigError(join(path, "parameter"), "missing required key")
+    name = raw["parameter"]
+    if name not in model.specs:
+        raise ConfigError(join(path, "parameter"), f"unknown parameter '{name}'{suggest(str(name), list(model.specs))}")
+    member = (model.specs[name].members or (name,))[0]
+    return Term("parameter", f"parameter {name}", si_unit(model.specs[name].kind), weight, parameter=member)
+
+
+@register_objective("parameter", needs=(), parse=_parameter_parse)
+def parameter(term: Term, case):
+    """A parameter's own value (a soft primary yaw stiffness for curving, a small damper for cost)."""
+    return case.params[term.parameter]

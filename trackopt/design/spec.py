@@ -1,0 +1,173 @@
+"""The ``design:`` section of a config, parsed into typed specs.
+
+.. code-block:: yaml
+
+    design:
+      variables:                       # any parameter or group (a group ties its members)
+        k_s: {min: 0.3 MN/m, max: 1.5 MN/m}
+        c_s: {min: 5 kN*s/m, max: 150 kN*s/m, scale: log}      # scale: log (default if min > 0) | linear
+      objective:                       # one term or a list; terms are normalised by their baseline value
+        - {type: wb_rms, output: {acceleration: car, x: 0 m}, speed: nominal, weight: 1}
+        - {type: peak_transmissibility, output: {displacement: car}, band: [0.5 Hz, 20 Hz]}
+        - {type: rms, output: {travel: secondary_1}, speed: band, weight: 0.5}
+        - {type: sperling, output: {acceleration: car}}
+        - {type: wd_rms, output: {acceleration: car, direction: y}}   # lateral comfort (Wd), lateral inputs
+        - {type: parameter, parameter: k_px}    # a parameter's own value (a soft primary yaw stiffness
+                                                # for curving, a small damper for cost), any model
+      load_case_objective: max         # max (worst case) | mean over the load cases
+      constraints:
+        - {type: resonance_avoidance, modes: [1, 2], margin: 0.1}   # undamped modes, 1-based, ascending
+        - {type: resonance_avoidance, modes: [5, 6], excitations: [slab-track units], harmonics: [1]}
+        - {type: min_damping_ratio, min: 0.1, max_frequency: 3 Hz}
+        - {type: static_deflection, element: secondary_1, max: 60 mm}
+        - {type: rms_travel, element: secondary_1, max: 20 mm, speed: nominal}
+        - {type: wheel_load_ratio, max: 0.3}                       # RMS dynamic / static wheel load
+        - {type: stability}                                       # every root has Re λ <= 0
+        - {type: critical_speed, margin: 0.1, bracket: [5 km/h, 900 km/h]}   # hunting: V* >= 1.1 V_max
+      load_cases:                      # parameter overrides, e.g. tare and fully laden car body
+        - {name: tare, parameters: {m_c: 47.8 t}}
+        - {name: laden, parameters: {m_c: 54.2 t, I_c: 2.22e6}}
+      frequencies: {min: 0.1 Hz, max: 40 Hz, points: 512}          # log-spaced grid for FRFs and RMS
+      optimizer: {method: lbfgs, starts: 8, seed: 0, outer_iterations: 12, inner_iterations: 150}
+
+Speeds: ``nominal`` (the scenario's nominal speed), ``band`` (5 speeds across the operating band: the
+worst one for peaks, the mean square for RMS) or a speed ("250 km/h"). Every RMS and comfort value follows
+the band rule of :mod:`trackopt.random_response`. Constraint values are normalised (``g <= 0`` when
+satisfied): relative to their limit, or log-distances for frequency bands.
+
+``critical_speed`` (models with wheel–rail contacts) asks for a hunting speed V* (see
+:mod:`trackopt.hunting`) of at least ``min`` (a speed) or ``(1 + margin) · V_max`` (the scenario's top
+speed, ``margin`` default 0.1); g = 1 − V*/V_required. V* is found in ``bracket`` (default
+[1 m/s, 3 V_required]); a design stable on the whole bracket counts as V* = its upper end.
+
+Objective and constraint types come from registries (:mod:`trackopt.design.objectives`,
+:mod:`trackopt.design.constraints`); the optimiser settings are a :class:`DriverSpec` that
+:func:`trackopt.design.optimize` hands to the optimiser.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from ..errors import ConfigError, suggest
+from ..schema import (ParameterRange, as_list, check_keys, frequency_grid, join, number, parameter_range)
+from ..units import parse_quantity
+from .constraints import parse_constraint
+from .objectives import parse_term
+
+__all__ = ["DESIGN_KEYS", "DRIVER_KEYS", "METHODS", "Variable", "LoadCase", "DriverSpec", "DesignSpec", "parse"]
+
+DESIGN_KEYS = ("variables", "objective", "constraints", "load_cases", "load_case_objective", "frequencies",
+               "optimizer")
+DRIVER_KEYS = ("method", "starts", "seed", "outer_iterations", "inner_iterations", "learning_rate")
+METHODS = ("lbfgs", "adam")
+
+#: A design variable: a parameter or a group of tied parameters with bounds (SI), log or linear scale.
+Variable = ParameterRange
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadCase:
+    """A named set of parameter overrides (SI), e.g. the laden car body."""
+
+    name: str
+    overrides: dict
+
+
+@dataclasses.dataclass(frozen=True)
+class DriverSpec:
+    """Optimiser settings of the ``design.optimizer`` section (read by :func:`trackopt.design.optimize`)."""
+
+    method: str = "lbfgs"
+    starts: int = 8
+    seed: int = 0
+    outer_iterations: int = 12
+    inner_iterations: int = 150
+    learning_rate: float = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignSpec:
+    """The whole ``design:`` section, typed."""
+
+    variables: tuple
+    terms: tuple
+    constraints: tuple
+    cases: tuple
+    case_objective: str
+    f_hz: object
+    driver: DriverSpec
+
+
+def parse(model, design) -> DesignSpec:
+    """Read a ``design:`` mapping into a :class:`DesignSpec` (ConfigError naming the key on bad input)."""
+    if not design:
+        raise ConfigError("design", "missing required key: the config has no design section to optimise")
+    check_keys(design, DESIGN_KEYS, "design", required=("variables", "objective"))
+    variables = _variables(model, design["variables"], "design.variables")
+    f_hz = frequency_grid(design.get("frequencies") or {}, "design.frequencies")
+    terms = [parse_term(model, t, join("design.objective", i))
+             for i, t in enumerate(as_list(design["objective"], "design.objective"))]
+    if not terms:
+        raise ConfigError("design.objective", "expected at least one objective term")
+    constraints = [parse_constraint(model, c, join("design.constraints", i))
+                   for i, c in enumerate(as_list(design.get("constraints") or [], "design.constraints"))]
+    cases = _load_cases(model, design.get("load_cases"), "design.load_cases")
+    agg = design.get("load_case_objective", "max")
+    if agg not in ("max", "mean"):
+        raise ConfigError("design.load_case_objective", f"expected max or mean, got {agg!r}")
+    return DesignSpec(tuple(variables), tuple(terms), tuple(constraints), tuple(cases), agg, f_hz,
+                      _driver(design.get("optimizer") or {}, "design.optimizer"))
+
+
+def _variables(model, raw, path) -> list[Variable]:
+    if not isinstance(raw, dict) or not raw:
+        raise ConfigError(path, f"expected a mapping of parameter names to bounds, got {raw!r}")
+    out = [parameter_range(model, name, spec, join(path, name)) for name, spec in raw.items()]
+    seen = {}
+    for v in out:
+        for m in v.members:
+            if m in seen:
+                raise ConfigError(join(path, v.name), f"parameter '{m}' is already set by variable '{seen[m]}'")
+            seen[m] = v.name
+    return out
+
+
+def _load_cases(model, raw, path) -> list[LoadCase]:
+    if raw is None:
+        return [LoadCase("nominal", {})]
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError(path, f"expected a list of load cases, got {raw!r}")
+    cases = []
+    for i, case in enumerate(raw):
+        p = join(path, i)
+        check_keys(case, ("name", "parameters"), p, required=("name",))
+        overrides = {}
+        for name, value in (case.get("parameters") or {}).items():
+            pp = join(join(p, "parameters"), name)
+            if name not in model.specs:
+                raise ConfigError(pp, f"unknown parameter '{name}'{suggest(str(name), list(model.specs))}")
+            kind = model.specs[name].kind
+            overrides[name] = parse_quantity(value, kind, pp)
+            if kind in ("mass", "inertia") and not overrides[name] > 0:
+                raise ConfigError(pp, f"expected a positive {kind}, got {value!r}")
+        cases.append(LoadCase(str(case["name"]), overrides))
+    return cases
+
+
+def _driver(raw, path) -> DriverSpec:
+    check_keys(raw, DRIVER_KEYS, path)
+    method = raw.get("method", "lbfgs")
+    if method not in METHODS:
+        raise ConfigError(join(path, "method"), f"expected lbfgs or adam, got {method!r}")
+    d = DriverSpec()
+    return DriverSpec(
+        method=method,
+        starts=number(raw.get("starts", d.starts), join(path, "starts"), positive=True, integer=True),
+        seed=number(raw.get("seed", d.seed), join(path, "seed"), integer=True),
+        outer_iterations=number(raw.get("outer_iterations", d.outer_iterations), join(path, "outer_iterations"),
+                                positive=True, integer=True),
+        inner_iterations=number(raw.get("inner_iterations", d.inner_iterations), join(path, "inner_iterations"),
+                                positive=True, integer=True),
+        learning_rate=number(raw.get("learning_rate", d.learning_rate), join(path, "learning_rate"), positive=True),
+    )

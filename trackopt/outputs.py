@@ -1,0 +1,236 @@
+"""Response quantities of a network: what an analysis, a simulation or an objective reads off the motion.
+
+An output description (:class:`Output`, or a tuple, see :func:`outputs`) becomes output matrices
+(:class:`OutputMatrices`) so that for p outputs, in the frequency domain,
+
+    Y(ω) = (Cq + iω Cv − ω² Ca) Q(ω) + (Dq + iω Dv − ω² Da) U(ω),
+
+and in the time domain ``y = Cq q + Cv q' + Ca q'' + Dq u + Dv u' + Da u''``. Quantities: displacement,
+velocity and acceleration of a point on a body, the travel and force of an element, and the dynamic
+wheel force on a track input.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Mapping, NamedTuple, Sequence
+
+import jax
+import jax.numpy as jnp
+
+from .errors import suggest
+from .network import ROTATIONS, TRANSLATIONS, at, end_rows, kinematics, network_of
+
+__all__ = ["POINT_QUANTITIES", "QUANTITIES", "Output", "OutputMatrices", "OutputSet", "outputs", "apply_outputs"]
+
+
+#: Point quantities and the power of iω that turns a displacement into each.
+POINT_QUANTITIES = {"displacement": 0, "velocity": 1, "acceleration": 2}
+#: Every output quantity an :class:`Output` can name.
+QUANTITIES = tuple(POINT_QUANTITIES) + ("travel", "force", "wheel_force")
+
+
+@dataclasses.dataclass(frozen=True)
+class Output:
+    """One response quantity.
+
+    Attributes
+    ----------
+    quantity : str
+        ``"displacement"``, ``"velocity"``, ``"acceleration"``: motion of a point on a body (m, m/s,
+        m/s²; rad, rad/s, rad/s² for a rotational ``direction``).
+        ``"travel"``: deformation δ of an element, m, positive when its end ``a`` moves along +d
+        relative to ``b`` (extension of a suspension whose ``a`` end is the upper body).
+        ``"force"``: element force ``f = k δ + c δ' + b δ''``, N, positive in tension (the element
+        pulls its end ``a`` by −f along d); for a spring–damper in series, the spring force (which
+        equals the damper force: the internal node is massless).
+        ``"wheel_force"``: dynamic force the vehicle puts on a track input, N, along −d of the input
+        (positive = added load on the rail for a vertical input), the sum over elements attached to it.
+    target : str
+        A body name (point quantities), an element name (travel, force) or a track input name.
+    x, y, z : float, str or Expr
+        Point on the body relative to its centre of mass, m (parameter names allowed).
+    direction : str
+        Direction of a point quantity: ``"x"``, ``"y"``, ``"z"`` or a rotation.
+    name : str
+        Label; default e.g. ``"acceleration car z @ x=8.0"``.
+    """
+
+    quantity: str
+    target: str
+    x: object = 0.0
+    y: object = 0.0
+    z: object = 0.0
+    direction: str = "z"
+    name: str = ""
+
+    @property
+    def label(self) -> str:
+        if self.name:
+            return self.name
+        if self.quantity in POINT_QUANTITIES:
+            pos = [f"{a}={v}" for a, v in (("x", self.x), ("y", self.y), ("z", self.z)) if v not in (0, 0.0)]
+            return f"{self.quantity} {self.target} {self.direction}" + (f" @ {', '.join(pos)}" if pos else "")
+        return f"{self.quantity} {self.target}"
+
+    @property
+    def unit(self) -> str:
+        rot = self.direction in ROTATIONS
+        if self.quantity in POINT_QUANTITIES:
+            base = "rad" if rot else "m"
+            return base + ("", "/s", "/s^2")[POINT_QUANTITIES[self.quantity]]
+        return {"travel": "m", "force": "N", "wheel_force": "N"}[self.quantity]
+
+
+class OutputMatrices(NamedTuple):
+    """``Y = (Cq + iωCv − ω²Ca) Q + (Dq + iωDv − ω²Da) U``; C*: (p, n), D*: (p, m)."""
+
+    Cq: jax.Array
+    Cv: jax.Array
+    Ca: jax.Array
+    Dq: jax.Array
+    Dv: jax.Array
+    Da: jax.Array
+
+
+def _as_output(spec) -> Output:
+    if isinstance(spec, Output):
+        return spec
+    if isinstance(spec, (tuple, list)) and spec and isinstance(spec[0], str):
+        quantity, rest = spec[0], tuple(spec[1:])
+        if quantity in POINT_QUANTITIES:
+            if not 1 <= len(rest) <= 5:
+                raise ValueError(f"output {spec!r}: expected (quantity, body[, x[, y[, z[, direction]]]])")
+            return Output(quantity, *rest)
+        if len(rest) != 1:
+            raise ValueError(f"output {spec!r}: expected ({quantity!r}, name)")
+        return Output(quantity, rest[0])
+    raise ValueError(f"an output is an Output or a tuple like ('acceleration', 'car', 0.0), got {spec!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class OutputSet:
+    """Outputs of a network; ``matrices(params)`` is pure (jit/vmap/grad-able in ``params``).
+
+    Build with :func:`outputs`. Attributes: ``network``, ``outputs`` (tuple of :class:`Output`);
+    ``names``, ``units`` (tuples of str), ``len()`` = p.
+    """
+
+    network: object
+    outputs: tuple
+
+    def __len__(self) -> int:
+        return len(self.outputs)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(o.label for o in self.outputs)
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        return tuple(o.unit for o in self.outputs)
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+    def matrices(self, params: Mapping) -> OutputMatrices:
+        """Output matrices at ``params``: Cq, Cv, Ca (p, n); Dq, Dv, Da (p, m)."""
+        net = self.network
+        n, m = net.n_dof, len(net.inputs)
+        G, H, bs = kinematics(net, params)
+        zero_g, zero_h = jnp.zeros(n), jnp.zeros(m)
+        rows = []  # (3 g-rows, 3 h-rows) per output: coefficients of (1, iω, −ω²)
+
+        def value(br, field):
+            v = getattr(br, field)
+            return 0.0 if v is None else v(params)
+
+        def element_rows(name, what):
+            idx = [j for j, br in enumerate(bs) if br.element == name]
+            if what == "travel":  # series: spring + damper deformations; the node cancels
+                g, h = sum(G[j] for j in idx), sum(H[j] for j in idx)
+                return (g, zero_g, zero_g), (h, zero_h, zero_h)
+            j = idx[0]  # parallel branch, or the spring branch of a series element
+            k, c, b = value(bs[j], "k"), value(bs[j], "c"), value(bs[j], "inertance")
+            return (k * G[j], c * G[j], b * G[j]), (k * H[j], c * H[j], b * H[j])
+
+        for out in self.outputs:
+            if out.quantity in POINT_QUANTITIES:
+                g, h = end_rows(net, at(out.target, out.x, out.y, out.z), out.direction, params)
+                gs, hs = [zero_g] * 3, [zero_h] * 3
+                gs[POINT_QUANTITIES[out.quantity]] = g
+                hs[POINT_QUANTITIES[out.quantity]] = h
+                rows.append((tuple(gs), tuple(hs)))
+            elif out.quantity in ("travel", "force"):
+                rows.append(element_rows(out.target, out.quantity))
+            else:  # wheel_force
+                inp = net.inputs[net.input_names.index(out.target)]
+                gs, hs = [zero_g] * 3, [zero_h] * 3
+                for el in net.elements:
+                    if el.direction != inp.direction:
+                        continue
+                    for end, sign in ((el.a, 1.0), (el.b, -1.0)):
+                        if end.kind == "input" and end.name == out.target:
+                            (g3, h3) = element_rows(el.name, "force")
+                            gs = [a + sign * b for a, b in zip(gs, g3)]
+                            hs = [a + sign * b for a, b in zip(hs, h3)]
+                rows.append((tuple(gs), tuple(hs)))
+        stack = lambda i, part, width: (  # noqa: E731
+            jnp.stack([jnp.asarray(r[part][i], dtype=float) for r in rows]) if rows else jnp.zeros((0, width)))
+        return OutputMatrices(
+            Cq=stack(0, 0, n), Cv=stack(1, 0, n), Ca=stack(2, 0, n),
+            Dq=stack(0, 1, m), Dv=stack(1, 1, m), Da=stack(2, 1, m),
+        )
+
+
+def outputs(model, specs: Sequence) -> OutputSet:
+    """Turn output descriptions into an :class:`OutputSet` for ``model`` (a Model or a Network).
+
+    Parameters
+    ----------
+    model : Model or Network
+    specs : sequence
+        Each an :class:`Output` or a tuple:
+
+        * ``("displacement" | "velocity" | "acceleration", body[, x[, y[, z[, direction]]]])`` — a point
+          on a body (x, y, z from its centre of mass, m; direction ``"z"`` by default);
+        * ``("travel", element)`` — suspension travel δ, m;
+        * ``("force", element)`` — element force, N (tension positive);
+        * ``("wheel_force", input)`` — dynamic wheel–rail force on a track input, N (load positive).
+
+    Returns
+    -------
+    OutputSet
+
+    Examples
+    --------
+    >>> import trackopt
+    >>> model = trackopt.load("configs/paper_wagon.yaml")   # doctest: +SKIP
+    >>> outs = outputs(model, [("acceleration", "car"), ("travel", "secondary"),
+    ...                        ("wheel_force", "track")])   # doctest: +SKIP
+    >>> outs.units                                          # doctest: +SKIP
+    ('m/s^2', 'm', 'N')
+    """
+    net = network_of(model)
+    outs = tuple(_as_output(s) for s in specs)
+    bodies, elements, inputs = net.body_names, [e.name for e in net.elements], net.input_names
+    for o in outs:
+        if o.quantity not in QUANTITIES:
+            raise ValueError(f"unknown output quantity '{o.quantity}'{suggest(o.quantity, QUANTITIES)}")
+        valid = bodies if o.quantity in POINT_QUANTITIES else inputs if o.quantity == "wheel_force" else elements
+        if o.target not in valid:
+            raise ValueError(f"output {o.quantity}: unknown name '{o.target}'{suggest(o.target, valid)}")
+        if o.quantity in POINT_QUANTITIES and o.direction not in TRANSLATIONS + ROTATIONS:
+            raise ValueError(f"output direction must be x, y, z, roll, pitch or yaw, got '{o.direction}'")
+    return OutputSet(net, outs)
+
+
+def apply_outputs(om: OutputMatrices, Q, U, w):
+    """Y (p, nw, r) from Q (n, nw, r) and U (m, nw, r), elementwise (fuses with the solve)."""
+    w2 = w**2
+
+    def rows(Cq, Cv, Ca, X):
+        coef = (Cq[:, :, None] - w2 * Ca[:, :, None]) + 1j * (w * Cv[:, :, None])  # (p, n, nw)
+        return jnp.sum(coef[..., None] * X[None], axis=1)
+
+    return rows(om.Cq, om.Cv, om.Ca, Q) + rows(om.Dq, om.Dv, om.Da, U)

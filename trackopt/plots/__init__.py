@@ -1,0 +1,29 @@
+"""Figures: the end of the pipeline (matplotlib, Agg backend unless one is chosen).
+
+Every function takes numbers or result objects and returns a matplotlib figure; none computes physics
+(results carry what their figures show). :func:`save` writes a figure atomically; :func:`pyplot` is the one
+backend rule. The result objects call these from their ``.plot()`` and ``.save()``.
+"""
+
+from ._base import pyplot, save
+from ._figures import (bode, convergence, damping_against_speed, frequencies_against_bands, mode_shapes, pole_map,
+                       response_psd, root_locus, speed_sweep, transmissibility_before_after)
+from ._study import contour_map, elasticity_heatmap, resonance_map
+
+__all__ = [
+    "pyplot",
+    "save",
+    "mode_shapes",
+    "pole_map",
+    "bode",
+    "speed_sweep",
+    "response_psd",
+    "transmissibility_before_after",
+    "frequencies_against_bands",
+    "convergence",
+    "root_locus",
+    "damping_against_speed",
+    "elasticity_heatmap",
+    "contour_map",
+    "resonance_map",
+]

@@ -1,0 +1,188 @@
+"""What is reported of a vehicle's response to the track: the one pipeline analyses, studies and designs share.
+
+:func:`reported_response` decides *what* is reported for a model (the body, its direction, the suspension
+travels under it, the wheel loads, the comfort weighting); :func:`response_summary` computes it at one
+parameter set and speed: peak transmissibility, RMS values, Sperling Wz and the Wb (or Wd) weighted RMS,
+by the band rule of :mod:`trackopt.random_response`. It is pure (jit/vmap/grad-able in ``params`` and the
+speed), so :func:`trackopt.analysis.analyze`, the study column ``rms``/``wb``/... and the design terms give
+the same number for the same quantity.
+
+Example: a user-defined design objective on the same pipeline (see :mod:`trackopt.design.objectives`)::
+
+    from trackopt.design import register_objective
+
+    @register_objective("floor_rms", needs=("psd",), unit="m/s^2")
+    def floor_rms(term, case):            # case: the shared solves of one load case
+        return case.rms(term)             # RMS of the term's output by the band rule
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+from .frequency import track_frf
+from .outputs import OutputSet, outputs
+from .random_response import input_band_hz, psd_from_frf, rms_from_psd, sperling_from_psd, weighted_rms_from_psd
+from .track import TrackSpectrum, track_spectrum
+
+__all__ = ["ReportedResponse", "ResponseSummary", "default_body", "reported_response", "response_outputs",
+           "response_summary", "band_note"]
+
+
+def default_body(model) -> str:
+    """The body whose response is reported: ``car`` if there is one, else the first body."""
+    names = model.network.body_names
+    return "car" if "car" in names else names[0]
+
+
+class ReportedResponse(NamedTuple):
+    """What analyses, studies and reports show of a model's response to the track (:func:`reported_response`).
+
+    body : str — the reported body; direction : ``"z"`` or ``"y"``; motion : ``"bounce"`` or ``"lateral"``;
+    travel : element names attached to the body; wheels : vertical track inputs (wheel loads);
+    weighting : ``"Wb"`` (vertical) or ``"Wd"`` (lateral, EN 12299); sperling : ``"vertical"`` or ``"lateral"``.
+    """
+
+    body: str
+    direction: str
+    motion: str
+    travel: tuple
+    wheels: tuple
+    weighting: str
+    sperling: str
+
+
+def reported_response(model) -> ReportedResponse:
+    """The body, direction, suspension travels, wheel loads and comfort weighting to report for ``model``.
+
+    A model whose track inputs are all lateral (alignment under the wheelsets) reports the body's lateral
+    motion and horizontal comfort (Wd); any other its bounce and vertical comfort (Wb). Travels are those
+    of the elements with an end on the body; wheel loads those of the vertical inputs.
+    """
+    net = model.network
+    body = default_body(model)
+    lateral = bool(net.inputs) and all(inp.direction == "y" for inp in net.inputs)
+    travel = tuple(e.name for e in net.elements
+                   if any(end.kind == "body" and end.name == body for end in (e.a, e.b))) or (
+        (net.elements[0].name,) if net.elements else ())
+    wheels = tuple(inp.name for inp in net.inputs if inp.direction == "z")
+    if lateral:
+        return ReportedResponse(body, "y", "lateral", travel, wheels, "Wd", "lateral")
+    return ReportedResponse(body, "z", "bounce", travel, wheels, "Wb", "vertical")
+
+
+def response_outputs(model, rep: ReportedResponse | None = None) -> OutputSet:
+    """The reported outputs, in this order: body displacement, body acceleration (at its centre, in the
+    reported direction), the travels, the wheel forces."""
+    rep = reported_response(model) if rep is None else rep
+    b, d = rep.body, rep.direction
+    return outputs(model, [("displacement", b, 0.0, 0.0, 0.0, d), ("acceleration", b, 0.0, 0.0, 0.0, d)]
+                   + [("travel", e) for e in rep.travel] + [("wheel_force", i) for i in rep.wheels])
+
+
+class ResponseSummary(NamedTuple):
+    """The reported response at one design and speed (arrays; a pytree, so it batches under ``vmap``).
+
+    Attributes
+    ----------
+    h : (nf, p) complex
+        FRF from the track profile to each of :func:`response_outputs` (per m of profile).
+    peak_transmissibility : scalar
+        max over the grid of |H| of the body displacement (m/m).
+    peak_frequency_hz : scalar
+        Its grid frequency, Hz.
+    psd : (nf, p) or None
+        One-sided response PSDs ((unit)²/Hz) on the spectrum; None without a spectrum.
+    rms : (p,) or None
+        RMS of each output over the input band (m, m/s², m, N).
+    sperling : scalar or None
+        Sperling Wz of the body acceleration.
+    comfort_rms : scalar or None
+        Wb- (vertical) or Wd-weighted (lateral) RMS of the body acceleration, m/s².
+    band_hz : (2,) or None
+        The input band ``(V/λ_max, V/λ_min)`` the integrals use (cut to the grid), Hz.
+    """
+
+    h: object
+    peak_transmissibility: object
+    peak_frequency_hz: object
+    psd: object = None
+    rms: object = None
+    sperling: object = None
+    comfort_rms: object = None
+    band_hz: object = None
+
+
+def response_summary(model, params, speed_m_s, f_hz, *, rep: ReportedResponse | None = None,
+                     outs: OutputSet | None = None, spectrum: TrackSpectrum | str | None = "scenario"
+                     ) -> ResponseSummary:
+    """The reported response of ``model`` at ``params`` and speed V on the grid ``f_hz``.
+
+    Parameters
+    ----------
+    model : Model
+    params : dict
+        Full parameter dict, SI (traceable).
+    speed_m_s : float
+        Speed V > 0, m/s (traceable).
+    f_hz : (nf,) array
+        Ascending frequency grid, Hz (static); integrals are cut to it.
+    rep, outs : optional
+        :func:`reported_response` and :func:`response_outputs` of the model, when the caller has built
+        them already (build them once, outside a traced function).
+    spectrum : TrackSpectrum, str, None or "scenario"
+        The track spectrum; default the scenario's (with its wavelength range); None: FRF quantities only.
+
+    Returns
+    -------
+    ResponseSummary
+    """
+    rep = reported_response(model) if rep is None else rep
+    outs = response_outputs(model, rep) if outs is None else outs
+    if isinstance(spectrum, str) and spectrum == "scenario":
+        sc = getattr(model, "scenario", None)
+        spectrum = None if sc is None else sc.spectrum()
+    elif isinstance(spectrum, str):
+        spectrum = track_spectrum(spectrum)
+    f = jnp.asarray(np.asarray(f_hz, float))
+    h = track_frf(model, outs, params, speed_m_s, 2.0 * jnp.pi * f)
+    mag = jnp.abs(h[:, 0])
+    i = jnp.argmax(mag)
+    peak, f_peak = mag[i], f[i]
+    if spectrum is None:
+        return ResponseSummary(h, peak, f_peak)
+    psd = psd_from_frf(h, f, speed_m_s, spectrum)
+    band = input_band_hz(speed_m_s, spectrum)
+    band = jnp.stack([jnp.maximum(band[0], f[0]), jnp.minimum(band[1], f[-1])])
+    return ResponseSummary(
+        h, peak, f_peak, psd,
+        rms_from_psd(psd, f, speed_m_s, spectrum),
+        sperling_from_psd(psd[:, 1], f, speed_m_s, spectrum, rep.sperling),
+        weighted_rms_from_psd(psd[:, 1], f, speed_m_s, spectrum, rep.weighting),
+        band,
+    )
+
+
+def band_note(model, speed_m_s: float, f_hz) -> str:
+    """One line for reports: the spectrum, its wavelength range (and any extrapolation), the input band at
+    ``speed_m_s`` and the integration bands that result on the grid ``f_hz``."""
+    sc = model.scenario
+    spec = None if sc is None else sc.spectrum()
+    if spec is None:
+        return "no track spectrum"
+    stated = track_spectrum(spec.name)
+    lo, hi = speed_m_s / spec.wavelength_max_m, speed_m_s / spec.wavelength_min_m
+    f = np.asarray(f_hz, float)
+    a, b = max(lo, f[0]), min(hi, f[-1])
+    extra = []
+    if spec.wavelength_max_m > stated.wavelength_max_m:
+        extra.append(f"extrapolated beyond its stated {stated.wavelength_max_m:g} m")
+    if spec.wavelength_min_m < stated.wavelength_min_m:
+        extra.append(f"extrapolated below its stated {stated.wavelength_min_m:g} m")
+    note = f" ({'; '.join(extra)})" if extra else ""
+    return (f"track spectrum '{spec.name}', wavelengths {spec.wavelength_min_m:g}–{spec.wavelength_max_m:g} m"
+            f"{note}: input band {lo:.3g}–{hi:.4g} Hz at {speed_m_s * 3.6:.0f} km/h; RMS over {a:.3g}–{b:.4g} Hz, "
+            f"Wb/Wd over {max(a, 0.1):.3g}–{b:.4g} Hz, Sperling over {max(a, 0.5):.3g}–{min(b, 30.0):.4g} Hz")

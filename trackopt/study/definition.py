@@ -1,0 +1,230 @@
+"""Parameter studies: a grid or a random design of experiments over a model's parameters, evaluated in
+chunks, sharded over every JAX device, written as chunks finish and resumable after an interruption.
+
+This module reads the study definition (:class:`Study`, :func:`load_study`, :func:`study_from_dict`).
+The runner is :func:`trackopt.study.run` (:mod:`trackopt.study.runner`); ``python -m trackopt.study
+STUDY.yaml [--out DIR]`` is a thin shell over :func:`load_study` and :func:`run`. What each design records
+(the outputs and their columns) and :func:`~trackopt.study.outputs.evaluate_fn`, the pure function of one
+design that the study maps over designs, are in :mod:`trackopt.study.outputs`; the files in the output
+folder, :class:`~trackopt.study.store.Results` and :func:`~trackopt.study.store.load_results` in
+:mod:`trackopt.study.store`; the split of a chunk over devices in :mod:`trackopt.study.devices`.
+
+The study file
+--------------
+.. code-block:: yaml
+
+    study:                                  # optional: the keys may also sit at the top level
+      name: paper wagon K-D map
+      config: ../configs/paper_wagon.yaml   # relative to the study file; a config's own `study:`
+                                            # section (next to vehicle:) needs no config key
+      design:
+        type: grid                          # grid | lhs | sobol
+        parameters:                         # parameters or groups of the config, with units
+          K_w: {min: 750 kN/m, max: 3000 kN/m, scale: log, points: 21}   # points: grid only
+          D_w: {min: 10 kN*s/m, max: 150 kN*s/m, points: 21}              # scale: log if min > 0
+        n: 1000                             # lhs / sobol: number of designs
+        seed: 0                             # lhs / sobol
+      outputs: [frequencies, damping_ratios, peak_transmissibility, rms, sperling, wb,
+                critical_speeds, constraint_margins]
+      speed: nominal                        # speed of the response outputs: nominal or "250 km/h"
+      frequencies: {min: 0.1 Hz, max: 30 Hz, points: 512}   # default: the config's design grid
+      chunk_size: 1024                      # designs per compiled evaluation (the memory bound)
+      format: csv                           # csv | npy | both
+
+Several devices and hosts
+-------------------------
+Each chunk is split over ``jax.devices()`` along the design axis (:class:`trackopt.study.devices.Sharded`);
+force several CPU devices with ``XLA_FLAGS=--xla_force_host_platform_device_count=4`` set before
+importing trackopt. For several hosts, start the same command on each with ``--distributed`` (calls
+``jax.distributed.initialize()``, which reads the cluster from SLURM/Open MPI or from
+``--coordinator HOST:PORT --num-processes N --process-id I``): every process draws the same chunk,
+computes its own devices' share, the results are gathered and process 0 writes the files.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+import yaml
+
+from ..errors import ConfigError, suggest
+from ..model import Model
+from ..schema import check_choices, check_keys, parameter_range, speeds
+from . import store as study_store
+from .doe import DESIGN_TYPES, Axis, Design
+from .outputs import OUTPUTS, check_outputs
+
+__all__ = ["Study", "load_study", "study_from_dict", "STUDY_KEYS", "FORMATS", "DEFAULT_CHUNK"]
+
+STUDY_KEYS = ("name", "config", "design", "outputs", "speed", "frequencies", "chunk_size", "format")
+DESIGN_KEYS = ("type", "parameters", "n", "seed")
+AXIS_KEYS = ("min", "max", "scale", "points")
+FORMATS = ("csv", "npy", "both")
+DEFAULT_CHUNK = 1024
+
+
+# ---------------------------------------------------------------------------------------------------
+# The study definition
+# ---------------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """A parsed study (build with :func:`load_study` or :func:`study_from_dict`).
+
+    Attributes
+    ----------
+    name : str
+    model : Model
+    design : trackopt.doe.Design
+    outputs : tuple of str
+        Names from :data:`OUTPUTS`.
+    speed_m_s : float or None
+        Speed of the response outputs, m/s.
+    f_hz : (nf,) numpy array
+        Log-spaced frequency grid of the response outputs, Hz.
+    chunk_size : int
+    format : str
+    fingerprint : str
+        sha256 of the definition and the config file: a resumed study must match it.
+    """
+
+    name: str
+    model: Model
+    design: Design
+    outputs: tuple
+    speed_m_s: float | None
+    f_hz: np.ndarray
+    chunk_size: int
+    format: str
+    fingerprint: str
+
+    @property
+    def n(self) -> int:
+        return self.design.n
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.design.n // self.chunk_size)
+
+
+def load_study(path: str | os.PathLike) -> Study:
+    """Read a study YAML (see the module docstring); ``config:`` is relative to the study file.
+
+    Raises ConfigError (one line naming the file and the key) on bad input.
+    """
+    path = os.fspath(path)
+    source = os.path.basename(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except OSError as exc:
+        raise ConfigError("", f"cannot read study: {exc.strerror}", source) from None
+    except yaml.YAMLError as exc:
+        raise ConfigError("", f"invalid YAML: {getattr(exc, 'problem', None) or exc}", source) from None
+    try:
+        model = text = None
+        if isinstance(data, dict) and "study" in data and "vehicle" in data:  # a config with its own study
+            from ..config import load
+
+            model = load(path)
+            with open(path, encoding="utf-8") as fh:
+                text = fh.read()
+        return study_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), default_name=source,
+                               model=model, config_text=text)
+    except ConfigError as exc:
+        raise (exc if exc.source else exc.with_source(source)) from None
+
+
+def study_from_dict(data, base_dir: str = ".", default_name: str = "study", model: Model | None = None,
+                    config_text: str | None = None) -> Study:
+    """A :class:`Study` from an already-parsed mapping; ``model`` replaces ``config:`` when given.
+
+    ``config_text`` (the config's source) enters the fingerprint; without it a summary of ``model`` does.
+    """
+    from ..config import load
+    from ..schema import frequency_grid
+
+    prefix = ""
+    if isinstance(data, dict) and "study" in data:
+        check_keys(data, ("study", "name", "description", "vehicle", "scenario", "design"), "")
+        data, prefix = data["study"], "study."
+    check_keys(data, STUDY_KEYS, prefix.rstrip("."), required=("design",) + (() if model else ("config",)))
+    if model is None:
+        cfg = data["config"]
+        if not isinstance(cfg, str):
+            raise ConfigError(f"{prefix}config", f"expected a path to a config file, got {cfg!r}")
+        cfg_path = cfg if os.path.isabs(cfg) else os.path.join(base_dir, cfg)
+        model = load(cfg_path)
+        with open(cfg_path, encoding="utf-8") as fh:
+            config_text = fh.read()
+    elif config_text is None:
+        config_text = repr((model.name, sorted(model.params.items()), model.scenario, model.design))
+
+    design = _design(model, data["design"], f"{prefix}design")
+    outs = check_choices(data.get("outputs", ["frequencies", "damping_ratios", "peak_transmissibility"]), OUTPUTS,
+                         f"{prefix}outputs", "outputs")
+    outs = tuple(dict.fromkeys(outs))
+    speed = _speed(model, data.get("speed", "nominal"), f"{prefix}speed")
+    f_raw = data.get("frequencies") or (model.design or {}).get("frequencies") or {}
+    f_hz = frequency_grid(f_raw, f"{prefix}frequencies")
+    chunk = data.get("chunk_size", DEFAULT_CHUNK)
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ConfigError(f"{prefix}chunk_size", f"expected a positive integer, got {chunk!r}")
+    fmt = data.get("format", "csv")
+    if fmt not in FORMATS:
+        raise ConfigError(f"{prefix}format", f"expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    check_outputs(model, outs, f"{prefix}outputs")
+    definition = {
+        "design": {"type": design.type, "n": design.n, "seed": design.seed,
+                   "axes": [[a.name, a.lo, a.hi, a.log, a.points] for a in design.axes]},
+        "outputs": list(outs), "speed_m_s": speed, "f_hz": [float(f_hz[0]), float(f_hz[-1]), len(f_hz)],
+        "chunk_size": chunk, "format": fmt,
+    }
+    fingerprint = study_store.fingerprint(definition, config_text)
+    return Study(str(data.get("name") or os.path.splitext(default_name)[0]), model, design, outs, speed, f_hz,
+                 int(chunk), fmt, fingerprint)
+
+
+def _design(model: Model, raw, path) -> Design:
+    check_keys(raw, DESIGN_KEYS, path, required=("type", "parameters"))
+    typ = raw["type"]
+    if typ not in DESIGN_TYPES:
+        raise ConfigError(f"{path}.type", f"unknown design type '{typ}'{suggest(str(typ), DESIGN_TYPES)}")
+    params = raw["parameters"]
+    if not isinstance(params, dict) or not params:
+        raise ConfigError(f"{path}.parameters", f"expected a mapping of parameter names to ranges, got {params!r}")
+    axes = []
+    for name, spec in params.items():
+        p = f"{path}.parameters.{name}"
+        if isinstance(spec, dict) and typ == "grid" and "points" not in spec:
+            raise ConfigError(f"{p}.points", "missing required key")
+        rng = parameter_range(model, name, spec, p, keys=AXIS_KEYS, allow_equal=True)
+        points = 0
+        if typ == "grid":
+            points = spec["points"]
+            if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+                raise ConfigError(f"{p}.points", f"expected a positive integer, got {points!r}")
+        elif "points" in spec:
+            raise ConfigError(f"{p}.points", f"points belongs to grid designs; a {typ} design takes design.n")
+        axes.append(Axis(str(name), rng.lo, rng.hi, rng.log, points))
+    if typ == "grid":
+        for key in ("n", "seed"):
+            if key in raw:
+                raise ConfigError(f"{path}.{key}", "a grid's size is the product of its points; remove this key")
+        n, seed = int(np.prod([a.points for a in axes])), 0
+    else:
+        n, seed = raw.get("n"), raw.get("seed", 0)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ConfigError(f"{path}.n", f"expected a positive number of designs, got {n!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"{path}.seed", f"expected a non-negative integer, got {seed!r}")
+    return Design(typ, tuple(axes), n, seed)
+
+
+def _speed(model: Model, raw, path) -> float | None:
+    if raw == "nominal" and model.scenario is None:
+        return None
+    return float(speeds(model, raw, path, allow_band=False)[0])
