@@ -6,7 +6,7 @@ mass and geometry parameter scaled by an independent factor in [0.7, 1.3]) with
 
 * trackopt: ``jit(vmap(modal.complex_eigenvalues))`` from M, C, K (state matrix, eigenvalues, sorting),
   warm (compile excluded), ``block_until_ready``;
-* trackopt eigvals: ``jit(vmap(trackopt._numerics.eig.eigvals))`` on the prebuilt A (the eigen-solve alone);
+* trackopt eigvals: ``jit(vmap(modal.state_eigenvalues))`` (unsorted) on the prebuilt A (the eigen-solve alone);
 * numpy: ``np.linalg.eigvals(A)`` on the stacked A.
 
 Each timing is the best of ``--repeat`` interleaved runs, as wall-clock and as CPU time of this
@@ -32,7 +32,6 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import trackopt  # noqa: E402
 from trackopt import modal, state_space  # noqa: E402
-from trackopt._numerics import eig  # noqa: E402  (the eigen-solve alone, without the state matrix)
 
 
 def random_designs(model, n: int, seed: int = 0) -> dict:
@@ -72,7 +71,7 @@ def main(argv=None) -> None:
 
     state = jax.jit(jax.vmap(lambda M, C, K: state_space.state_space(M, C, K, n1)))
     eig_mck = jax.jit(jax.vmap(lambda M, C, K: modal.complex_eigenvalues(M, C, K, n1)))
-    eig_a = jax.jit(jax.vmap(lambda A: eig.eigvals(A, eig.RIGID_RTOL_COMPLEX)))
+    eig_a = jax.jit(jax.vmap(lambda A: modal.state_eigenvalues(A, sort=False)))
 
     print(f"{model.name}: {model.n_dof} DOF, state dimension {2 * model.n_dof - n1}; "
           f"jax {jax.__version__} on {jax.devices()[0].platform}, numpy {np.__version__}")

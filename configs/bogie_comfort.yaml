@@ -30,12 +30,14 @@ vehicle:
     b: 0.75 m
 scenario:
   speed: {nominal: 250 km/h, min: 120 km/h, max: 300 km/h}
-  track_spectrum: german_low_alignment
+  # Alignment of the German low-disturbance spectra, stated for 0.5-80 m: extended explicitly to 150 m
+  # (EN 13848 D3), so the car body's lateral mode (about 0.6 Hz) lies inside the input band at 300 km/h.
+  track_spectrum: {name: german_low_alignment, wavelength_max: 150 m}
 design:
-  # Minimise the Wd-weighted car-body acceleration over the speed band (0.067 m/s² at the baseline)
+  # Minimise the Wd-weighted car-body acceleration over the speed band (0.0676 m/s² at the baseline)
   # subject to a hunting speed at least 10 % above the top speed. The optimum softens the secondary
-  # (k_sy on its lower bound) and the primary yaw restraint (k_px 10 -> 7.7 MN/m): 0.042 m/s², with
-  # V* = 450 km/h, so the hunting constraint is inactive. V* peaks near k_px = 10 MN/m (221 km/h at
+  # (k_sy on its lower bound) and the primary yaw restraint (k_px 10 -> 7.8 MN/m): 0.0438 m/s², with
+  # V* = 454 km/h, so the hunting constraint is inactive. V* peaks near k_px = 10 MN/m (221 km/h at
   # 2 MN/m, 342 km/h at 40 MN/m): the constraint keeps the optimiser off designs whose frequency
   # response at the top speeds would be that of an unstable system.
   variables:

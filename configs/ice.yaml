@@ -31,7 +31,10 @@ scenario:
     - {name: slab-track units, wavelength: 6.5 m, harmonics: [1, 2]}
     # bridge deflection under a passing car is close to a half sine: its first harmonic dominates
     - {name: bridge spans, wavelength: 25 m, harmonics: [1]}
-  track_spectrum: german_low
+  # German low-disturbance vertical spectrum, stated for 0.5-80 m wavelengths. At 300 km/h 80 m is 1.04 Hz,
+  # above the car-body modes (0.75-1.1 Hz), so the range is extended explicitly to 150 m (EN 13848 D3
+  # wavelengths, 70-150 m): 0.56 Hz at 300 km/h. Reports state the band and the extrapolation.
+  track_spectrum: {name: german_low, wavelength_max: 150 m}
 design:
   # Tune the primary and secondary suspension for ride comfort at 300 km/h, tare and laden, while the
   # car-body and bogie modes keep 10 % clear of every excited band. At 200-320 km/h the bridge spans

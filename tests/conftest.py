@@ -1,3 +1,81 @@
-import jax
+"""Test-suite setup: float64, the XLA:CPU workaround, a repository-local compilation cache, shared configs.
+
+Order matters. XLA reads ``XLA_FLAGS`` once, when JAX starts its backend, and JAX decides whether to use
+the persistent compilation cache at its first compilation, so all of this happens here, before any test
+module is collected (some build models at import) and before JAX computes anything:
+
+* ``TRACKOPT_CACHE`` points the persistent compilation cache at ``<repo>/.cache/jax`` (git-ignored). It is
+  an environment variable so that the CLIs the tests start as subprocesses share the cache;
+  :func:`pytest_sessionstart` enables it in this process with :func:`trackopt.io.enable_compilation_cache`.
+* ``import trackopt`` applies the XLA:CPU workaround flags; :func:`trackopt.configure_xla_cpu` is called
+  explicitly as well (a no-op when the flags are set), and float64 is switched on.
+
+The session-scoped fixtures load each shipped config once per test run. Models are frozen dataclasses,
+so sharing one instance between tests is safe; a test that needs a variant builds it with
+``model.parameters(...)`` or from the YAML text, never by mutating the fixture.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+#: The repository root; configs are loaded by absolute path, whatever the working directory.
+ROOT = Path(__file__).resolve().parent.parent
+#: The shipped example configs.
+CONFIGS = ROOT / "configs"
+#: The persistent JAX compilation cache of the test suite (git-ignored: ``.cache/``).
+CACHE = ROOT / ".cache" / "jax"
+
+os.environ["TRACKOPT_CACHE"] = str(CACHE)  # before trackopt or a CLI subprocess can read it
+
+import trackopt  # noqa: E402  (applies the XLA:CPU workaround before JAX starts)
+import trackopt.io  # noqa: E402
+
+trackopt.configure_xla_cpu()
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+
+
+def pytest_sessionstart(session):
+    """Enable the persistent compilation cache before the first compilation of the run."""
+    trackopt.io.enable_compilation_cache()
+
+
+def config_path(name: str) -> str:
+    """Absolute path of a shipped config, e.g. ``config_path("paper_wagon.yaml")``."""
+    return str(CONFIGS / name)
+
+
+@pytest.fixture(scope="session")
+def wagon():
+    """configs/paper_wagon.yaml: the seed paper's 2-DOF bogie–car wagon."""
+    return trackopt.load(config_path("paper_wagon.yaml"))
+
+
+@pytest.fixture(scope="session")
+def ice():
+    """configs/ice.yaml: the 10-DOF ICE pitch-plane vehicle."""
+    return trackopt.load(config_path("ice.yaml"))
+
+
+@pytest.fixture(scope="session")
+def bogie():
+    """configs/bogie.yaml: the lateral bogie (hunting)."""
+    return trackopt.load(config_path("bogie.yaml"))
+
+
+@pytest.fixture(scope="session")
+def bogie_comfort():
+    """configs/bogie_comfort.yaml: the lateral bogie with a car body on track alignment."""
+    return trackopt.load(config_path("bogie_comfort.yaml"))
+
+
+@pytest.fixture(scope="session")
+def wheelset():
+    """configs/wheelset.yaml: the single lateral wheelset of REFERENCES §6."""
+    return trackopt.load(config_path("wheelset.yaml"))

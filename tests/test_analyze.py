@@ -19,7 +19,8 @@ from trackopt.analysis import analyze
 from trackopt.analyze import main as analyze_main
 from trackopt.cli import main_wrapper
 
-WAGON = "configs/paper_wagon.yaml"
+from conftest import config_path
+
 M_W, M_B, K_W, K_B, D_W, D_B = 40e3, 10e3, 1.5e6, 2.5e6, 50e3, 10e3
 
 
@@ -33,32 +34,34 @@ def wagon_undamped_closed_form():
 
 
 @pytest.fixture(scope="module")
-def wagon():
-    return analyze(trackopt.load(WAGON))
+def wagon_analysis(wagon):
+    """analyze() of the session's wagon model, once for this module."""
+    return analyze(wagon)
 
 
-def test_wagon_undamped_frequencies_match_the_closed_form(wagon):
+def test_wagon_undamped_frequencies_match_the_closed_form(wagon_analysis):
     w1, w2 = wagon_undamped_closed_form()
-    got = [m["rad_s"] for m in wagon.undamped_modes]
+    got = [m["rad_s"] for m in wagon_analysis.undamped_modes]
     np.testing.assert_allclose(got, [w1, w2], rtol=1e-12)
-    assert [m["shape"] for m in wagon.undamped_modes] == ["car body bounce", "bogie bounce"]
+    assert [m["shape"] for m in wagon_analysis.undamped_modes] == ["car body bounce", "bogie bounce"]
 
 
-def test_wagon_complex_modes_match_scipy_eig_of_the_companion_matrix(wagon):
+def test_wagon_complex_modes_match_scipy_eig_of_the_companion_matrix(wagon_analysis):
     M = np.diag([M_W, M_B])
     K = np.array([[K_W, -K_W], [-K_W, K_W + K_B]])
     C = np.array([[D_W, -D_W], [-D_W, D_W + D_B]])
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
     lam = scipy.linalg.eigvals(A)
     lam = np.sort_complex(lam[lam.imag > 0])[::-1]  # the car-body root has the smaller |Re λ|
-    got = np.array([m["eigenvalue"] for m in wagon.complex_modes])
+    got = np.array([m["eigenvalue"] for m in wagon_analysis.complex_modes])
     np.testing.assert_allclose(got, lam, rtol=1e-10)
-    np.testing.assert_allclose([m["damping_ratio"] for m in wagon.complex_modes], -lam.real / abs(lam), rtol=1e-10)
+    np.testing.assert_allclose([m["damping_ratio"] for m in wagon_analysis.complex_modes], -lam.real / abs(lam),
+                               rtol=1e-10)
 
 
-def test_critical_speeds_follow_seed_eq_17_for_every_harmonic(wagon):
+def test_critical_speeds_follow_seed_eq_17_for_every_harmonic(wagon_analysis):
     w1, w2 = wagon_undamped_closed_form()
-    rows = {(c["mode_index"], c["harmonic"]): c for c in wagon.critical_speeds}
+    rows = {(c["mode_index"], c["harmonic"]): c for c in wagon_analysis.critical_speeds}
     assert len(rows) == 2 * 3  # two modes x harmonics 1, 2, 3 of the 20 m rail joints
     for (mode, k), c in rows.items():
         w = (w1, w2)[mode - 1]
@@ -70,7 +73,7 @@ def test_critical_speeds_follow_seed_eq_17_for_every_harmonic(wagon):
 
 
 def test_json_output_has_the_documented_schema(capsys):
-    assert main_wrapper(analyze_main, [WAGON, "--json"]) == 0
+    assert main_wrapper(analyze_main, [config_path("paper_wagon.yaml"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert set(data["undamped_modes"][0]) == {"rad_s", "hz", "shape"}
     assert {"eigenvalue", "damped_rad_s", "damped_hz", "damping_ratio"} <= set(data["complex_modes"][0])
@@ -83,7 +86,7 @@ def test_json_output_has_the_documented_schema(capsys):
 
 
 def test_out_folder_gets_json_and_figures(tmp_path, capsys):
-    assert main_wrapper(analyze_main, [WAGON, "--out", str(tmp_path)]) == 0
+    assert main_wrapper(analyze_main, [config_path("paper_wagon.yaml"), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "car body bounce" in out and "in band" in out
     for name in ("analysis.json", "mode_shapes.png", "pole_map.png"):
@@ -112,6 +115,7 @@ def test_massless_series_node_is_condensed_out_of_the_undamped_modes():
     assert len(result.eigenvalues) == 3  # 2 states of the mass + 1 first-order node state
 
 
+@pytest.mark.slow
 def test_cli_bad_config_exits_2_without_traceback(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nvehicle:\n  template: bogie_car_2dof\n  parameters: {K_w: 40 t}\n")
@@ -121,7 +125,7 @@ def test_cli_bad_config_exits_2_without_traceback(tmp_path):
     assert "vehicle.parameters.K_w" in proc.stderr and "stiffness" in proc.stderr
 
 
-def test_wagon_peak_transmissibility_matches_the_hand_derived_frf(wagon):
+def test_wagon_peak_transmissibility_matches_the_hand_derived_frf(wagon_analysis):
     # Car-body displacement per unit track displacement (seed eqs 15–16 solved by Cramer's rule):
     # X_w / Y = (K_w + iωD_w)(K_b + iωD_b) / det(Z), Z = K − ω²M + iωC.
     f = np.geomspace(0.05, 200.0, 4000)
@@ -129,7 +133,7 @@ def test_wagon_peak_transmissibility_matches_the_hand_derived_frf(wagon):
     zw, zb = K_W + 1j * w * D_W, K_B + 1j * w * D_B
     det = (zw - w**2 * M_W) * (zw + zb - w**2 * M_B) - zw**2
     h = np.abs(zw * zb / det)
-    r = wagon.response
+    r = wagon_analysis.response
     assert r["peak_transmissibility"] == pytest.approx(h.max(), rel=1e-10)
     assert r["peak_frequency_hz"] == pytest.approx(f[np.argmax(h)], rel=1e-12)
     # Random track: acceleration PSD = ω⁴|H|² S_fra4(f) at 120 km/h, then the Wb-weighted RMS over the band

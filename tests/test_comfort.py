@@ -126,6 +126,7 @@ def test_iso_weighting_rejects_unknown_name():
         iso_weighting(1.0, "Wc")
 
 
+@pytest.mark.slow
 def test_iso_weighting_magnitude_is_differentiable_in_frequency():
     # Reference: central finite difference, step 1e-5·f (truncation error ~1e-10 relative).
     f0 = 3.7

@@ -6,7 +6,6 @@ import textwrap
 
 import pytest
 
-import trackopt
 from trackopt.cli import main_wrapper
 from trackopt.config import load
 from trackopt.errors import ConfigError
@@ -98,6 +97,7 @@ def test_bad_input_gives_one_line_error_and_exit_code_2(tmp_path, capsys, text, 
     assert err.count("\n") == 1 and message in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_cli_bad_input_exits_2_without_traceback(tmp_path):
     path = write(tmp_path, ice_with("    k_s: 40 t\n"))
     proc = subprocess.run([sys.executable, "-m", "trackopt.analyze", str(path)], capture_output=True, text=True)
@@ -122,9 +122,9 @@ def test_quantities_convert_to_si(text, kind, si):
     assert parse_quantity(text, kind) == pytest.approx(si, rel=1e-15)
 
 
-def test_scenario_bands():
+def test_scenario_bands(wagon):
     """Paper wagon: 20 m rail joints, 40–120 km/h: harmonic k sweeps [2πk V_min/L, 2πk V_max/L]."""
-    model = trackopt.load("configs/paper_wagon.yaml")
+    model = wagon
     bands = model.scenario.bands()
     assert [b.harmonic for b in bands] == [1, 2, 3]
     import math

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-import trackopt
 from trackopt import frequency as fr
 from trackopt.outputs import Output, outputs
 from trackopt import sdof
@@ -26,9 +25,6 @@ from trackopt.state_space import dof_rows, state_space_input
 from trackopt.network import Body, Network, TrackInput, assemble, at, param, series_spring_damper, \
     spring_damper, track
 from trackopt.track import psd_temporal, track_spectrum
-
-WAGON = trackopt.load("configs/paper_wagon.yaml")
-ICE = trackopt.load("configs/ice.yaml")
 
 # The seed wagon with its secondary damper on rubber mounts (a spring k_m in series with D_w): one
 # massless internal node.
@@ -43,11 +39,22 @@ SERIES_NET = Network(
 )
 SERIES_PARAMS = {"M_w": 40e3, "M_b": 10e3, "K_w": 1.5e6, "K_b": 2.5e6, "D_w": 50e3, "D_b": 10e3, "k_m": 4e6}
 
+# The frequency grid of each case: the shipped wagon and ICE configs (session fixtures) and SERIES_NET.
 CASES = {
-    "wagon": (WAGON.network, WAGON.params, np.linspace(0.1, 100.0, 400)),
-    "ice": (ICE.network, ICE.params, np.linspace(0.5, 2 * np.pi * 150.0, 600)),
-    "series": (SERIES_NET, SERIES_PARAMS, np.linspace(0.1, 200.0, 400)),
+    "wagon": np.linspace(0.1, 100.0, 400),
+    "ice": np.linspace(0.5, 2 * np.pi * 150.0, 600),
+    "series": np.linspace(0.1, 200.0, 400),
 }
+
+
+@pytest.fixture
+def case(request):
+    """(network, params, ω) of the case named by the (indirect) parameter."""
+    name = request.param
+    if name == "series":
+        return SERIES_NET, SERIES_PARAMS, CASES[name]
+    model = request.getfixturevalue(name)
+    return model.network, model.params, CASES[name]
 
 
 def control_frf(net, params, w):
@@ -80,19 +87,19 @@ def dof_outputs(net):
 
 
 # ----------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", list(CASES), indirect=True)
 def test_base_response_matches_python_control(case):
     """Dense pivoted solve vs python-control on the same state space, 1e-9 normwise relative."""
-    net, params, w = CASES[case]
+    net, params, w = case
     mats = assemble(net)(params)
     h = fr.base_response(mats.M, mats.C, mats.K, mats.C_u, mats.K_u, w, M_u=mats.M_u)
     assert_normwise_close(h, control_frf(net, params, w), 1e-9)
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", list(CASES), indirect=True)
 def test_model_frf_matches_python_control(case):
     """The structured (sparse) solve behind output_frf vs python-control, body DOFs, 1e-9 normwise."""
-    net, params, w = CASES[case]
+    net, params, w = case
     h = fr.output_frf(net, dof_outputs(net), params, w)
     n_body = net.n_dof - net.n_massless
     assert_normwise_close(h, control_frf(net, params, w)[:, :n_body], 1e-9)
@@ -108,27 +115,29 @@ def test_receptance_inverts_dynamic_stiffness_with_massless_node():
 
 
 # ----------------------------------------------------------------------------------------------------
-ONE_DOF = from_dict({"vehicle": {"template": "one_dof", "parameters": {"M": 2.0, "K": 800.0, "C": 8.0}}})
+@pytest.fixture(scope="module")
+def one_dof():
+    return from_dict({"vehicle": {"template": "one_dof", "parameters": {"M": 2.0, "K": 800.0, "C": 8.0}}})
 
 
-def test_sdof_transmissibility_eq5_matches_core():
+def test_sdof_transmissibility_eq5_matches_core(one_dof):
     """Seed eq. 5 and the phase of (Ds + K)/(Ms² + Ds + K) vs base_response of the one_dof model."""
-    p = ONE_DOF.params
+    p = one_dof.params
     wn = float(sdof.sdof_natural_frequency(p["M"], p["K"]))
     zeta = float(sdof.sdof_damping_ratio(p["M"], p["C"], p["K"]))
     assert wn == pytest.approx(20.0, rel=1e-15) and zeta == pytest.approx(0.1, rel=1e-15)
     r = np.linspace(0.0, 4.0, 201)
-    mats = ONE_DOF.matrices()
+    mats = one_dof.matrices()
     h = np.asarray(fr.base_response(mats.M, mats.C, mats.K, mats.C_u, mats.K_u, r * wn))[:, 0, 0]
     np.testing.assert_allclose(np.abs(h), sdof.sdof_transmissibility(r, zeta), rtol=1e-13)
     np.testing.assert_allclose(np.angle(h), np.angle(sdof.sdof_base_excitation(r, zeta)), rtol=1e-12, atol=1e-14)
 
 
-def test_sdof_force_excitation_matches_receptance_and_peaks_at_eq4():
+def test_sdof_force_excitation_matches_receptance_and_peaks_at_eq4(one_dof):
     """K·receptance = 1/(1 − r² + 2iDr); d|X/F|/dω = 0 at ω_r = ω_n√(1 − 2D²) (seed eq. 4)."""
-    p = ONE_DOF.params
+    p = one_dof.params
     wn, zeta = 20.0, 0.1
-    mats = ONE_DOF.matrices()
+    mats = one_dof.matrices()
     r = np.linspace(0.0, 4.0, 201)
     h = np.asarray(fr.receptance(mats.M, mats.C, mats.K, r * wn))[:, 0, 0]
     np.testing.assert_allclose(p["K"] * h, sdof.sdof_force_excitation(r, zeta), rtol=1e-13)
@@ -137,15 +146,15 @@ def test_sdof_force_excitation_matches_receptance_and_peaks_at_eq4():
     assert abs(float(slope(w_r))) < 1e-12 * float(jnp.abs(fr.receptance(mats.M, mats.C, mats.K, w_r[None])[0, 0, 0]))
 
 
-def test_sdof_transmitted_force_is_mass_times_acceleration():
+def test_sdof_transmitted_force_is_mass_times_acceleration(one_dof):
     """|M ω² X|/(K a_0) = r² × eq. 5: the force on the mass of the one_dof model per unit K a_0."""
-    outs = outputs(ONE_DOF, [("acceleration", "mass")])
+    outs = outputs(one_dof, [("acceleration", "mass")])
     r = np.linspace(0.1, 4.0, 40)
-    a = np.abs(np.asarray(fr.track_frf(ONE_DOF, outs, ONE_DOF.params, 10.0, 20.0 * r))[:, 0])
+    a = np.abs(np.asarray(fr.track_frf(one_dof, outs, one_dof.params, 10.0, 20.0 * r))[:, 0])
     np.testing.assert_allclose(2.0 * a / 800.0, sdof.sdof_transmitted_force(r, 0.1), rtol=1e-13)
 
 
-def test_wagon_transmissibility_matches_cramer_closed_form():
+def test_wagon_transmissibility_matches_cramer_closed_form(wagon):
     """Seed eqs 15–16 by Cramer's rule: Y_w/Y = (K_w + D_w s)(K_b + D_b s) / Δ,
     Δ = (M_w s² + D_w s + K_w)(M_b s² + (D_b + D_w)s + K_b + K_w) − (K_w + D_w s)²."""
     Mw, Mb, Kw, Kb, Dw, Db = 40e3, 10e3, 1.5e6, 2.5e6, 50e3, 10e3
@@ -153,31 +162,33 @@ def test_wagon_transmissibility_matches_cramer_closed_form():
     s = 1j * w
     det = (Mw * s**2 + Dw * s + Kw) * (Mb * s**2 + (Db + Dw) * s + Kb + Kw) - (Kw + Dw * s) ** 2
     ref = (Kw + Dw * s) * (Kb + Db * s) / det
-    outs = outputs(WAGON, [("displacement", "car")])
-    h = np.asarray(fr.track_frf(WAGON, outs, WAGON.params, 33.3, w))[:, 0]
+    outs = outputs(wagon, [("displacement", "car")])
+    h = np.asarray(fr.track_frf(wagon, outs, wagon.params, 33.3, w))[:, 0]
     np.testing.assert_allclose(h, ref, rtol=1e-12)
 
 
 # ----------------------------------------------------------------------------------------------------
-RIGID = from_dict({"vehicle": {"template": "pitch_plane", "options": {"track": "rigid"}, "parameters": {
-    "m_c": 40e3, "I_c": 2e6, "m_b": 3e3, "I_b": 2e3, "l_c": 9.0, "l_b": 1.25,
-    "k_p": 2.4e6, "c_p": 2e4, "k_s": 0.7e6, "c_s": 4e4}}})
+@pytest.fixture(scope="module")
+def rigid():
+    return from_dict({"vehicle": {"template": "pitch_plane", "options": {"track": "rigid"}, "parameters": {
+        "m_c": 40e3, "I_c": 2e6, "m_b": 3e3, "I_b": 2e3, "l_c": 9.0, "l_b": 1.25,
+        "k_p": 2.4e6, "c_p": 2e4, "k_s": 0.7e6, "c_s": 4e4}}})
 
 
-def test_track_frf_is_sum_of_wheel_frfs_with_delays():
+def test_track_frf_is_sum_of_wheel_frfs_with_delays(rigid):
     """Pitch-plane car on rigid track (6 DOF): H = Σ_i H_i(ω) exp(iω x_i/V), with H_i from numpy solves
     and the outputs built by hand: car bounce, pitch and the floor above the front bogie z − l_c θ."""
-    p, V = RIGID.params, 50.0
+    p, V = rigid.params, 50.0
     w = np.linspace(0.2, 120.0, 300)
-    mats = {k: np.asarray(v) for k, v in RIGID.matrices()._asdict().items()}
+    mats = {k: np.asarray(v) for k, v in rigid.matrices()._asdict().items()}
     Z = mats["K"][None] - w[:, None, None] ** 2 * mats["M"] + 1j * w[:, None, None] * mats["C"]
     per_wheel = np.linalg.solve(Z, mats["K_u"][None] + 1j * w[:, None, None] * mats["C_u"])  # (nw, 6, 4)
     x = np.array([10.25, 7.75, -7.75, -10.25])  # l_c + l_b, l_c − l_b, ...
     q = np.einsum("wni,wi->wn", per_wheel, np.exp(1j * w[:, None] * x[None] / V))
     ref = np.stack([q[:, 0], q[:, 1], q[:, 0] - 9.0 * q[:, 1]], axis=1)
-    outs = outputs(RIGID, [("displacement", "car"), Output("displacement", "car", direction="pitch"),
+    outs = outputs(rigid, [("displacement", "car"), Output("displacement", "car", direction="pitch"),
                               ("displacement", "car", 9.0)])
-    np.testing.assert_allclose(np.asarray(fr.track_frf(RIGID, outs, p, V, w)), ref, rtol=1e-11)
+    np.testing.assert_allclose(np.asarray(fr.track_frf(rigid, outs, p, V, w)), ref, rtol=1e-11)
 
 
 RIGID_BODY_2 = Network(
@@ -200,23 +211,23 @@ def test_bounce_vanishes_where_cos_pi_2a_over_L_is_zero(j):
     assert np.all(amp[:, 1] * p["a"] > 1e-3)
 
 
-def test_wheel_forces_equal_vehicle_momentum_balance():
+def test_wheel_forces_equal_vehicle_momentum_balance(ice):
     """Newton's second law for the whole ICE vehicle: Σ_i (load on rail i) = Σ_bodies m (−ω²) Q_z."""
     w = np.linspace(0.5, 600.0, 300)
     V = 80.0
     bodies = [("car", 47800.0), ("bogie_1", 3500.0), ("bogie_2", 3500.0)] + [(f"wheelset_{j}", 1800.0) for j in range(1, 5)]
-    outs = outputs(ICE, [("wheel_force", f"wheel_{j}") for j in range(1, 5)] + [("displacement", b) for b, _ in bodies])
-    y = np.asarray(fr.track_frf(ICE, outs, ICE.params, V, w))
+    outs = outputs(ice, [("wheel_force", f"wheel_{j}") for j in range(1, 5)] + [("displacement", b) for b, _ in bodies])
+    y = np.asarray(fr.track_frf(ice, outs, ice.params, V, w))
     inertia = sum(m * (-(w**2)) * y[:, 4 + k] for k, (_, m) in enumerate(bodies))
     np.testing.assert_allclose(y[:, :4].sum(axis=1), inertia, rtol=1e-9)
 
 
-def test_travel_and_force_follow_element_law():
+def test_travel_and_force_follow_element_law(wagon):
     """Wagon: secondary travel = Q_car − Q_bogie; secondary force = (K_w + iω D_w) × travel."""
     w = np.linspace(0.1, 60.0, 200)
-    outs = outputs(WAGON, [("displacement", "car"), ("displacement", "bogie"), ("travel", "secondary"),
+    outs = outputs(wagon, [("displacement", "car"), ("displacement", "bogie"), ("travel", "secondary"),
                               ("force", "secondary")])
-    y = np.asarray(fr.track_frf(WAGON, outs, WAGON.params, 30.0, w))
+    y = np.asarray(fr.track_frf(wagon, outs, wagon.params, 30.0, w))
     np.testing.assert_allclose(y[:, 2], y[:, 0] - y[:, 1], rtol=1e-12)
     np.testing.assert_allclose(y[:, 3], (1.5e6 + 1j * w * 50e3) * y[:, 2], rtol=1e-12)
 
@@ -238,13 +249,13 @@ def test_series_spring_force_equals_damper_force():
 
 # ----------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("harmonic", [1, 2])
-def test_resonance_speed_matches_closed_form_peak(harmonic):
+def test_resonance_speed_matches_closed_form_peak(harmonic, one_dof):
     """1-DOF on a periodic track of wavelength L: |X/X0| peaks at r* = √(√(1 + 8D²) − 1)/(2D) (from
     d/dr of eq. 5 = 0), i.e. V = L ω_n r* / (2πk) (seed eq. 17 with damping)."""
     L, wn, zeta = 20.0, 20.0, 0.1
     r_star = math.sqrt(math.sqrt(1 + 8 * zeta**2) - 1) / (2 * zeta)
-    outs = outputs(ONE_DOF, [("displacement", "mass")])
-    (v, a), = fr.resonance_speeds(ONE_DOF, outs, ONE_DOF.params, L, harmonic, (10.0, 100.0), 9001)
+    outs = outputs(one_dof, [("displacement", "mass")])
+    (v, a), = fr.resonance_speeds(one_dof, outs, one_dof.params, L, harmonic, (10.0, 100.0), 9001)
     assert v.shape == (1,)
     assert v[0] == pytest.approx(L * wn * r_star / (2 * math.pi * harmonic), rel=1e-6)
     assert a[0] == pytest.approx(float(sdof.sdof_transmissibility(r_star, zeta)), rel=1e-8)
@@ -265,7 +276,7 @@ def wagon_accel_frf(w):
     return -(w**2) * (Kw + Dw * s) * (Kb + Db * s) / det
 
 
-def test_response_rms_matches_quad_integral():
+def test_response_rms_matches_quad_integral(wagon):
     """σ² = ∫ |H|² S_f df over the FRA 4 band at 30 m/s (1.5–300 m → 0.1–20 Hz) by scipy quad vs the
     trapezoid rule on 20 000 log-spaced points (step 2.7e-4 in ln f: O(h²) error ≈ 1e-8)."""
     V = 30.0
@@ -277,68 +288,76 @@ def test_response_rms_matches_quad_integral():
 
     ref, _ = integrate.quad(integrand, lo, hi, points=[4.66 / (2 * np.pi), 20.43 / (2 * np.pi)],
                             limit=400, epsabs=0, epsrel=1e-12)
-    outs = outputs(WAGON, [("acceleration", "car")])
+    outs = outputs(wagon, [("acceleration", "car")])
     f = np.geomspace(lo, hi, 20000)
-    rms = rr.response_rms(WAGON, outs, WAGON.params, V, f, "fra4")
+    rms = rr.response_rms(wagon, outs, wagon.params, V, f, "fra4")
     assert float(rms[0]) ** 2 == pytest.approx(ref, rel=1e-7)
 
 
-def test_response_psd_is_frf_squared_times_temporal_spectrum():
+def test_response_psd_is_frf_squared_times_temporal_spectrum(wagon):
     """S_y = |H|² S_f, with H from the Cramer closed form and S_f = S_n(f/V)/V (REFERENCES §3)."""
     V, f = 30.0, np.geomspace(0.1, 20.0, 50)
     spec = track_spectrum("fra4")
     s_n = 2 * np.pi * 0.25 * spec.A_v * 0.8245**2 / ((2 * np.pi * f / V) ** 2 * ((2 * np.pi * f / V) ** 2 + 0.8245**2))
     ref = np.abs(wagon_accel_frf(2 * np.pi * f)) ** 2 * s_n / V
-    psd = rr.response_psd(WAGON, outputs(WAGON, [("acceleration", "car")]), WAGON.params, V, f, spec)
+    psd = rr.response_psd(wagon, outputs(wagon, [("acceleration", "car")]), wagon.params, V, f, spec)
     np.testing.assert_allclose(np.asarray(psd)[:, 0], ref, rtol=1e-12)
 
 
 # ----------------------------------------------------------------------------------------------------
-GRID = jnp.linspace(0.5, 40.0, 400)
-WAGON_OUTS = outputs(WAGON, [("acceleration", "car"), ("travel", "secondary"), ("wheel_force", "track")])
+@pytest.fixture(scope="module")
+def grid():
+    return jnp.linspace(0.5, 40.0, 400)
 
 
-def wagon_objective(kind, k, d):
-    p = WAGON.parameters(K_w=k, D_w=d)
+@pytest.fixture(scope="module")
+def wagon_outs(wagon):
+    return outputs(wagon, [("acceleration", "car"), ("travel", "secondary"), ("wheel_force", "track")])
+
+
+def wagon_objective(wagon, outs, grid, kind, k, d):
+    p = wagon.parameters(K_w=k, D_w=d)
     if kind == "peak":
-        return fr.peak_response(WAGON, WAGON_OUTS, p, 30.0, GRID)[0]
+        return fr.peak_response(wagon, outs, p, 30.0, grid)[0]
     if kind == "soft_peak":
-        return fr.peak_response(WAGON, WAGON_OUTS, p, 30.0, GRID, temperature=0.05)[0]
-    return rr.response_rms(WAGON, WAGON_OUTS, p, 30.0, jnp.geomspace(0.1, 20.0, 2000), "fra4")[2]
+        return fr.peak_response(wagon, outs, p, 30.0, grid, temperature=0.05)[0]
+    return rr.response_rms(wagon, outs, p, 30.0, jnp.geomspace(0.1, 20.0, 2000), "fra4")[2]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["peak", "soft_peak", "rms"])
-def test_objective_gradient_matches_central_differences(kind):
+def test_objective_gradient_matches_central_differences(kind, wagon, wagon_outs, grid):
     """d/dK_w and d/dD_w of the car-acceleration peak (exact and soft) and the wheel-force RMS vs
     central differences with relative step 1e-5 (truncation ~1e-10, round-off ~1e-11 relative)."""
     k, d = 1.5e6, 50e3
-    g = jax.grad(lambda k, d: wagon_objective(kind, k, d), argnums=(0, 1))(k, d)
-    f = lambda k, d: float(wagon_objective(kind, k, d))  # noqa: E731
+    g = jax.grad(lambda k, d: wagon_objective(wagon, wagon_outs, grid, kind, k, d), argnums=(0, 1))(k, d)
+    f = lambda k, d: float(wagon_objective(wagon, wagon_outs, grid, kind, k, d))  # noqa: E731
     fd_k = (f(k * (1 + 1e-5), d) - f(k * (1 - 1e-5), d)) / (2e-5 * k)
     fd_d = (f(k, d * (1 + 1e-5)) - f(k, d * (1 - 1e-5))) / (2e-5 * d)
     assert float(g[0]) == pytest.approx(fd_k, rel=1e-6)
     assert float(g[1]) == pytest.approx(fd_d, rel=1e-6)
 
 
-def test_jit_batch_map_equals_python_loop():
+def test_jit_batch_map_equals_python_loop(wagon, wagon_outs, grid):
     """batch_map (chunks of 3 over 7 designs, so with a remainder) under jit = one design at a time."""
     ks = jnp.linspace(0.8e6, 2.0e6, 7)
     ds = jnp.linspace(20e3, 80e3, 7)
 
     def one(k, d):
-        p = WAGON.parameters(K_w=k, D_w=d)
-        return fr.peak_response(WAGON, WAGON_OUTS, p, 30.0, GRID)
+        p = wagon.parameters(K_w=k, D_w=d)
+        return fr.peak_response(wagon, wagon_outs, p, 30.0, grid)
 
     batched = jax.jit(lambda ks, ds: fr.batch_map(one, ks, ds, chunk_size=3))(ks, ds)
     loop = np.stack([np.asarray(one(k, d)) for k, d in zip(ks, ds)])
     np.testing.assert_allclose(np.asarray(batched), loop, rtol=1e-13)
 
 
-def test_track_frf_is_differentiable_in_speed():
+@pytest.mark.slow
+def test_track_frf_is_differentiable_in_speed(rigid):
     """d|H|/dV of the rigid pitch-plane car vs central differences (speed is a traced scalar)."""
-    outs = outputs(RIGID, [("displacement", "car", 9.0)])
+    outs = outputs(rigid, [("displacement", "car", 9.0)])
     w = jnp.array([3.0, 7.0, 12.0])
-    f = lambda v: jnp.sum(jnp.abs(fr.track_frf(RIGID, outs, RIGID.params, v, w)))  # noqa: E731
+    f = lambda v: jnp.sum(jnp.abs(fr.track_frf(rigid, outs, rigid.params, v, w)))  # noqa: E731
     v = 50.0
     fd = (float(f(v * (1 + 1e-5))) - float(f(v * (1 - 1e-5)))) / (2e-5 * v)
     assert float(jax.jit(jax.grad(f))(v)) == pytest.approx(fd, rel=1e-6)

@@ -93,6 +93,7 @@ def test_undamped_modes_merge_at_the_flutter_boundary():
     np.testing.assert_allclose(w, math.sqrt((k11 + k22) / (2 * p["m"])), rtol=1e-4)
 
 
+@pytest.mark.slow
 def test_critical_mu_gradient_in_contact_stiffness_and_damping_matches_closed_form():
     p = dict(MC)
     g = jax.grad(lambda q: critical_value(friction.mode_coupling_system, 0.0, 2.0, q))(p)

@@ -15,22 +15,15 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-import trackopt
 from trackopt.outputs import outputs
 from trackopt import hunting
 from trackopt.config import from_dict
 from trackopt.design import problem
 from trackopt.errors import ConfigError
 
+from conftest import config_path
 
-@pytest.fixture(scope="module")
-def wheelset():
-    return trackopt.load("configs/wheelset.yaml")
-
-
-@pytest.fixture(scope="module")
-def bogie():
-    return trackopt.load("configs/bogie.yaml")
+# The models come from the session fixtures of conftest.py: wheelset, bogie, bogie_comfort (and wagon).
 
 
 def routh_hurwitz_critical_speed(p):
@@ -98,8 +91,8 @@ def test_bogie_primary_springs_give_lateral_and_yaw_stiffness_by_hand(bogie):
     assert K[i["wheelset_1.y"], i["wheelset_1.yaw"]] == pytest.approx(-2 * p["f22"])
 
 
-def test_models_without_contacts_do_not_need_a_speed():
-    model = trackopt.load("configs/paper_wagon.yaml")
+def test_models_without_contacts_do_not_need_a_speed(wagon):
+    model = wagon
     assert not model.network.has_contacts and "speed" not in model.params
     with pytest.raises(ValueError, match="no wheel–rail contacts"):
         hunting.critical_speed(model)
@@ -125,6 +118,7 @@ def test_wheelset_is_stable_below_and_hunts_above_the_critical_speed(wheelset):
         assert (max_real_scipy(mats.M, mats.C, mats.K) > 0) == unstable
 
 
+@pytest.mark.slow
 def test_critical_speed_gradient_matches_finite_differences_of_closed_form(wheelset):
     p = dict(wheelset.params)
     g = jax.jit(jax.grad(lambda q: hunting.critical_speed(wheelset, q, 1.0, 400.0)))(p)
@@ -213,6 +207,7 @@ def test_contact_model_without_scenario_or_speed_is_a_config_error():
         from_dict(data)
 
 
+@pytest.mark.slow
 def test_critical_speed_constraint_value_and_gradient_match_finite_differences(bogie):
     pr = problem(bogie)
     assert pr.constraint_labels == ["critical speed >= (1 + 0.1) x top speed = 330 km/h"]
@@ -228,8 +223,8 @@ def test_critical_speed_constraint_value_and_gradient_match_finite_differences(b
         assert grad[j] == pytest.approx(fd, rel=1e-5)
 
 
-def test_critical_speed_constraint_needs_contacts():
-    model = trackopt.load("configs/paper_wagon.yaml")
+def test_critical_speed_constraint_needs_contacts(wagon):
+    model = wagon
     design = dict(model.design, constraints=[{"type": "critical_speed", "margin": 0.1}])
     with pytest.raises(ConfigError, match="critical_speed needs a model with wheel–rail contacts"):
         problem(model, design)
@@ -267,15 +262,10 @@ def test_hand_written_network_with_contacts_equals_the_template(wheelset):
 
 
 # ----- track alignment under the wheelsets (lateral inputs) ---------------------------------------------
-@pytest.fixture(scope="module")
-def bogie_comfort():
-    return trackopt.load("configs/bogie_comfort.yaml")
-
-
 def _wheelset_on_alignment(k_y=None, k_psi=None):
     import yaml
 
-    raw = yaml.safe_load(open("configs/wheelset.yaml"))
+    raw = yaml.safe_load(open(config_path("wheelset.yaml")))
     raw["vehicle"]["options"] = {"alignment": True}  # an unquoted YAML yes
     if k_y is not None:
         raw["vehicle"]["parameters"].update({"k_y": k_y, "k_psi": k_psi})
@@ -348,6 +338,7 @@ def test_alignment_steady_state_equals_track_frf_with_creep_at_the_running_speed
                                rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_lateral_comfort_objective_and_hunting_constraint_gradients(bogie_comfort):
     """The Wd-weighted car-body acceleration (EN 12299 horizontal comfort) and the critical-speed margin of
     configs/bogie_comfort.yaml: AD gradients against central finite differences (trackopt.optimize

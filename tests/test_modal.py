@@ -19,7 +19,6 @@ import pytest
 import scipy.linalg as sl
 from scipy.optimize import linear_sum_assignment
 
-import trackopt
 from trackopt import aggregates, modal, state_space
 from trackopt.network import (Body, Network, TrackInput, assemble, at, param, series_spring_damper, spring_damper,
                               track)
@@ -88,10 +87,6 @@ def match(a, b):
 def assert_same_spectrum(lam, ref, rtol):
     lam = match(lam, ref)
     np.testing.assert_array_less(np.abs(lam - ref), rtol * np.abs(ref))
-
-
-def ice():
-    return trackopt.load("configs/ice.yaml")
 
 
 def free_free_chain(m1=2.0, m2=3.0, k=50.0, c=0.0):
@@ -269,9 +264,9 @@ def test_mass_on_series_spring_damper_matches_cubic():
     assert_same_spectrum(lam, np.roots([m * c, m * ks, c * (k0 + ks), k0 * ks]), rtol=1e-12)
 
 
-def series_damper_ice():
-    """The ICE3 pitch-plane network with each secondary damper on rubber mounts (series k_m, c_m)."""
-    model = ice()
+def series_damper_ice(model):
+    """The ICE3 pitch-plane network of ``model`` (the ``ice`` fixture) with each secondary damper on rubber
+    mounts (series k_m, c_m)."""
     net = model.network
     extra = tuple(series_spring_damper(f"mounted_damper_{i}", at("car", param("l_c") if i == 1 else -param("l_c")),
                                        at(f"bogie_{i}"), k="k_m", c="c_m") for i in (1, 2))
@@ -279,10 +274,10 @@ def series_damper_ice():
     return net, dict(model.params, k_m=5e6, c_m=30e3)
 
 
-def test_series_damper_vehicle_matches_singular_pencil():
+def test_series_damper_vehicle_matches_singular_pencil(ice):
     """ICE3 with series-mounted dampers (2 massless nodes): eigenvalues = finite QZ roots of the full
     pencil with singular M, to 1e-9 relative."""
-    net, p = series_damper_ice()
+    net, p = series_damper_ice(ice)
     mats = assemble(net)(p)
     M, C, K = (np.asarray(x) for x in (mats.M, mats.C, mats.K))
     ref = pencil_eigenvalues(M, C, K)
@@ -291,9 +286,9 @@ def test_series_damper_vehicle_matches_singular_pencil():
     assert_same_spectrum(lam, ref, rtol=1e-9)
 
 
-def test_state_space_input_transfer_function_matches_direct_solve():
+def test_state_space_input_transfer_function_matches_direct_solve(ice):
     """(sI − A)⁻¹B + D = [q2, s q2, q1] rows of (s²M + sC + K)⁻¹ (K_u + s C_u), with a massless node."""
-    net, p = series_damper_ice()
+    net, p = series_damper_ice(ice)
     mats = assemble(net)(p)
     M, C, K, C_u, K_u = (np.asarray(x) for x in (mats.M, mats.C, mats.K, mats.C_u, mats.K_u))
     ss = state_space.state_space_input(mats.M, mats.C, mats.K, mats.M_u, mats.C_u, mats.K_u, n_massless=2)
@@ -355,13 +350,14 @@ GROUPS = ("k_p", "c_p", "k_s", "c_s", "k_H", "m_c", "I_c", "m_b", "I_b", "m_w", 
 
 
 @pytest.fixture(scope="module")
-def ice_jacobian():
+def ice_jacobian(ice):
     """Reverse mode (jax.jacrev, i.e. jax.grad per output) through model.matrices(params) of every
     element parameter, at the symmetric default design."""
-    model = ice()
+    model = ice
     return model, jax.jit(jax.jacrev(ice_trackopt(model)))(model.params)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("group", GROUPS)
 def test_group_parameter_gradients_match_finite_differences(ice_jacobian, group):
     """d(ω undamped, ω_n, ζ)/d(group) = Σ over members of jax.grad = Richardson FD of scipy, step
@@ -380,6 +376,7 @@ def test_group_parameter_gradients_match_finite_differences(ice_jacobian, group)
 REPEATED_CLUSTERS = {"bogie pitch": slice(4, 6), "wheelsets": slice(6, 10)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("element", ("primary_1.k", "primary_1.c", "secondary_2.k", "contact_3.k"))
 def test_one_element_gradient_of_repeated_cluster_sum_matches_fd(ice_jacobian, element):
     """Changing one element breaks the front/rear symmetry: each member of an exactly repeated pair has
@@ -394,10 +391,11 @@ def test_one_element_gradient_of_repeated_cluster_sum_matches_fd(ice_jacobian, e
         check_against_fd(grad, [np.sum(d[cluster]) for d in fd], [np.sum(e[cluster]) for e in noise])
 
 
-def test_one_element_gradient_of_soft_min_over_repeated_pair_matches_fd():
+@pytest.mark.slow
+def test_one_element_gradient_of_soft_min_over_repeated_pair_matches_fd(ice):
     """soft_min over the exactly repeated bogie-pitch pair (a symmetric aggregate) w.r.t. primary_1.k
     (asymmetric): jax.grad = central FD of soft_min of the scipy frequencies."""
-    model = ice()
+    model = ice
     T = 1.0  # rad/s
 
     def f(params):
@@ -415,10 +413,11 @@ def test_one_element_gradient_of_soft_min_over_repeated_pair_matches_fd():
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=fd_noise(model, model.params, h)[1].max())
 
 
-def test_nearly_repeated_pair_member_gradients_match_fd():
+@pytest.mark.slow
+def test_nearly_repeated_pair_member_gradients_match_fd(ice):
     """Rear primary stiffnesses +0.2 % split the bogie-pitch pair by ≈0.1 %: each member now has its own
     derivative, w.r.t. a front and a rear element alike, = Richardson FD (step 1e-5·p ≪ split)."""
-    model = ice()
+    model = ice
     params = model.parameters({"primary_3.k": 1.002 * 2.4e6, "primary_4.k": 1.002 * 2.4e6})
     w = ice_reference(model, params)[0]
     split = w[5] / w[4] - 1
@@ -467,10 +466,10 @@ def test_complex_gradient_is_finite_at_rigid_roots():
 
 
 # ----- 5. jit and vmap ------------------------------------------------------------------------------
-def test_jit_vmap_over_designs_equals_loop():
+def test_jit_vmap_over_designs_equals_loop(ice):
     """jit(vmap) of frequencies, complex eigenvalues/modes and a gradient through both over 4 designs
     = a Python loop of the same jitted single-design functions."""
-    model = ice()
+    model = ice
     rng = np.random.default_rng(5)
     batch = {k: v * rng.uniform(0.8, 1.2, 4) for k, v in model.params.items()}
 

@@ -10,7 +10,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import trackopt
 from trackopt.config import from_dict
 from trackopt.network import (GROUND, Body, Network, TrackInput, assemble, at, param, series_spring_damper,
                               spring_damper, track)
@@ -40,11 +39,11 @@ def test_one_dof_matches_seed_eq1():
     np.testing.assert_array_equal(mats["C_u"], [[0.4]])
 
 
-def test_bogie_car_matches_seed_eqs_15_16():
+def test_bogie_car_matches_seed_eqs_15_16(wagon):
     """Seed eqs 15–16 (eq. 15's 'K' is K_w): rows (M_w s² + D_w s + K_w) Y_w − (K_w + D_w s) Y_b = 0 and
     −(K_w + D_w s) Y_w + (M_b s² + (D_b + D_w) s + K_b + K_w) Y_b = (K_b + D_b s) Y."""
     Mw, Mb, Kw, Kb, Dw, Db = 40e3, 10e3, 1.5e6, 2.5e6, 50e3, 10e3
-    mats = np_mats(trackopt.load("configs/paper_wagon.yaml"))
+    mats = np_mats(wagon)
     np.testing.assert_allclose(mats["M"], np.diag([Mw, Mb]))
     np.testing.assert_allclose(mats["K"], [[Kw, -Kw], [-Kw, Kw + Kb]])
     np.testing.assert_allclose(mats["C"], [[Dw, -Dw], [-Dw, Dw + Db]])
@@ -162,8 +161,8 @@ def test_pitch_plane_matches_hand_derivation(elastic):
     np.testing.assert_allclose(model.wheel_positions(), [lc + lb, lc - lb, -lc + lb, -lc - lb])
 
 
-def test_ice_config_is_ten_dof_pitch_plane():
-    model = trackopt.load("configs/ice.yaml")
+def test_ice_config_is_ten_dof_pitch_plane(ice):
+    model = ice
     M, K, K_u = pitch_plane_by_hand(ICE)
     mats = np_mats(model)
     np.testing.assert_allclose(mats["K"], K, rtol=1e-14, atol=1e-6)
@@ -183,7 +182,7 @@ def test_physical_matrices_symmetric_and_definite(name):
     assert np.linalg.eigvalsh(mats["C"]).min() > -1e-9 * np.abs(mats["C"]).max()
 
 
-def test_template_equals_hand_written_network_2dof():
+def test_template_equals_hand_written_network_2dof(wagon):
     data = {"vehicle": {
         "parameters": {"K_w": "1500 kN/m"},
         "bodies": {"car": {"dofs": ["z"], "mass": "40 t"}, "bogie": {"dofs": ["z"], "mass": "10 t"}},
@@ -193,7 +192,7 @@ def test_template_equals_hand_written_network_2dof():
             "primary": {"from": "bogie", "to": "track", "k": "2500 kN/m", "c": "10 kN*s/m"},
         }}}
     hand = np_mats(from_dict(data))
-    tmpl = np_mats(trackopt.load("configs/paper_wagon.yaml"))
+    tmpl = np_mats(wagon)
     for key in hand:
         np.testing.assert_array_equal(hand[key], tmpl[key])
 
@@ -261,8 +260,8 @@ def test_lateral_and_rotational_kinematics():
 
 
 # ----- JAX transformations ----------------------------------------------------------------------------
-def test_assembly_jits_vmaps_and_differentiates():
-    model = trackopt.load("configs/ice.yaml")
+def test_assembly_jits_vmaps_and_differentiates(ice):
+    model = ice
     mats_fn = jax.jit(model.matrices)
     base = model.params
     batch = {k: jnp.full(5, v) for k, v in base.items()}
@@ -279,8 +278,8 @@ def test_assembly_jits_vmaps_and_differentiates():
     assert grad["m_c"] == 0.0
 
 
-def test_groups_set_every_member():
-    model = trackopt.load("configs/ice.yaml")
+def test_groups_set_every_member(ice):
+    model = ice
     p = model.parameters(k_p=3e6, **{"primary_2.k": 1e6})
     assert [p[f"primary_{j}.k"] for j in (1, 2, 3, 4)] == [3e6, 1e6, 3e6, 3e6]
     with pytest.raises(KeyError, match="did you mean 'k_p'"):

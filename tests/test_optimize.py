@@ -15,12 +15,13 @@ import pytest
 import scipy.optimize
 import yaml
 
-import trackopt
 from trackopt import design
 from trackopt.cli import main_wrapper
 from trackopt.optimize import main as optimize_main
 from trackopt.design import check_gradients
 from trackopt.design import Box, Settings, minimize, sample_starts
+
+from conftest import config_path
 
 MU = 0.1
 
@@ -107,7 +108,7 @@ def test_starts_are_deterministic_for_a_seed_and_differ_between_seeds():
 # ----- the wagon design problem through the config and the CLI --------------------------------------
 @pytest.fixture(scope="module")
 def quick_wagon(tmp_path_factory):
-    data = yaml.safe_load(open("configs/paper_wagon.yaml"))
+    data = yaml.safe_load(open(config_path("paper_wagon.yaml")))
     data["design"]["optimizer"] = {"method": "lbfgs", "starts": 3, "seed": 0, "outer_iterations": 8}
     path = tmp_path_factory.mktemp("cfg") / "wagon.yaml"
     path.write_text(yaml.safe_dump(data, allow_unicode=True))
@@ -151,15 +152,16 @@ def test_wagon_optimum_is_feasible_with_the_car_body_mode_above_the_band(wagon_r
     assert row["active"]
 
 
-def test_gradients_agree_with_finite_differences_on_the_wagon():
-    pr = design.problem(trackopt.load("configs/paper_wagon.yaml"))
+@pytest.mark.slow
+def test_gradients_agree_with_finite_differences_on_the_wagon(wagon):
+    pr = design.problem(wagon)
     rows = check_gradients(pr)
     big = [r for r in rows if max(abs(r["analytic"]), abs(r["fd"])) > 1e-9]
     assert big and max(r["rel_error"] for r in big) < 1e-5
 
 
 def test_unknown_design_variable_exits_2_with_a_suggestion(tmp_path, capsys):
-    data = yaml.safe_load(open("configs/paper_wagon.yaml"))
+    data = yaml.safe_load(open(config_path("paper_wagon.yaml")))
     data["design"]["variables"]["K_ww"] = data["design"]["variables"].pop("K_w")
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data, allow_unicode=True))

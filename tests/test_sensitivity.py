@@ -14,18 +14,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-import trackopt
 from trackopt import study as st
 from trackopt.study import elasticities
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-WAGON = os.path.join(ROOT, "configs", "paper_wagon.yaml")
 PARAMS = ("M_w", "M_b", "K_w", "K_b", "D_w", "D_b")
-
-
-@pytest.fixture(scope="module")
-def wagon():
-    return trackopt.load(WAGON)
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +60,7 @@ def test_wagon_damping_ratios_obey_the_time_and_mass_scaling_laws(wagon_el):
         assert ec + 2 * ek == pytest.approx(0.0, abs=1e-10)
 
 
+@pytest.mark.slow
 def test_wagon_elasticities_match_central_differences_of_scipy_eig(wagon, wagon_el):
     def reference(p):
         M = np.diag([p["M_w"], p["M_b"]])

@@ -242,6 +242,7 @@ def test_batched_dip_depths_scale_linearly(wagon):
 
 
 # ----- differentiability ---------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_gradient_of_time_domain_objective_matches_finite_differences(wagon):
     """d/dθ of the mean-square car-body acceleration over dipped joints, θ = (K_w, D_w), by reverse-mode
     AD through diffrax, against central finite differences. The FD step (1e-3 relative) balances its
@@ -307,6 +308,7 @@ def test_wheel_unloading_is_the_dynamic_over_static_load(wagon):
 
 
 # ----- CLI ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_cli_writes_outputs_and_reads_a_measured_csv(tmp_path):
     csv = tmp_path / "profile.csv"
     s = np.arange(0.0, 400.0, 0.5)
@@ -322,6 +324,7 @@ def test_cli_writes_outputs_and_reads_a_measured_csv(tmp_path):
     np.testing.assert_allclose(data[:, 2], 0.005 * np.sin(2 * np.pi * 33.333333 * data[:, 0] / 20), atol=2e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, message", [
     (["--input", "dips:depth=5 kg"], "--input dips.depth: expected a length (m), got '5 kg'"),
     (["--input", "bumps"], "unknown input 'bumps'"),
@@ -372,3 +375,64 @@ def test_lateral_bogie_above_its_critical_speed_hunts(tmp_path):
     # the eager path (simulate, which looks for kinks of the profile) with no track inputs at all
     sim = simulate(model, t_s=t[:101], speed_m_s=100.0, x0=x0, outputs=[("displacement", "frame")])
     assert np.all(np.isfinite(sim.trajectory.y)) and sim.trajectory.u.shape == (101, 0)
+
+
+# ----- result protocol and the solver's failure channel ---------------------------------------------------
+def test_simulation_save_writes_csv_json_and_figure(wagon, tmp_path):
+    """Simulation.save (the writer the CLI uses) writes time_history.csv (t, outputs, wheel inputs; the
+    CSV reproduces the trajectory to its 9 printed digits), simulation.json (to_json without the time
+    histories) and time_history.png, atomically (no temporary files left), and reports each path."""
+    import json
+
+    t = np.linspace(0.0, 1.0, 101)
+    sim = simulate(wagon, profile=Ramp(0.01, 10.0, 5.0), t_s=t, speed_m_s=20.0,
+                   outputs=[("acceleration", "car"), ("travel", "primary")])
+    said = []
+    out = tmp_path / "sim"
+    paths = sim.save(str(out), progress=said.append)
+    assert [p.rsplit("/", 1)[1] for p in paths] == ["time_history.csv", "simulation.json", "time_history.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["simulation.json", "time_history.csv", "time_history.png"]
+    assert said == [f"wrote {p}" for p in paths]
+    data = np.loadtxt(out / "time_history.csv", delimiter=",", skiprows=1)
+    ref = np.column_stack([t, np.asarray(sim.trajectory.y), np.asarray(sim.trajectory.u)])
+    np.testing.assert_allclose(data, ref, rtol=1e-8, atol=1e-300)
+    expected = sim.to_json()
+    del expected["t_s"], expected["outputs"]
+    assert json.loads((out / "simulation.json").read_text()) == expected
+
+
+def test_step_budget_comes_back_through_diffrax_result(wagon):
+    """diffrax's failure channel: with throw=False a run that hits max_steps returns with
+    result == diffrax.RESULTS.max_steps_reached (the default throw=True raises); a successful run gives
+    the same numbers either way (throw only decides what a failure does)."""
+    import diffrax
+
+    t = np.linspace(0.0, 2.0, 21)
+    prof = JointDips(20.0, 0.005, 1.0, 5.0)
+    short = simulator(wagon, [("acceleration", "car")], max_steps=5, throw=False)(wagon.params, prof, 20.0, t)
+    assert bool(short.result == diffrax.RESULTS.max_steps_reached)
+    with pytest.raises(Exception, match="maximum number of solver steps"):
+        jax.block_until_ready(simulator(wagon, [("acceleration", "car")], max_steps=5)(wagon.params, prof, 20.0, t))
+    a = simulator(wagon, [("acceleration", "car")])(wagon.params, prof, 20.0, t)
+    b = simulator(wagon, [("acceleration", "car")], throw=False)(wagon.params, prof, 20.0, t)
+    assert bool(b.result == diffrax.RESULTS.successful)
+    np.testing.assert_array_equal(np.asarray(a.y), np.asarray(b.y))
+
+
+def test_cli_step_budget_is_a_one_line_config_error(monkeypatch, capsys, tmp_path):
+    """The CLI turns max_steps_reached into the one-line '--duration' error with exit code 2 (in process:
+    simulate is wrapped to cap the solver at 5 steps) and writes nothing."""
+    from trackopt import simulate as cli_mod
+    from trackopt.cli import main_wrapper
+
+    def capped(*args, **kw):
+        kw["max_steps"] = 5
+        return simulate(*args, **kw)
+
+    monkeypatch.setattr(cli_mod, "simulate", capped)
+    monkeypatch.setattr(cli_mod, "enable_compilation_cache", lambda: None)
+    code = main_wrapper(cli_mod.main, [WAGON, "--duration", "2 s", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err[-1].startswith("error: --duration: the solver needed more than") and "Traceback" not in err[-1]
+    assert not (tmp_path / "o").exists()

@@ -228,6 +228,7 @@ def test_damped_rigid_body_mode_is_stable():
 # ---------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_critical_value_gradient_in_args_matches_closed_form_and_finite_differences():
     """dκ*/dc = c (k1+k2)/2 / κ* from the closed form; IFT derivative via args equals it and central
     differences of critical_value (h = 1e-5; truncation O(h²) ≈ 1e-10)."""
@@ -254,6 +255,7 @@ def test_critical_value_gradient_in_closed_over_parameter_matches_closed_form():
     assert float(jax.jvp(fn, (K1,), (1.0,))[1]) == pytest.approx(exact, rel=1e-8)
 
 
+@pytest.mark.slow
 def test_critical_speed_gradient_in_conicity_matches_finite_differences():
     """dV*/dλ for the wheelset: IFT derivative vs central differences of the closed form V*(λ)."""
     def speed(con):
@@ -447,6 +449,7 @@ def test_stability_margin_bounds_the_max(normalize):
     assert np.max(x) <= margin <= np.max(x) + T * math.log(x.size)
 
 
+@pytest.mark.slow
 def test_stability_margin_gradient_matches_finite_differences():
     """d margin/dc for the circulatory system (c = 0.3, κ = 1.6, T = 0.05): grad vs central differences."""
     fn = jax.jit(lambda c: stability_margin(*circulatory(1.6, c), temperature=0.05))
@@ -464,3 +467,87 @@ def test_check_model_equals_check_of_its_matrices():
     b = check(mats.M, mats.C, mats.K, model.n_massless)
     np.testing.assert_array_equal(np.asarray(a.eigenvalues), np.asarray(b.eigenvalues))
     assert bool(a.stable)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Result protocol: table, to_json, plot, save
+# ---------------------------------------------------------------------------------------------------
+
+
+def test_to_json_is_plain_and_strict_json():
+    """Two uncoupled 1-DOF oscillators as in the table test: ζ = 0.1 (c = 0.4, ω = 2) and ζ = −0.05
+    (c = −0.3, ω = 3) by hand; the JSON has plain Python numbers, the unstable root
+    0.15 + i√8.9775 once, the least damping ratio −0.05, and json.dumps(allow_nan=False) accepts it."""
+    import json
+
+    report = check(jnp.eye(2), jnp.diag(jnp.array([0.4, -0.3])), jnp.diag(jnp.array([4.0, 9.0])))
+    d = report.to_json()
+    text = json.dumps(d, allow_nan=False)
+    assert json.loads(text) == d
+    assert d["stable"] is False and d["n_unstable_modes"] == 1
+    assert d["least_damping_ratio"] == pytest.approx(-0.05, rel=1e-12)
+    (re, im), = d["unstable_roots"]
+    assert re == pytest.approx(0.15, rel=1e-12) and im == pytest.approx(math.sqrt(8.9775), rel=1e-12)
+    assert len(d["eigenvalues_real_1_s"]) == 4 and all(type(x) is float for x in d["damping_ratios"])
+    assert d["is_unstable"].count(True) == 2  # both members of the pair
+
+
+def test_to_json_of_all_rigid_system_uses_null_not_infinity():
+    """Two free masses with no springs: every root is rigid (check's policy), so there is no least damping
+    ratio: None in the JSON (never an Infinity token), and the system is stable."""
+    import json
+
+    report = check(np.eye(2), np.zeros((2, 2)), np.zeros((2, 2)))
+    d = report.to_json()
+    json.dumps(d, allow_nan=False)
+    assert d["stable"] is True and d["least_damping_ratio"] is None and d["unstable_roots"] == []
+
+
+def test_table_states_the_least_damping_ratio():
+    """The verdict line carries ζ_min = 0.1 for a 1-DOF oscillator with c = 0.4, k = 4 (ζ = c/(2√k))."""
+    text = check(jnp.eye(1), 0.4 * jnp.eye(1), 4.0 * jnp.eye(1)).table()
+    assert "least damping ratio ζ = 0.1" in text.splitlines()[-1]
+
+
+def test_report_under_jit_keeps_the_protocol():
+    """A report returned from jit is the same pytree and gives the same JSON as the eager one (the
+    protocol methods live on the NamedTuple, not in its leaves)."""
+    M, C, K = random_system(2)
+    eager = check(M, C, K)
+    jitted = jax.jit(check)(M, C, K)
+    assert len(jax.tree_util.tree_leaves(jitted)) == len(StabilityReport._fields)
+    a, b = eager.to_json(), jitted.to_json()
+    assert a.keys() == b.keys() and a["stable"] == b["stable"]
+    np.testing.assert_allclose(b["damping_ratios"], a["damping_ratios"], rtol=1e-12, atol=1e-15)
+
+
+def test_protocol_methods_refuse_traced_values():
+    """Inside jit the values are not available: to_json raises ValueError (table says so in words)."""
+    def f(M, C, K):
+        report = check(M, C, K)
+        with pytest.raises(ValueError, match="concrete"):
+            report.to_json()
+        assert "traced" in report.table()
+        return report.max_real_part
+
+    jax.jit(f)(*random_system(1))
+
+
+def test_plot_and_save_write_the_pole_map_and_json(tmp_path):
+    """save writes stability.json (equal to to_json) and pole_map.png atomically (no temporary files
+    left); plot is a figure with the roots of the seed wagon (4 poles, all stable)."""
+    import json
+
+    report = check_model(trackopt.load("configs/paper_wagon.yaml"))
+    fig = report.plot(title="wagon")
+    assert "pole map (stable" in fig.axes[0].get_title()
+    from trackopt.plots import pyplot
+
+    pyplot().close(fig)
+    said = []
+    paths = report.save(str(tmp_path / "out"), progress=said.append)
+    assert [p.rsplit("/", 1)[1] for p in paths] == ["stability.json", "pole_map.png"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["pole_map.png", "stability.json"]
+    assert json.loads((tmp_path / "out" / "stability.json").read_text()) == report.to_json()
+    assert said == [f"wrote {p}" for p in paths]
+    assert (tmp_path / "out" / "pole_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

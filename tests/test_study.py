@@ -25,8 +25,8 @@ from trackopt.study import Axis, Design
 from trackopt.study.runner import KILL_ENV
 from trackopt.errors import ConfigError
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-WAGON = os.path.join(ROOT, "configs", "paper_wagon.yaml")
+from conftest import ROOT, config_path
+
 G = 9.80665
 
 ALL_OUTPUTS = ["frequencies", "damping_ratios", "peak_transmissibility", "rms", "sperling", "wb",
@@ -35,7 +35,7 @@ ALL_OUTPUTS = ["frequencies", "damping_ratios", "peak_transmissibility", "rms", 
 
 def _write_study(tmp_path, name="s.yaml", **over):
     body = {
-        "config": WAGON,
+        "config": config_path("paper_wagon.yaml"),
         "design": {"type": "grid", "parameters": {
             "K_w": {"min": "750 kN/m", "max": "3000 kN/m", "points": 5},
             "D_w": {"min": "10 kN*s/m", "max": "150 kN*s/m", "points": 4}}},
@@ -97,11 +97,6 @@ def test_chunks_concatenate_to_the_whole_design_whatever_the_chunk_size(kind):
 
 
 # ----- the outputs of one design ------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def wagon():
-    return trackopt.load(WAGON)
-
-
 @pytest.fixture(scope="module")
 def wagon_eval(wagon):
     f = np.geomspace(0.1, 30.0, 512)
@@ -201,6 +196,7 @@ def test_results_hold_every_design_once_in_order_and_csv_equals_npy(reference_ru
     assert not os.path.exists(os.path.join(out, "chunks"))
 
 
+@pytest.mark.slow
 def test_killed_study_resumes_to_the_uninterrupted_result_bit_for_bit(reference_run, tmp_path):
     path, ref_out = reference_run
     out = str(tmp_path / "out")
@@ -215,6 +211,7 @@ def test_killed_study_resumes_to_the_uninterrupted_result_bit_for_bit(reference_
             assert a.read() == b.read(), name
 
 
+@pytest.mark.slow
 def test_partial_csv_row_is_repaired_on_resume(reference_run, tmp_path):
     path, ref_out = reference_run
     out = str(tmp_path / "out")
@@ -228,6 +225,7 @@ def test_partial_csv_row_is_repaired_on_resume(reference_run, tmp_path):
         assert a.read() == b.read()
 
 
+@pytest.mark.slow
 def test_changed_study_in_the_same_folder_is_refused_with_one_line(reference_run, tmp_path):
     path, _ = reference_run
     out = str(tmp_path / "out")
@@ -241,6 +239,7 @@ def test_changed_study_in_the_same_folder_is_refused_with_one_line(reference_run
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_ctrl_c_exits_130_with_how_to_resume(tmp_path):
     path = _write_study(tmp_path, outputs=["frequencies"], chunk_size=4, design={
         "type": "lhs", "n": 40000, "seed": 0,
@@ -265,6 +264,7 @@ def test_ctrl_c_exits_130_with_how_to_resume(tmp_path):
 
 
 # ----- sharding ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_four_sharded_cpu_devices_give_the_single_device_result_bit_for_bit(reference_run, tmp_path):
     path, ref_out = reference_run  # chunk 6 over 4 devices: padded to 8 rows per chunk
     out = str(tmp_path / "out4")
@@ -275,7 +275,7 @@ def test_four_sharded_cpu_devices_give_the_single_device_result_bit_for_bit(refe
 
 
 def test_a_config_with_its_own_study_section_runs_it(tmp_path, wagon):
-    data = yaml.safe_load(open(WAGON))
+    data = yaml.safe_load(open(config_path("paper_wagon.yaml")))
     data["study"] = {"design": {"type": "grid", "parameters": {"K_w": {"min": "1 MN/m", "max": "2 MN/m",
                                                                         "points": 3}}}, "outputs": ["frequencies"]}
     path = tmp_path / "wagon_study.yaml"
@@ -309,14 +309,14 @@ def test_bad_study_input_is_one_config_error_naming_the_field(tmp_path, over, wh
     assert str(err.value).startswith("s.yaml: " + where), str(err.value)
 
 
-def test_lateral_model_records_lateral_motion_and_wd_comfort():
+def test_lateral_model_records_lateral_motion_and_wd_comfort(bogie_comfort):
     """configs/bogie_comfort.yaml (alignment inputs only): the response columns are the car body's lateral
     motion with Wd (not zeros of its absent bounce), the travels of the secondary elements on the car
     body, no wheel loads; the same values as trackopt.analysis reports at the nominal speed."""
     from trackopt.analysis import analyze
     from trackopt.study import evaluate_fn
 
-    model = trackopt.load("configs/bogie_comfort.yaml")
+    model = bogie_comfort
     ev = evaluate_fn(model, ["k_px"], ["rms", "wb"], f_hz=np.geomspace(0.05, 200.0, 4000))
     row = dict(zip(ev.columns, np.asarray(ev.fn(np.array([model.value("k_px")])))))
     assert "rms travel secondary_lateral [m]" in row and not any("wheel_force" in c for c in row)

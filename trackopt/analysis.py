@@ -140,6 +140,8 @@ class Analysis:
                          f"at {r['peak_frequency_hz']:.3f} Hz")
             if "rms_body_acceleration_m_s2" in r:
                 lines.append(f"  random track: {r['band_note']}")
+                if r.get("modes_below_band"):
+                    lines.append(f"  {r['modes_below_band']}")
                 lines.append(f"    RMS {r['body']} acceleration:      {r['rms_body_acceleration_m_s2']:.4g} m/s^2")
                 for name, v in r["rms_travel_m"].items():
                     lines.append(f"    RMS travel {name:<20} {v * 1e3:.4g} mm")
@@ -382,6 +384,13 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
                 "shape": model.describe_shape(cshapes[:, i], M),
             }
         )
+    response = _response(model, params, f_hz)
+    if response is not None and "band_note" in response:
+        from .response import modes_below_band_note
+
+        note = modes_below_band_note(model, response["speed_m_s"], [m["hz"] for m in undamped if not m["rigid"]])
+        if note:
+            response["modes_below_band"] = note
     return Analysis(
         model=model,
         params=params,
@@ -390,6 +399,6 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
         critical_speeds=_critical_speeds(model, undamped),
         undamped_shapes=shapes,
         eigenvalues=np.asarray(cm.eigenvalues),
-        response=_response(model, params, f_hz),
+        response=response,
         hunting=_hunting(model, params),
     )

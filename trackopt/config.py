@@ -60,6 +60,8 @@ from .templates import TEMPLATES, expand
 from .schema import check_choices, check_keys, check_value, join
 from .units import parse_quantity
 
+__all__ = ['load', 'from_dict', 'ELEMENT_TYPES', 'TOP_KEYS']
+
 TOP_KEYS = ("name", "description", "vehicle", "scenario", "design", "study")
 VEHICLE_TEMPLATE_KEYS = ("template", "options", "parameters", "allow_rigid_modes", "convention")
 VEHICLE_NETWORK_KEYS = ("parameters", "bodies", "inputs", "elements", "contacts", "allow_rigid_modes", "convention")
@@ -81,8 +83,8 @@ def load(path: str | os.PathLike) -> Model:
 
     Examples
     --------
-    >>> model = load("configs/paper_wagon.yaml")          # doctest: +SKIP
-    >>> mats = model.matrices(model.params)               # doctest: +SKIP
+    >>> model = load("configs/paper_wagon.yaml")
+    >>> mats = model.matrices(model.params)
     """
     path = os.fspath(path)
     source = os.path.basename(path)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import difflib
 
+__all__ = ['ConfigError', 'suggest']
+
 
 class ConfigError(ValueError):
     """Bad input in a configuration or a network description.

@@ -179,10 +179,11 @@ def output_frf(model, outs: OutputSet, params, w):
     Examples
     --------
     >>> import jax.numpy as jnp, trackopt
-    >>> model = trackopt.load("configs/paper_wagon.yaml")                    # doctest: +SKIP
+    >>> from trackopt.outputs import outputs
+    >>> model = trackopt.load("configs/paper_wagon.yaml")
     >>> h = output_frf(model, outputs(model, [("displacement", "car")]), model.params,
-    ...                jnp.array([0.0]))                                     # doctest: +SKIP
-    >>> complex(h[0, 0, 0])                                                  # doctest: +SKIP
+    ...                jnp.array([0.0]))
+    >>> complex(h[0, 0, 0])
     (1+0j)
     """
     return _output_frf(_plan(network_of(model)), matrices_of(model, params), outs.matrices(params),
@@ -236,6 +237,7 @@ def track_frf(model, outs: OutputSet, params, speed_m_s, w):
     Examples
     --------
     >>> import jax, jax.numpy as jnp, trackopt
+    >>> from trackopt.outputs import outputs
     >>> model = trackopt.load("configs/ice.yaml")                            # doctest: +SKIP
     >>> outs = outputs(model, [("acceleration", "car", 0.0)])                # doctest: +SKIP
     >>> f = jax.jit(lambda p, v: track_frf(model, outs, p, v, jnp.linspace(1, 100, 512)))  # doctest: +SKIP
@@ -273,9 +275,13 @@ def peak_response(model, outs: OutputSet, params, speed_m_s, w, temperature=None
 
     Examples
     --------
-    >>> model = trackopt.load("configs/paper_wagon.yaml")                    # doctest: +SKIP
-    >>> outs = outputs(model, [("displacement", "car")])                     # doctest: +SKIP
-    >>> peak_response(model, outs, model.params, 30.0, jnp.linspace(0.5, 30, 512))  # doctest: +SKIP
+    >>> import jax.numpy as jnp, trackopt
+    >>> from trackopt.outputs import outputs
+    >>> model = trackopt.load("configs/paper_wagon.yaml")
+    >>> outs = outputs(model, [("displacement", "car")])
+    >>> peak = peak_response(model, outs, model.params, 30.0, jnp.linspace(0.5, 30, 512))
+    >>> round(float(peak[0]), 2)   # car body displacement per m of track at its resonance
+    10.7
     """
     h = jnp.abs(track_frf(model, outs, params, speed_m_s, w))
     return _soft_or_hard_max(h, temperature, axis=0)
@@ -310,9 +316,13 @@ def speed_sweep(model, outs: OutputSet, params, speeds_m_s, wavelength_m, harmon
 
     Examples
     --------
-    >>> model = trackopt.load("configs/paper_wagon.yaml")                    # doctest: +SKIP
+    >>> import jax.numpy as jnp, trackopt
+    >>> from trackopt.outputs import outputs
+    >>> model = trackopt.load("configs/paper_wagon.yaml")
     >>> amp = speed_sweep(model, outputs(model, [("displacement", "car")]), model.params,
-    ...                   jnp.linspace(5, 40, 351), 20.0)                    # doctest: +SKIP
+    ...                   jnp.linspace(5, 40, 351), 20.0)
+    >>> amp.shape
+    (351, 1)
     """
     v = jnp.asarray(speeds_m_s, dtype=float)
     w = 2.0 * jnp.pi * harmonic * v / wavelength_m
@@ -338,8 +348,12 @@ def resonance_speeds(model, outs: OutputSet, params, wavelength_m, harmonic=1,
 
     Examples
     --------
-    >>> model = trackopt.load("configs/paper_wagon.yaml")                    # doctest: +SKIP
-    >>> (v, a), = resonance_speeds(model, outputs(model, [("displacement", "car")]), model.params, 20.0)  # doctest: +SKIP
+    >>> import trackopt
+    >>> from trackopt.outputs import outputs
+    >>> model = trackopt.load("configs/paper_wagon.yaml")
+    >>> (v, a), = resonance_speeds(model, outputs(model, [("displacement", "car")]), model.params, 20.0)
+    >>> v.round(2)   # m/s: the car body and bogie resonances on 20 m rail joints
+    array([15.14, 57.26])
     """
     v = np.linspace(*speed_range_m_s, n_speeds)
     amp = np.asarray(speed_sweep(model, outs, params, v, wavelength_m, harmonic))

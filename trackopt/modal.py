@@ -41,6 +41,7 @@ __all__ = [
     "undamped_modes",
     "undamped_modes_condensed",
     "complex_eigenvalues",
+    "state_eigenvalues",
     "complex_modes",
     "damping_ratio",
     "modes_table",
@@ -209,6 +210,20 @@ def complex_eigenvalues(M, C, K, n_massless: int = 0, *, rigid_rtol: float = RIG
     A = state_space(M, C, K, n_massless)
     lam = eigvals(A, rigid_rtol)
     return lam[eigenvalue_order(lam)]
+
+
+def state_eigenvalues(A, *, rigid_rtol: float = RIGID_RTOL_COMPLEX, sort: bool = True):
+    """Eigenvalues of a state matrix ``A`` (N, N) with the derivative rule of :func:`complex_eigenvalues`.
+
+    For callers that hold ``A`` already (:func:`trackopt.state_space.state_space`); ``sort=False`` keeps
+    LAPACK's order. Batched under ``jax.vmap`` in chunks (the LAPACK call is the cost).
+
+    >>> import jax.numpy as jnp
+    >>> state_eigenvalues(jnp.array([[0.0, 1.0], [-1.0, -0.2]]))
+    Array([-0.1+0.99498744j, -0.1-0.99498744j], dtype=complex128)
+    """
+    lam = eigvals(A, rigid_rtol)
+    return lam[eigenvalue_order(lam)] if sort else lam
 
 
 class ComplexModes(NamedTuple):

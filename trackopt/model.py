@@ -15,6 +15,8 @@ import numpy as np
 from .errors import ConfigError, suggest
 from .network import Matrices, Network, assemble, wheel_positions
 
+__all__ = ['ParamSpec', 'Excitation', 'Band', 'Scenario', 'Model']
+
 
 @dataclasses.dataclass(frozen=True)
 class ParamSpec:
@@ -190,6 +192,31 @@ class Model:
     def matrices(self, params: Mapping | None = None) -> Matrices:
         """M, C, K, M_u, C_u, K_u at ``params`` (defaults when None): pure, jit/vmap/grad-able."""
         return self._matrices(self.params if params is None else params)
+
+    def state_space(self, params: Mapping | None = None, outputs=None):
+        """State space ``(A, B, C, D)`` from the track inputs at ``params`` (defaults when None).
+
+        :func:`trackopt.state_space.state_space_input` of :meth:`matrices` with this model's massless
+        DOFs. ``outputs``: None (the state ``x = [q2, q2', q1]``), an
+        :class:`~trackopt.outputs.OutputSet` (from ``trackopt.outputs.outputs(model, [...])``; its
+        matrices at ``params``), a list of output descriptions for it, or
+        :class:`~trackopt.outputs.OutputMatrices`. An output with no proper form (one that depends on
+        the input rate, e.g. the acceleration of a body tied to the track by a damper) raises
+        ValueError naming it. Pure in ``params``; ``control.ss(*model.state_space(params, outs))`` is the
+        python-control system.
+        """
+        from .outputs import OutputMatrices, OutputSet, outputs as make_outputs
+        from .state_space import state_space_input
+
+        params = self.params if params is None else params
+        mats = self.matrices(params)
+        names = None
+        if outputs is not None and not isinstance(outputs, OutputMatrices):
+            outs = outputs if isinstance(outputs, OutputSet) else make_outputs(self, list(outputs))
+            names = outs.names
+            outputs = outs.matrices(params)
+        return state_space_input(mats.M, mats.C, mats.K, mats.M_u, mats.C_u, mats.K_u,
+                                 n_massless=self.n_massless, outputs=outputs, names=names)
 
     def wheel_positions(self, params: Mapping | None = None):
         """Longitudinal positions of the track inputs, m, shape (m,)."""

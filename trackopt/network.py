@@ -59,6 +59,42 @@ from typing import Mapping, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+__all__ = [
+    'DOFS',
+    'TRANSLATIONS',
+    'ROTATIONS',
+    'DIRECTIONS',
+    'SPEED_PARAM',
+    'DOF_WORDS',
+    'Expr',
+    'param',
+    'as_expr',
+    'parse_expr',
+    'Body',
+    'TrackInput',
+    'End',
+    'GROUND',
+    'at',
+    'track',
+    'Element',
+    'spring_damper',
+    'series_spring_damper',
+    'WheelRailContact',
+    'wheelset_contact',
+    'gravity_load',
+    'with_speed',
+    'Matrices',
+    'Network',
+    'Branch',
+    'branches',
+    'end_rows',
+    'kinematics',
+    'assemble',
+    'wheel_positions',
+    'network_of',
+    'matrices_of',
+]
+
 DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
 TRANSLATIONS = ("x", "y", "z")
 ROTATIONS = ("roll", "pitch", "yaw")

@@ -14,6 +14,8 @@ import sys
 from .cli import run
 from .io import enable_compilation_cache
 
+__all__ = ['build_parser', 'main']
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m trackopt.optimize", description=__doc__.splitlines()[2].strip())

@@ -205,10 +205,10 @@ def outputs(model, specs: Sequence) -> OutputSet:
     Examples
     --------
     >>> import trackopt
-    >>> model = trackopt.load("configs/paper_wagon.yaml")   # doctest: +SKIP
+    >>> model = trackopt.load("configs/paper_wagon.yaml")
     >>> outs = outputs(model, [("acceleration", "car"), ("travel", "secondary"),
-    ...                        ("wheel_force", "track")])   # doctest: +SKIP
-    >>> outs.units                                          # doctest: +SKIP
+    ...                        ("wheel_force", "track")])
+    >>> outs.units
     ('m/s^2', 'm', 'N')
     """
     net = network_of(model)

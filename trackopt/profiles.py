@@ -69,8 +69,10 @@ class Harmonic(NamedTuple):
     def at_frequency(cls, amplitude_m, omega_rad_s, speed_m_s, phase_rad=0.0) -> "Harmonic":
         """The harmonic profile that excites ``omega_rad_s`` at ``speed_m_s`` (L = 2πV/ω).
 
-        >>> Harmonic.at_frequency(0.01, 10.0, 2 * math.pi).wavelength_m
-        1.0
+        >>> Harmonic.at_frequency(0.01, 2 * math.pi, 10.0).wavelength_m   # 1 Hz at 10 m/s
+        10.0
+        >>> Harmonic.at_frequency(0.01, 10.0, 2 * math.pi).wavelength_m   # 10 rad/s at 2π m/s: L = 4π²/10
+        3.947841760435743
         """
         return cls(amplitude_m, 2.0 * math.pi * speed_m_s / omega_rad_s, phase_rad)
 

@@ -78,9 +78,12 @@ def response_psd(model, outs: OutputSet, params, speed_m_s, f_hz, spectrum=None)
 
     Examples
     --------
-    >>> model = trackopt.load("configs/paper_wagon.yaml")                    # doctest: +SKIP
+    >>> import jax.numpy as jnp, trackopt
+    >>> model = trackopt.load("configs/paper_wagon.yaml")
     >>> psd = response_psd(model, outputs(model, [("acceleration", "car")]), model.params, 30.0,
-    ...                    jnp.geomspace(0.1, 30, 2000))                     # doctest: +SKIP
+    ...                    jnp.geomspace(0.1, 30, 2000))
+    >>> psd.shape
+    (2000, 1)
     """
     spec = _spectrum(model, spectrum)
     f = jnp.asarray(f_hz, dtype=float)
@@ -150,9 +153,12 @@ def response_rms(model, outs: OutputSet, params, speed_m_s, f_hz, spectrum=None,
 
     Examples
     --------
+    >>> import jax.numpy as jnp, trackopt
     >>> model = trackopt.load("configs/paper_wagon.yaml")                    # doctest: +SKIP
-    >>> response_rms(model, outputs(model, [("travel", "secondary")]), model.params, 30.0,
-    ...              jnp.geomspace(0.05, 20, 4000))                          # doctest: +SKIP
+    >>> rms = response_rms(model, outputs(model, [("travel", "secondary")]), model.params, 30.0,
+    ...                    jnp.geomspace(0.05, 20, 4000))                    # doctest: +SKIP
+    >>> round(float(rms[0]) * 1e3, 2)   # mm                                  # doctest: +SKIP
+    23.26
     """
     spec = _spectrum(model, spectrum)
     psd = response_psd(model, outs, params, speed_m_s, f_hz, spec)
@@ -180,6 +186,7 @@ def ride_comfort(model, output, params, speed_m_s, f_hz, spectrum=None, directio
 
     Examples
     --------
+    >>> import jax.numpy as jnp, trackopt
     >>> model = trackopt.load("configs/ice.yaml")                            # doctest: +SKIP
     >>> wz, awb = ride_comfort(model, ("acceleration", "car", 0.0), model.params, 83.3,
     ...                        jnp.geomspace(0.3, 90, 3000))                 # doctest: +SKIP

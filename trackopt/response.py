@@ -29,7 +29,7 @@ from .random_response import input_band_hz, psd_from_frf, rms_from_psd, sperling
 from .track import TrackSpectrum, track_spectrum
 
 __all__ = ["ReportedResponse", "ResponseSummary", "default_body", "reported_response", "response_outputs",
-           "response_summary", "band_note"]
+           "response_summary", "band_note", "modes_below_band_note"]
 
 
 def default_body(model) -> str:
@@ -186,3 +186,20 @@ def band_note(model, speed_m_s: float, f_hz) -> str:
     return (f"track spectrum '{spec.name}', wavelengths {spec.wavelength_min_m:g}–{spec.wavelength_max_m:g} m"
             f"{note}: input band {lo:.3g}–{hi:.4g} Hz at {speed_m_s * 3.6:.0f} km/h; RMS over {a:.3g}–{b:.4g} Hz, "
             f"Wb/Wd over {max(a, 0.1):.3g}–{b:.4g} Hz, Sperling over {max(a, 0.5):.3g}–{min(b, 30.0):.4g} Hz")
+
+
+def modes_below_band_note(model, speed_m_s: float, frequencies_hz) -> str | None:
+    """A warning line when natural frequencies lie below the input band ``V/λ_max`` at ``speed_m_s``: the
+    track spectrum defines no input there, so RMS and comfort values leave those modes out. None otherwise."""
+    sc = model.scenario
+    spec = None if sc is None else sc.spectrum()
+    if spec is None:
+        return None
+    lo = speed_m_s / spec.wavelength_max_m
+    below = sorted(f for f in frequencies_hz if 0 < f < lo)
+    if not below:
+        return None
+    shown = ", ".join(f"{f:.3g}" for f in below)
+    return (f"WARNING: mode(s) at {shown} Hz lie below the input band ({lo:.3g} Hz = V/{spec.wavelength_max_m:g} m "
+            f"at {speed_m_s * 3.6:.0f} km/h): the RMS and comfort values leave their response out; extend "
+            "track_spectrum.wavelength_max (or use measured long-wave geometry) before trusting them")

@@ -24,8 +24,8 @@ import sys
 
 import numpy as np
 
-from .cli import run
-from .io import enable_compilation_cache, save_figure, write_json, write_text
+from .cli import run, say
+from .io import enable_compilation_cache
 from .errors import ConfigError
 from .simulation import Simulation, simulate  # noqa: F401  (trackopt.simulate.simulate)
 from .units import parse_quantity
@@ -269,21 +269,27 @@ def main(argv: list[str] | None = None) -> int:
     print(f"simulating {duration:g} s at {speed * 3.6:.4g} km/h, {what}, {n_t} output times ...",
           file=sys.stderr, flush=True)
     max_steps = max(200_000, int(30_000 * duration))
-    try:
-        sim = simulate(model, profile=profile, t_s=t_s, speed_m_s=speed, outputs=specs, x0=x0, solver=args.solver,
-                       max_steps=max_steps)
-    except Exception as exc:  # diffrax raises a runtime error when the step budget runs out
-        if "maximum number of solver steps" not in str(exc):
-            raise
-        raise ConfigError("--duration", f"the solver needed more than {max_steps} steps; simulate a shorter "
-                                        "time, or use --solver kvaerno5 for a stiff model") from None
+    # diffrax's failure channel (throw=False): the solve is the same, a failure comes back in the result
+    sim = simulate(model, profile=profile, t_s=t_s, speed_m_s=speed, outputs=specs, x0=x0, solver=args.solver,
+                   max_steps=max_steps, throw=False)
+    _check_solver_result(sim.trajectory.result, max_steps)
     print(sim.table())
     _warn_lift_off(model, sim)
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.config))[0] + "-simulate")
-    written = save(sim, out)
-    for path in written:
-        print(f"wrote {path}", file=sys.stderr)
+    sim.save(out, progress=say)
     return 0
+
+
+def _check_solver_result(result, max_steps: int) -> None:
+    """The step budget running out is bad input (too long a record for the model): a one-line ConfigError.
+    Any other solver failure is a RuntimeError with diffrax's message."""
+    import diffrax
+
+    if bool(result == diffrax.RESULTS.max_steps_reached):
+        raise ConfigError("--duration", f"the solver needed more than {max_steps} steps; simulate a shorter "
+                                        "time, or use --solver kvaerno5 for a stiff model")
+    if not bool(result == diffrax.RESULTS.successful):
+        raise RuntimeError(f"simulate: the solver failed: {diffrax.RESULTS[result]}")
 
 
 def _warn_lift_off(model, sim: Simulation) -> None:
@@ -306,24 +312,6 @@ def _warn_lift_off(model, sim: Simulation) -> None:
     else:
         print(f"largest wheel unloading: {100 * worst[j]:.1f} % of the static load (wheel '{names[j]}')",
               file=sys.stderr)
-
-
-def save(sim: Simulation, out: str) -> list[str]:
-    """Write ``time_history.csv``, ``simulation.json`` and ``time_history.png`` into ``out`` (atomically)."""
-    tr = sim.trajectory
-    header = ["t_s"] + [f"{n} [{u}]" for n, u in zip(sim.output_names, sim.output_units)] + \
-             [f"input {n} [m]" for n in sim.input_names]
-    data = np.column_stack([np.asarray(tr.t), np.asarray(tr.y), np.asarray(tr.u)])
-    lines = [",".join(f'"{h}"' for h in header)] + [",".join(f"{v:.9g}" for v in row) for row in data]
-    paths = [os.path.join(out, "time_history.csv"), os.path.join(out, "simulation.json"),
-             os.path.join(out, "time_history.png")]
-    write_text(paths[0], "\n".join(lines) + "\n")
-    summary = sim.to_json()
-    summary.pop("t_s")
-    summary.pop("outputs")
-    write_json(paths[1], summary)
-    save_figure(sim.plot(), paths[2])
-    return paths
 
 
 if __name__ == "__main__":

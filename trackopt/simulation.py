@@ -41,7 +41,8 @@ Functions
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Mapping, NamedTuple, Sequence
+import os
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -78,6 +79,10 @@ class Trajectory(NamedTuple):
         The requested outputs (units of the :class:`~trackopt.frequency.OutputSet`).
     steps : int array
         Accepted solver steps.
+    result : diffrax ``RESULTS`` item or None
+        The solver's outcome (``diffrax.RESULTS.successful``, ``.max_steps_reached``, …; batched under
+        vmap). It matters with ``simulator(..., throw=False)``: then a failed integration returns
+        (``ys`` past the failure are not finite) instead of raising, and this says why.
     """
 
     t: jax.Array
@@ -88,6 +93,7 @@ class Trajectory(NamedTuple):
     du: jax.Array
     y: jax.Array
     steps: jax.Array
+    result: Any = None
 
 
 def solver_named(name):
@@ -134,7 +140,7 @@ def _split(x, n2, n1):
 
 
 def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e-8, atol: float = 1e-11,
-              max_steps: int = 200_000, dt0: float | None = None, adjoint=None) -> Callable:
+              max_steps: int = 200_000, dt0: float | None = None, adjoint=None, throw: bool = True) -> Callable:
     """Build ``run(params, profile, speed_m_s, t_s, x0=None) -> Trajectory`` for ``model``.
 
     Parameters
@@ -155,6 +161,10 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
     adjoint : diffrax adjoint or None
         Default ``RecursiveCheckpointAdjoint`` (reverse-mode AD). Use ``diffrax.ForwardMode()`` for
         forward-mode AD (``jax.jvp``, ``jax.jacfwd``).
+    throw : bool, static
+        True (default): a failed integration (the step cap reached, …) raises. False: it returns, and
+        :attr:`Trajectory.result` says what happened (diffrax's failure channel; the numbers of a
+        successful run are the same either way).
 
     Returns
     -------
@@ -236,7 +246,7 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
         sol = diffrax.diffeqsolve(
             diffrax.ODETerm(rhs), solv, t0, t1, first, z0,
             saveat=diffrax.SaveAt(ts=t_s), stepsize_controller=controller, adjoint=adj,
-            max_steps=max_steps,
+            max_steps=max_steps, throw=throw,
         )
         z = sol.ys
         u, du = jax.vmap(inputs)(t_s)
@@ -251,7 +261,7 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
             y = _output_rows(outs.matrices(params), q, v, a, u, du)
         else:
             y = jnp.zeros((t_s.shape[0], 0))
-        return Trajectory(t_s, q, v, a, u, du, y, sol.stats["num_accepted_steps"])
+        return Trajectory(t_s, q, v, a, u, du, y, sol.stats["num_accepted_steps"], sol.result)
 
     run.outputs = outs
     return run
@@ -315,6 +325,9 @@ def wheel_unloading(model, params: Mapping, trajectory: Trajectory, g: float = 9
 @dataclasses.dataclass
 class Simulation:
     """A simulation with its names: the trajectory plus labels, units and settings.
+
+    The result protocol of trackopt: :meth:`table` (text), :meth:`to_json` (plain data), :meth:`plot`
+    (a figure) and :meth:`save` (files into a folder, what ``python -m trackopt.simulate`` writes).
 
     Attributes
     ----------
@@ -399,6 +412,34 @@ class Simulation:
             "outputs": {nm: np.asarray(tr.y[:, j]).tolist() for j, nm in enumerate(self.output_names)},
             "units": dict(zip(self.output_names, self.output_units)),
         }
+
+    def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
+        """Write ``time_history.csv``, ``simulation.json`` and ``time_history.png`` into ``out`` (each
+        atomically); returns the paths written. ``progress`` gets a "wrote PATH" line per file.
+
+        The CSV has the time, every output and every wheel input (one row per output time); the JSON is
+        :meth:`to_json` without the time histories (they are in the CSV).
+        """
+        from .io import save_figure, write_json, write_text
+
+        say = progress or (lambda msg: None)
+        tr = self.trajectory
+        header = ["t_s"] + [f"{n} [{u}]" for n, u in zip(self.output_names, self.output_units)] + \
+                 [f"input {n} [m]" for n in self.input_names]
+        data = np.column_stack([np.asarray(tr.t), np.asarray(tr.y), np.asarray(tr.u)])
+        lines = [",".join(f'"{h}"' for h in header)] + [",".join(f"{v:.9g}" for v in row) for row in data]
+        paths = [os.path.join(out, "time_history.csv"), os.path.join(out, "simulation.json"),
+                 os.path.join(out, "time_history.png")]
+        write_text(paths[0], "\n".join(lines) + "\n")
+        say(f"wrote {paths[0]}")
+        summary = self.to_json()
+        summary.pop("t_s")
+        summary.pop("outputs")
+        write_json(paths[1], summary)
+        say(f"wrote {paths[1]}")
+        save_figure(self.plot(), paths[2])
+        say(f"wrote {paths[2]}")
+        return paths
 
 
 def default_outputs(model) -> list:

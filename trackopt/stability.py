@@ -20,7 +20,8 @@ Functions
 :func:`stability_margin`
     A smooth aggregate of ``Re λ`` (or of ``−ζ``) for use as an optimisation constraint.
 
-All of these are pure JAX (jit/vmap/grad, float64) except the printed table of a report. Eigenvalues
+All of these are pure JAX (jit/vmap/grad, float64) except the outputs of a concrete report
+(:meth:`StabilityReport.table`, ``to_json``, ``plot``, ``save``: the result protocol). Eigenvalues
 come from :mod:`trackopt.modal` (LAPACK ``geev``, CPU), in its order: ascending ``|λ|``, the
 ``Im λ > 0`` member of each conjugate pair first.
 
@@ -36,7 +37,8 @@ Tolerance policy
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import os
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -88,6 +90,8 @@ class StabilityReport(NamedTuple):
         No unstable root.
 
     Printing a concrete, unbatched report gives a table (:meth:`table`); a batched one gives a summary.
+    Like the other results it has :meth:`to_json`, :meth:`plot` (a pole map) and :meth:`save` (both into
+    a folder); these need concrete values (outside ``jit``/``vmap``).
     """
 
     eigenvalues: jax.Array
@@ -144,10 +148,83 @@ class StabilityReport(NamedTuple):
 
     def _verdict(self, n_unstable: int) -> str:
         head = "STABLE" if bool(self.stable) else f"UNSTABLE ({n_unstable} unstable mode(s))"
+        zeta = float(self.least_damping_ratio())
+        least = f"; least damping ratio ζ = {zeta:.4g}" if np.isfinite(zeta) else ""
         return (
             f"verdict: {head}; max Re λ = {float(self.max_real_part):.6e} 1/s "
-            f"(unstable above {float(self.threshold):.3e} 1/s)"
+            f"(unstable above {float(self.threshold):.3e} 1/s){least}"
         )
+
+    def least_damping_ratio(self) -> np.ndarray:
+        """Smallest damping ratio ζ over the non-rigid roots (negative for a growing mode), per system:
+        shape ``(...)``; +inf when every root is rigid. Needs concrete values."""
+        self._require_concrete("least_damping_ratio")
+        zeta = np.asarray(self.damping_ratios, float)
+        return np.min(np.where(np.asarray(self.is_rigid), np.inf, zeta), axis=-1, initial=np.inf)
+
+    def _require_concrete(self, what: str) -> None:
+        if not is_concrete(self):
+            raise ValueError(f"StabilityReport.{what} needs concrete values (call it outside jit/vmap)")
+
+    def to_json(self) -> dict:
+        """A JSON-ready dict of plain floats, bools and (nested, for a batch) lists; non-finite numbers
+        are None (no NaN/Infinity tokens).
+
+        Keys: ``stable``, ``max_real_part_1_s``, ``threshold_1_s``, ``least_damping_ratio``,
+        ``n_unstable_modes`` (unstable conjugate pairs count once), ``unstable_roots`` (``[re, im]`` of each
+        unstable root with ``Im λ >= 0``, 1/s and rad/s; unbatched reports only), and per root
+        ``eigenvalues_real_1_s``, ``eigenvalues_imag_rad_s``, ``natural_frequencies_rad_s``,
+        ``damped_frequencies_hz``, ``damping_ratios``, ``is_rigid``, ``is_unstable``.
+        """
+        self._require_concrete("to_json")
+        lam = np.asarray(self.eigenvalues, complex)
+        unstable = np.asarray(self.is_unstable, bool)
+        out = {
+            "stable": _plain(np.asarray(self.stable, bool)),
+            "max_real_part_1_s": _plain(np.asarray(self.max_real_part, float)),
+            "threshold_1_s": _plain(np.asarray(self.threshold, float)),
+            "least_damping_ratio": _plain(self.least_damping_ratio()),
+            "n_unstable_modes": _plain(np.count_nonzero(unstable & (lam.imag >= 0), axis=-1)),
+        }
+        if lam.ndim == 1:
+            out["unstable_roots"] = [[_plain(z.real), _plain(z.imag)] for z in lam[unstable & (lam.imag >= 0)]]
+        out.update({
+            "eigenvalues_real_1_s": _plain(lam.real),
+            "eigenvalues_imag_rad_s": _plain(lam.imag),
+            "natural_frequencies_rad_s": _plain(np.asarray(self.natural_frequencies, float)),
+            "damped_frequencies_hz": _plain(np.asarray(self.damped_frequencies, float) / (2 * np.pi)),
+            "damping_ratios": _plain(np.asarray(self.damping_ratios, float)),
+            "is_rigid": _plain(np.asarray(self.is_rigid, bool)),
+            "is_unstable": _plain(unstable),
+        })
+        return out
+
+    def plot(self, title: str = ""):
+        """A pole map (matplotlib figure): the roots in the complex plane, rad/s, stable ones blue, unstable
+        ones red, rigid ones grey at 0, with lines of constant damping ratio. A batch plots every root."""
+        from .plots import poles
+
+        self._require_concrete("plot")
+        zmin = float(np.min(self.least_damping_ratio()))
+        head = "stable" if bool(np.all(np.asarray(self.stable))) else "UNSTABLE"
+        return poles(self.eigenvalues, f"{title + ': ' if title else ''}pole map ({head}"
+                     + (f", least ζ = {zmin:.3g})" if np.isfinite(zmin) else ")"),
+                     unstable=self.is_unstable, rigid=self.is_rigid)
+
+    def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
+        """Write ``stability.json`` (:meth:`to_json`) and ``pole_map.png`` (:meth:`plot`) into ``out``, each
+        atomically; returns the paths written. ``progress`` gets a "wrote PATH" line per file."""
+        from . import plots
+        from .io import write_json
+
+        self._require_concrete("save")
+        say = progress or (lambda msg: None)
+        paths = [os.path.join(out, "stability.json"), os.path.join(out, "pole_map.png")]
+        write_json(paths[0], self.to_json())
+        say(f"wrote {paths[0]}")
+        plots.save(self.plot(), paths[1])
+        say(f"wrote {paths[1]}")
+        return paths
 
     def _batch_summary(self) -> str:
         stable = np.asarray(self.stable)
@@ -160,6 +237,19 @@ class StabilityReport(NamedTuple):
 
     def __str__(self) -> str:
         return self.table()
+
+
+def _plain(a):
+    """numpy scalar/array → Python bool/int/float or nested lists, non-finite floats as None."""
+    a = np.asarray(a)
+    if a.ndim:
+        return [_plain(x) for x in a]
+    if a.dtype == bool:
+        return bool(a)
+    if np.issubdtype(a.dtype, np.integer):
+        return int(a)
+    v = float(a)
+    return v if np.isfinite(v) else None
 
 
 def check(M, C, K, n_massless: int = 0, *, rtol: float = STABLE_RTOL,

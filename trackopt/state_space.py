@@ -2,11 +2,15 @@
 
 Every model is ``M q'' + C q' + K q = M_u u'' + C_u u' + K_u u`` with the last ``n1`` DOFs massless
 (zero rows of ``M``, invertible ``C[-n1:, -n1:]``). The state is ``x = [q2, q2', q1]`` (``N = 2 n2 + n1``).
+
+:func:`state_space_input` gives the python-control quadruple ``(A, B, C, D)`` of the internal state
+``z = x − D u``: with the physical state as output (the default), or with the outputs of
+:mod:`trackopt.outputs` (``control.ss(*model.state_space(params, outs))``).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -14,7 +18,7 @@ import numpy as np
 
 from ._numerics.safe import check_n_massless, is_concrete
 
-__all__ = ["StateSpace", "state_space", "state_space_input", "dof_rows"]
+__all__ = ["StateSpace", "state_space", "state_space_input", "dof_rows", "PROPER_RTOL"]
 
 
 class StateSpace(NamedTuple):
@@ -26,10 +30,13 @@ class StateSpace(NamedTuple):
         State matrix, ``N = 2 n2 + n1``.
     B : (N, m) array
         Input matrix.
-    C : (N, N) array
-        Output matrix (the identity: the outputs are the physical state ``x = [q2, q2', q1]``).
-    D : (N, m) array
-        Feedthrough; the internal state is ``z = x − D u``.
+    C : (p, N) array
+        Output matrix: the identity (``p = N``, outputs the physical state ``x = [q2, q2', q1]``) by
+        default, or the rows of the requested outputs (:func:`state_space_input` with ``outputs``).
+    D : (p, m) array
+        Feedthrough. With the state as output it is the ``D`` of the change of state ``z = x − D u``.
+
+    ``control.ss(*ss)`` builds the python-control system (after ``numpy.asarray`` of the fields).
     """
 
     A: jax.Array
@@ -130,12 +137,33 @@ def state_space(M, C, K, n_massless: int = 0):
     return _first_order_form(M, C, K, n1, with_input=False)[0]
 
 
-def state_space_input(M, C, K, M_u, C_u, K_u, n_massless: int = 0) -> StateSpace:
+#: Relative size, against the terms that make it up, below which the input-rate coefficient of an output
+#: counts as round-off (an output that does not depend on u'): see :func:`state_space_input`.
+PROPER_RTOL = 1e-9
+
+
+def state_space_input(M, C, K, M_u, C_u, K_u, n_massless: int = 0, outputs=None, *,
+                      names: Sequence[str] | None = None) -> StateSpace:
     """State space of ``M q'' + C q' + K q = M_u u'' + C_u u' + K_u u`` with input ``u``.
 
     The ``C_u u'`` term is absorbed by the change of state ``z = x − D u`` with ``D = Bf C_u``
     (``Bf`` maps forces into ``x' = A x + Bf f``), which gives ``z' = A z + (A D + Bf K_u) u`` and
     ``x = z + D u``, so that ``H(s) = (sI − A)⁻¹ Bf (K_u + s C_u)``.
+
+    Outputs
+    -------
+    With ``outputs`` (:class:`trackopt.outputs.OutputMatrices`: ``y = Cq q + Cv q' + Ca q'' + Dq u +
+    Dv u' + Da u''``) the output equation ``y = C z + D_y u`` follows from ``x = z + D u`` and
+    ``x' = A z + B u + D u'``: ``q`` and ``q2'`` are rows of ``x``, ``q1'`` and ``q2''`` rows of ``x'``.
+    Writing ``y = P x + R x' + Dq u + Dv u' + Da u''``,
+
+        C = P + R A,    D_y = P D + R B + Dq,    and the u' coefficient  E = R D + Dv  must vanish.
+
+    An output with a ``u'`` term (``E ≠ 0``: the acceleration of a body tied to the track by a damper,
+    a damper force to the track, a wheel force; an improper transfer function), a ``u''`` term
+    (``Da ≠ 0``: an inerter to the track) or an acceleration of a massless node (``q1''``) has no such
+    form. ``E`` counts as zero when ``|E_ij| <= PROPER_RTOL · (Σ_k |R_ik| · max|D| + |Dv_ij|)``
+    (round-off of the terms that cancel).
 
     Parameters
     ----------
@@ -149,11 +177,18 @@ def state_space_input(M, C, K, M_u, C_u, K_u, n_massless: int = 0) -> StateSpace
         Input damping (N·s/m) and stiffness (N/m) matrices.
     n_massless : int, static
         Number of trailing massless DOFs.
+    outputs : OutputMatrices or None
+        The p outputs (``Cq``, ``Cv``, ``Ca`` (p, n); ``Dq``, ``Dv``, ``Da`` (p, m)); None: the state.
+    names : sequence of str, optional
+        Output labels for error messages (``OutputSet.names``).
 
     Returns
     -------
     StateSpace
-        ``A`` (N, N), ``B`` (N, m), ``C`` (N, N) = I, ``D`` (N, m); outputs ``y = x = [q2, q2', q1]``.
+        ``A`` (N, N), ``B`` (N, m); without ``outputs`` ``C`` (N, N) = I and ``D`` (N, m), outputs
+        ``y = x = [q2, q2', q1]``; with them ``C`` (p, N) and ``D`` (p, m). An output with no proper
+        form raises ValueError naming it when the matrices are concrete; under tracing its rows of
+        ``C`` and ``D`` are NaN.
 
     Examples
     --------
@@ -176,4 +211,49 @@ def state_space_input(M, C, K, M_u, C_u, K_u, n_massless: int = 0) -> StateSpace
         else:
             B = jnp.where(bad, jnp.nan, B)
             D = jnp.where(bad, jnp.nan, D)
-    return StateSpace(A, B, jnp.eye(A.shape[0]), D)
+    if outputs is None:
+        return StateSpace(A, B, jnp.eye(A.shape[0]), D)
+    Cy, Dy = _output_equation(A, B, D, n, n1, outputs, names)
+    return StateSpace(A, B, Cy, Dy)
+
+
+def _output_equation(A, B, D, n, n1, om, names):
+    """(C, D_y) of y = C z + D_y u for output matrices ``om``; see :func:`state_space_input`."""
+    n2 = n - n1
+    N = 2 * n2 + n1
+    Cq, Cv, Ca, Dq, Dv, Da = (jnp.asarray(a, float) for a in om)
+    p = Cq.shape[0]
+    if Cq.shape != (p, n) or Cv.shape != (p, n) or Ca.shape != (p, n):
+        raise ValueError(f"state_space_input: output matrices Cq, Cv, Ca must be (p, n) = (p, {n}), got "
+                         f"{Cq.shape}, {Cv.shape}, {Ca.shape}")
+    m = D.shape[1]
+    if Dq.shape != (p, m) or Dv.shape != (p, m) or Da.shape != (p, m):
+        raise ValueError(f"state_space_input: output matrices Dq, Dv, Da must be (p, m) = ({p}, {m}), got "
+                         f"{Dq.shape}, {Dv.shape}, {Da.shape}")
+    rows = dof_rows(n, n1)
+    # y = P x + R x' + Dq u + Dv u' + Da u'': P on x (q at the DOF rows, q2' at the velocity rows),
+    # R on x' (q1' at the massless rows, q2'' at the velocity rows).
+    P = jnp.zeros((p, N)).at[:, rows].set(Cq).at[:, n2 : 2 * n2].add(Cv[:, :n2])
+    R = jnp.zeros((p, N)).at[:, 2 * n2 :].set(Cv[:, n2:]).at[:, n2 : 2 * n2].set(Ca[:, :n2])
+    Cy = P + R @ A
+    Dy = P @ D + R @ B + Dq
+    E = R @ D + Dv  # coefficient of u'
+    scale = jnp.sum(jnp.abs(R), axis=1, keepdims=True) * jnp.max(jnp.abs(D), initial=0.0) + jnp.abs(Dv)
+    rate = jnp.any(jnp.abs(E) > PROPER_RTOL * scale, axis=1)
+    accel = jnp.any(Da != 0, axis=1)
+    node = jnp.any(Ca[:, n2:] != 0, axis=1)
+    bad = rate | accel | node
+    if is_concrete(bad):
+        if bool(jnp.any(bad)):
+            labels = list(names) if names is not None else [f"output {i}" for i in range(p)]
+            why = []
+            for i in np.flatnonzero(np.asarray(bad)):
+                reasons = [r for r, f in (("the input rate u' (improper transfer function)", rate),
+                                          ("the input acceleration u''", accel),
+                                          ("the acceleration q1'' of a massless node", node)) if bool(f[i])]
+                why.append(f"'{labels[i]}' depends on {' and '.join(reasons)}")
+            raise ValueError("state_space_input: no state-space form y = C z + D u for " + "; ".join(why))
+        return Cy, Dy
+    Cy = jnp.where(bad[:, None], jnp.nan, Cy)
+    Dy = jnp.where(bad[:, None], jnp.nan, Dy)
+    return Cy, Dy

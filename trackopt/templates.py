@@ -33,6 +33,8 @@ from .model import ParamSpec
 from .network import (GROUND, SPEED_PARAM, Body, Network, TrackInput, at, param, spring_damper, track,
                       wheelset_contact)
 
+__all__ = ['TEMPLATES', 'Template', 'expand']
+
 
 @dataclasses.dataclass(frozen=True)
 class Template:

@@ -10,6 +10,8 @@ import math
 
 from .errors import ConfigError
 
+__all__ = ['KINDS', 'registry', 'parse_quantity', 'format_quantity', 'si_unit']
+
 #: Physical kinds of quantity a config field can hold: (description, SI unit shown in messages).
 KINDS: dict[str, tuple[str, str]] = {
     "mass": ("a mass", "kg"),

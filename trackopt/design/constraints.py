@@ -141,10 +141,10 @@ class ResonanceAvoidance:
         return -dist.ravel(), value.ravel(), (jnp.exp(nearest) / (2 * jnp.pi)).ravel()
 
 
-def _oscillatory(lam):
-    """Roots that oscillate (Im λ > 0) and are not rigid (|λ| above the rigid tolerance)."""
+def _rigid(lam):
+    """Structural rigid-body roots: |λ| within the eigen-solver's rigid tolerance of zero."""
     mag = jnp.abs(lam)
-    return (lam.imag > 0) & (mag > RIGID_RTOL_COMPLEX * jnp.max(mag))
+    return mag <= RIGID_RTOL_COMPLEX * jnp.max(mag)
 
 
 @register_constraint
@@ -168,7 +168,7 @@ class MinDampingRatio:
 
     def evaluate(self, case):
         lam = case.lam
-        keep = _oscillatory(lam) & (jnp.abs(lam) <= self.max_rad_s)
+        keep = (lam.imag > 0) & ~_rigid(lam) & (jnp.abs(lam) <= self.max_rad_s)
         zeta = damping_ratio(lam)
         g = jnp.where(keep, (self.zeta_min - zeta) / self.zeta_min, -1.0)
         # The least-damped mode decides; max is piecewise smooth, which the augmented Lagrangian handles.
@@ -194,9 +194,8 @@ class Stability:
 
     def evaluate(self, case):
         lam = case.lam
-        mag = jnp.abs(lam)
-        rigid = mag <= RIGID_RTOL_COMPLEX * jnp.max(mag)
-        value = jnp.max(jnp.where(rigid, -1.0, lam.real / jnp.where(rigid, 1.0, mag)))
+        rigid = _rigid(lam)
+        value = jnp.max(jnp.where(rigid, -1.0, lam.real / jnp.where(rigid, 1.0, jnp.abs(lam))))
         return (value - self.tolerance)[None], value[None], jnp.asarray([self.tolerance])
 
 

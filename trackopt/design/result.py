@@ -167,6 +167,17 @@ class OptimizationResult:
         labels = [] if sc is None else [f"{b.excitation} k={b.harmonic}" for b in sc.bands()]
         if bands:
             lines.append("  excited bands [Hz]: " + ", ".join(f"{lab} {lo:.2f}–{hi:.2f}" for (lo, hi), lab in zip(bands, labels)))
+        sc = pr.model.scenario
+        if sc is not None and not pr.model.network.has_contacts:
+            from ..response import band_note, modes_below_band_note
+
+            if sc.spectrum() is not None:
+                lines.append("  " + band_note(pr.model, sc.speed_nominal_m_s, pr.f_hz))
+            for d, name in ((self.baseline, "baseline"), (self.optimized, "optimised")):
+                for case, freqs in d["natural_frequencies_hz_by_case"].items():
+                    note = modes_below_band_note(pr.model, sc.speed_nominal_m_s, freqs)
+                    if note:
+                        lines.append(f"  {name}{'' if pr.n_cases == 1 else f' [{case}]'}: {note}")
         if pr.model.network.has_contacts:
             lines.append("  natural frequencies: not shown (the creep stiffness is not symmetric; see the "
                          "complex modes of `python -m trackopt.analyze`)")

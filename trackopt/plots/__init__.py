@@ -6,7 +6,7 @@ backend rule. The result objects call these from their ``.plot()`` and ``.save()
 """
 
 from ._base import pyplot, save
-from ._figures import (bode, convergence, damping_against_speed, frequencies_against_bands, mode_shapes, pole_map,
+from ._figures import (bode, convergence, damping_against_speed, frequencies_against_bands, mode_shapes, pole_map, poles,
                        response_psd, root_locus, speed_sweep, transmissibility_before_after)
 from ._study import contour_map, elasticity_heatmap, resonance_map
 
@@ -15,6 +15,7 @@ __all__ = [
     "save",
     "mode_shapes",
     "pole_map",
+    "poles",
     "bode",
     "speed_sweep",
     "response_psd",

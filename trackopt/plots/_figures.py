@@ -12,6 +12,20 @@ import numpy as np
 
 from ._base import pyplot
 
+__all__ = [
+    'mode_shapes',
+    'poles',
+    'pole_map',
+    'transmissibility_before_after',
+    'frequencies_against_bands',
+    'convergence',
+    'bode',
+    'speed_sweep',
+    'response_psd',
+    'root_locus',
+    'damping_against_speed',
+]
+
 
 def mode_shapes(analysis, max_modes: int = 12):
     """Bar charts of the undamped mode shapes (mass-normalised, scaled to a peak of 1), one per mode."""
@@ -40,16 +54,25 @@ def mode_shapes(analysis, max_modes: int = 12):
     return fig
 
 
-def pole_map(analysis):
-    """Eigenvalues in the complex plane (rad/s) with lines of constant damping ratio."""
+def poles(eigenvalues, title: str, unstable=None, rigid=None):
+    """Eigenvalues in the complex plane (rad/s) with lines of constant damping ratio.
+
+    ``unstable`` and ``rigid`` are boolean masks (default: Re λ > 0, none rigid); rigid roots are drawn as
+    grey circles. Returns the figure.
+    """
     plt = pyplot()
-    lam = np.asarray(analysis.eigenvalues)
+    lam = np.asarray(eigenvalues, complex).ravel()
+    unstable = lam.real > 0 if unstable is None else np.asarray(unstable, bool).ravel()
+    rigid = np.zeros(lam.shape, bool) if rigid is None else np.asarray(rigid, bool).ravel()
+    stable = ~rigid & ~unstable
     fig, ax = plt.subplots(figsize=(6.5, 5))
-    stable = lam.real <= 0
     ax.plot(lam.real[stable], lam.imag[stable], "x", color="tab:blue", label="stable")
-    if (~stable).any():
-        ax.plot(lam.real[~stable], lam.imag[~stable], "x", color="tab:red", label="unstable")
-    r = 1.05 * max(np.max(np.abs(lam)), 1e-12)
+    if unstable.any():
+        ax.plot(lam.real[unstable], lam.imag[unstable], "x", color="tab:red", label="unstable")
+    if rigid.any():
+        ax.plot(lam.real[rigid], lam.imag[rigid], "o", mfc="none", color="0.4", label="rigid (marginal)")
+    finite = np.isfinite(lam)
+    r = 1.05 * max(float(np.max(np.abs(lam[finite]))) if finite.any() else 0.0, 1e-12)
     for zeta in (0.05, 0.1, 0.2, 0.5):
         t = math.acos(zeta)
         for s in (1, -1):
@@ -59,10 +82,15 @@ def pole_map(analysis):
     ax.axhline(0, color="k", lw=0.6)
     ax.set_xlabel("Re λ [1/s]")
     ax.set_ylabel("Im λ [rad/s]")
-    ax.set_title(f"{analysis.model.name}: pole map")
+    ax.set_title(title)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def pole_map(analysis):
+    """The pole map of an :class:`~trackopt.analysis.Analysis` (:func:`poles` of its eigenvalues)."""
+    return poles(analysis.eigenvalues, f"{analysis.model.name}: pole map")
 
 
 # ----- optimisation results ---------------------------------------------------------------------------

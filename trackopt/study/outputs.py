@@ -14,7 +14,8 @@ Outputs (columns, SI; one row per design)
   car-body displacement, wheel delays included (:func:`trackopt.frequency.track_frf`), and its
   frequency, Hz.
 * ``rms``: RMS car-body acceleration (m/s²), travel of the elements under the body (m) and dynamic wheel
-  forces (N) on the scenario's track spectrum (:func:`trackopt.frequency.rms_from_psd`).
+  forces (N) on the scenario's track spectrum, by the band rule of :mod:`trackopt.random_response`
+  (all response columns come from :func:`trackopt.response.response_summary`, as in analyses and designs).
 * ``sperling``, ``wb``: Sperling Wz and the Wb-weighted RMS car-body acceleration (m/s²) of that PSD
   (:mod:`trackopt.comfort`; the grid should reach 30 Hz / 80 Hz). A lateral model (alignment inputs
   only, :func:`trackopt.response.reported_response`) records the lateral motion instead, with the lateral
@@ -103,11 +104,11 @@ def evaluate_fn(model: Model, parameters: Sequence[str], outputs: Sequence[str] 
     sc = model.scenario
     f = np.geomspace(0.1, 40.0, 512) if f_hz is None else np.asarray(f_hz, float)
     v = (sc.speed_nominal_m_s if sc is not None else None) if speed_m_s is None else float(speed_m_s)
-    n1 = model.n_massless
-    n2 = model.n_dof - n1
+    n_massless = model.n_massless
+    n2 = model.n_dof - n_massless  # massive DOFs
     net = model.network
     rep = reported_response(model)  # lateral models: lateral motion, Wd comfort, no wheel loads
-    body, d, travel, wheels = rep.body, rep.direction, list(rep.travel), list(rep.wheels)
+    body, travel, wheels = rep.body, list(rep.travel), list(rep.wheels)
     columns: list[str] = []
     if "frequencies" in outs:
         columns += [f"f_{i + 1} [Hz]" for i in range(n2)]
@@ -143,11 +144,11 @@ def evaluate_fn(model: Model, parameters: Sequence[str], outputs: Sequence[str] 
         mats = model.matrices(with_speed(net, p, v) if v is not None else p)
         cols = []
         if "frequencies" in outs or "critical_speeds" in outs:
-            omega = modal.undamped_modes_condensed(mats.M, mats.C, mats.K, n1).omega_rad_s
+            omega = modal.undamped_modes_condensed(mats.M, mats.C, mats.K, n_massless).omega_rad_s
         if "frequencies" in outs:
             cols.append(omega / (2 * jnp.pi))
         if "damping_ratios" in outs:
-            lam = modal.complex_eigenvalues(mats.M, mats.C, mats.K, n1)
+            lam = modal.complex_eigenvalues(mats.M, mats.C, mats.K, n_massless)
             mag = jnp.abs(lam)
             key = jnp.where(lam.imag > 0, mag, jnp.inf)
             order = jnp.argsort(key)[:n2]
