@@ -19,11 +19,6 @@ from trackopt.design import CONSTRAINTS, OBJECTIVES, problem, register_constrain
 from trackopt.design.constraints import StaticDeflection
 
 
-@pytest.fixture(scope="module")
-def wagon():
-    return trackopt.load("configs/paper_wagon.yaml")
-
-
 def _design(objective, constraints=()):
     return {"variables": {"K_w": {"min": "750 kN/m", "max": "3000 kN/m"}}, "objective": objective,
             "constraints": list(constraints), "frequencies": {"min": "0.1 Hz", "max": "30 Hz", "points": 256}}
