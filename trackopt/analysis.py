@@ -306,11 +306,10 @@ def _response(model: Model, params: dict, f_hz=None) -> dict | None:
     }
     # speed sweeps for the first harmonic of every excitation (seed fig. 4 generalised)
     speeds = np.linspace(max(0.3 * sc.speed_min_m_s, 1.0), 1.5 * sc.speed_max_m_s, 600)
-    disp = outs.outputs[0]
+    disp = outputs_of(model, [outs.outputs[0]])  # the body displacement alone, built once
     out["_sweeps"] = [
         (e.name, e.wavelength_m, speeds,
-         np.asarray(frequency.speed_sweep(model, outputs_of(model, [disp]), params, jnp.asarray(speeds),
-                                          e.wavelength_m, 1))[:, 0])
+         np.asarray(frequency.speed_sweep(model, disp, params, jnp.asarray(speeds), e.wavelength_m, 1))[:, 0])
         for e in sc.excitations
     ]
     if s.psd is not None:

@@ -11,9 +11,9 @@ Example: a user-defined design objective on the same pipeline (see :mod:`trackop
 
     from trackopt.design import register_objective
 
-    @register_objective("floor_rms", needs=("psd",), unit="m/s^2")
+    @register_objective("floor_rms", spectrum=True, quantities=("acceleration",))
     def floor_rms(term, case):            # case: the shared solves of one load case
-        return case.rms(term)             # RMS of the term's output by the band rule
+        return case.rms(term.outs, term.speeds)[0]    # RMS of the term's output by the band rule
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import modal
 from ..errors import ConfigError
+from ..frequency import track_frf
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
 from .case import GRAVITY, Case
@@ -126,8 +127,6 @@ class Problem:
         if "static" in needs:  # static deflection under gravity, q_s = K⁻¹ f_g (dampers carry no static force)
             q_static = jnp.linalg.solve(mats.K, gravity_load(net, p, GRAVITY))
         if self._frf_outs is not None:
-            from ..frequency import track_frf
-
             w = 2 * jnp.pi * jnp.asarray(self.f_hz)
             H = jax.vmap(lambda v: track_frf(model, self._frf_outs, p, v, w))(
                 jnp.asarray(self._frf_speeds))  # (n_speeds, nf, n_outputs)
