@@ -59,9 +59,12 @@ def make_study(n, chunk, freqs, fmt="npy"):
 
 
 def numpy_loop(model, x, f_hz):
-    """Frequencies (Hz) and peak transmissibility per design, one design at a time."""
+    """Frequencies (Hz) and peak transmissibility per design, one design at a time: the peak over the grid
+    and at ω_d (1 + t ζ) of each root (as trackopt takes it, ``trackopt.response.PEAK_REFINE_OFFSETS``)."""
+    from trackopt.response import PEAK_REFINE_OFFSETS
+
     p = model.parameters()
-    w = 2 * np.pi * f_hz
+    t_ref = np.array(PEAK_REFINE_OFFSETS)
     out = np.empty((x.shape[0], 3))
     M = np.diag([p["M_w"], p["M_b"]])
     for i, (kw, dw) in enumerate(x):
@@ -69,6 +72,11 @@ def numpy_loop(model, x, f_hz):
         K = np.array([[kw, -kw], [-kw, kw + kb]])
         C = np.array([[dw, -dw], [-dw, dw + db]])
         out[i, :2] = np.sqrt(scipy.linalg.eigh(K, M, eigvals_only=True)) / (2 * np.pi)
+        A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+        lam = np.linalg.eigvals(A)
+        lam = lam[lam.imag > 0]
+        w = np.concatenate([2 * np.pi * f_hz, (lam.imag[:, None] * (1 - lam.real[:, None] / np.abs(lam)[:, None]
+                                                                   * t_ref[None, :])).ravel()])
         Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
         F = np.zeros((w.size, 2, 1), complex)
         F[:, 1, 0] = kb + 1j * w * db

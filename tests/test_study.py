@@ -143,16 +143,27 @@ def test_damping_ratios_are_those_of_scipy_eig_of_the_state_matrix(wagon, wagon_
 
 
 def test_peak_transmissibility_is_the_peak_of_a_numpy_frf(wagon, wagon_eval):
+    # The peak is taken on the grid and at ω_d (1 + t ζ) of every root (trackopt.response.PEAK_REFINE_OFFSETS),
+    # so a resonance between grid points is not missed: the reference evaluates numpy's FRF at the same points,
+    # from scipy's eigenvalues of the state matrix.
+    from trackopt.response import PEAK_REFINE_OFFSETS
+
     ev, x, y, f = wagon_eval
-    w = 2 * np.pi * f
     for (kw, dw), row in zip(x, y):
         p = wagon.parameters(K_w=kw, D_w=dw)
         M, C, K = _wagon_mck(p)
+        A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+        lam = scipy.linalg.eig(A, right=False)
+        lam = lam[lam.imag > 0]
+        zeta = -lam.real / np.abs(lam)
+        w_pts = (lam.imag[:, None] * (1 + zeta[:, None] * np.array(PEAK_REFINE_OFFSETS))).ravel()
+        w = np.concatenate([2 * np.pi * f, w_pts])
         Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
         F = np.stack([np.zeros_like(w), p["K_b"] + 1j * w * p["D_b"]], axis=1)  # track under the bogie
         H = np.abs(np.linalg.solve(Z, F[..., None])[:, 0, 0])
         assert row[ev.columns.index("peak_transmissibility car [-]")] == pytest.approx(H.max(), rel=1e-12)
-        assert row[ev.columns.index("peak_frequency [Hz]")] == f[np.argmax(H)]
+        assert row[ev.columns.index("peak_frequency [Hz]")] == pytest.approx(w[np.argmax(H)] / (2 * np.pi), rel=1e-12)
+        assert H.max() >= H[: f.size].max()  # never below the grid's own peak
 
 
 def test_resonance_speeds_follow_seed_eq17(wagon, wagon_eval):
@@ -194,6 +205,9 @@ def test_results_hold_every_design_once_in_order_and_csv_equals_npy(reference_ru
     csv = np.loadtxt(os.path.join(out, "results.csv"), delimiter=",", skiprows=1)
     np.testing.assert_array_equal(csv, np.load(os.path.join(out, "results.npy")))  # repr floats round-trip
     assert not os.path.exists(os.path.join(out, "chunks"))
+    assert r.columns[-1] == "status"  # every design of the shipped wagon's ranges is physical: evaluated
+    np.testing.assert_array_equal(r["status"], np.zeros(20))
+    assert np.isfinite(r["f_1"]).all()
 
 
 @pytest.mark.slow

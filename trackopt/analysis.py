@@ -137,22 +137,25 @@ class Analysis:
         if r is not None:
             lines.append("")
             lines.append(f"Response at nominal speed {r['speed_m_s'] * 3.6:.0f} km/h (all wheels on one track profile)")
-            lines.append(f"  peak transmissibility {r['body']} {r['motion']} / track: {r['peak_transmissibility']:.4g} "
-                         f"at {r['peak_frequency_hz']:.3f} Hz")
+            for note in r.get("notes", []):
+                lines.append(f"  {note}")
+            peak = r["peak_transmissibility"]
+            lines.append(f"  peak transmissibility {r['body']} {r['motion']} / track: {_value(peak)}"
+                         + (f" at {r['peak_frequency_hz']:.3f} Hz" if math.isfinite(peak) else ""))
             if "rms_body_acceleration_m_s2" in r:
                 lines.append(f"  random track: {r['band_note']}")
                 if r.get("modes_below_band"):
                     lines.append(f"  {r['modes_below_band']}")
-                lines.append(f"    RMS {r['body']} acceleration:      {r['rms_body_acceleration_m_s2']:.4g} m/s^2")
+                lines.append(f"    RMS {r['body']} acceleration:      {_value(r['rms_body_acceleration_m_s2'], 'm/s^2')}")
                 for name, v in r["rms_travel_m"].items():
-                    lines.append(f"    RMS travel {name:<20} {v * 1e3:.4g} mm")
+                    lines.append(f"    RMS travel {name:<20} {_value(v * 1e3, 'mm')}")
                 for name, v in r["rms_wheel_force_n"].items():
-                    lines.append(f"    RMS dynamic wheel force {name:<8} {v / 1e3:.4g} kN")
+                    lines.append(f"    RMS dynamic wheel force {name:<8} {_value(v / 1e3, 'kN')}")
                 w = r["weighting"]
-                lines.append(f"    ride comfort: Sperling Wz = {r['sperling_wz']:.3f}, "
-                             f"{w}-weighted RMS = {r[w.lower() + '_rms_m_s2']:.4g} m/s^2 (EN 12299 / ISO 2631)")
+                lines.append(f"    ride comfort: Sperling Wz = {_value(r['sperling_wz'], fmt='.3f')}, "
+                             f"{w}-weighted RMS = {_value(r[w.lower() + '_rms_m_s2'], 'm/s^2')} (EN 12299 / ISO 2631)")
                 if "wf_rms_m_s2" in r:
-                    lines.append(f"    motion sickness: Wf-weighted RMS = {r['wf_rms_m_s2']:.4g} m/s^2 (ISO 2631-1 "
+                    lines.append(f"    motion sickness: Wf-weighted RMS = {_value(r['wf_rms_m_s2'], 'm/s^2')} (ISO 2631-1 "
                                  f"Annex D, 0.08–0.63 Hz; only its part inside the input band)")
         return "\n".join(lines)
 
@@ -184,21 +187,26 @@ class Analysis:
         return figs
 
     def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
-        """Write ``analysis.json`` and the figures into ``out``; returns the paths written."""
+        """Write the figures and ``analysis.json`` into ``out`` (each atomically; ``analysis.json`` last, as the
+        set's commit mark: :func:`trackopt.io.write_set`); returns the paths written."""
         from . import plots
-        from .io import write_json
+        from .io import write_set
 
-        os.makedirs(out, exist_ok=True)
         say = progress or (lambda msg: None)
-        path = os.path.join(out, "analysis.json")
-        write_json(path, self.to_json())
-        written = [path]
-        for name, fig in self.plot().items():
-            path = os.path.join(out, name)
-            plots.save(fig, path)
-            written.append(path)
+        files = {name: (lambda path, fig=fig: plots.save(fig, path)) for name, fig in self.plot().items()}
+        written = write_set(out, files, "analysis.json", self.to_json(), "analyze run")
+        for path in written:
             say(f"wrote {path}")
         return written
+
+
+def _value(x: float, unit: str = "", fmt: str = ".4g") -> str:
+    """A response value for the table: ``unbounded`` (an undamped root drives it), ``undefined`` (unstable)."""
+    if math.isnan(x):
+        return "undefined"
+    if math.isinf(x):
+        return "unbounded"
+    return f"{x:{fmt}}" + (f" {unit}" if unit else "")
 
 
 def _hunting_lines(hu: dict) -> list[str]:
@@ -288,7 +296,7 @@ DEFAULT_F_HZ = (0.05, 200.0, 4000)
 def _response(model: Model, params: dict, f_hz=None) -> dict | None:
     """Transmissibility, RMS responses and ride comfort at the nominal speed (needs a scenario)."""
     from . import frequency
-    from .response import band_note, reported_response, response_outputs, response_summary
+    from .response import band_note, reported_response, response_notes, response_outputs, response_summary
 
     sc = model.scenario
     if sc is None or not model.network.inputs:
@@ -305,6 +313,9 @@ def _response(model: Model, params: dict, f_hz=None) -> dict | None:
         "motion": rep.motion,
         "peak_transmissibility": float(s.peak_transmissibility),
         "peak_frequency_hz": float(s.peak_frequency_hz),
+        "stable": bool(s.stable),
+        "undamped": bool(s.undamped),
+        "notes": response_notes(s, f),
         "_f_hz": f,
         "_h_body": h[:, 0],
     }

@@ -27,9 +27,15 @@ def say(msg: str) -> None:
 
 def main_wrapper(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
     """Run ``main(argv)``; bad input (ConfigError, ValueError) → one line on stderr, exit 2; Ctrl-C → 130."""
+    from . import interrupts
+
     prog = os.path.basename(sys.argv[0]) if sys.argv else "trackopt"
     try:
-        return int(main(argv) or 0)
+        rc = int(main(argv) or 0)
+        if interrupts.requested() and rc == 0:  # a Ctrl-C that Python swallowed (in a GC callback) still counts
+            print(f"{prog}: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        return rc
     except (ConfigError, ValueError) as exc:
         print(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -40,9 +46,11 @@ def main_wrapper(main: Callable[[list[str] | None], int], argv: list[str] | None
 
 def run(main: Callable[[list[str] | None], int]) -> None:
     """Entry point for ``if __name__ == "__main__"``: the XLA workaround, then :func:`main_wrapper`."""
+    from . import interrupts
     from ._xla import configure_xla_cpu
 
     configure_xla_cpu()
+    interrupts.install()
     sys.exit(main_wrapper(main))
 
 

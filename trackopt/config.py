@@ -54,12 +54,12 @@ from typing import Any
 
 import yaml
 
-from .errors import ConfigError, suggest
+from .errors import ConfigError, shown, suggest
 from .model import Excitation, Model, ParamSpec, Scenario
 from .network import (DIRECTIONS, DOFS, GROUND, ROTATIONS, SPEED_PARAM, Body, Element, End, Expr, Network,
                       TrackInput, WheelRailContact, parse_expr)
 from .templates import TEMPLATES, expand
-from .schema import check_choices, check_keys, check_value, join
+from .schema import MAX_HARMONICS, check_choices, check_keys, check_value, join
 from .units import parse_quantity
 
 __all__ = ['load', 'from_dict', 'load_yaml', 'ELEMENT_TYPES', 'TOP_KEYS']
@@ -80,8 +80,44 @@ ELEMENT_KEYS = ("type", "from", "to", "direction", "k", "c", "b", "label")
 ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "series")
 
 # ----------------------------------------------------------------------------------------------------
+#: Largest config or study file read (bytes), and the largest number of nodes its aliases may expand to
+#: (a "billion laughs" file of a few hundred bytes expands to 10⁹): see the README, Limits.
+MAX_FILE_BYTES = 4 * 1024 * 1024
+MAX_EXPANDED_NODES = 1_000_000
+
+
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """yaml.SafeLoader that refuses a key given twice in one mapping (YAML would keep the last silently)."""
+    """yaml.SafeLoader that refuses a key given twice in one mapping (YAML would keep the last silently)
+    and a document whose aliases expand to more than :data:`MAX_EXPANDED_NODES` nodes."""
+
+    def get_single_node(self):
+        node = super().get_single_node()
+        if node is not None:
+            _check_expansion(node)
+        return node
+
+
+def _check_expansion(root) -> None:
+    """Count the nodes of ``root`` as if every alias were copied (each shared node once per reference)."""
+    sizes: dict[int, int] = {}
+    stack = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        if id(node) in sizes and not done:
+            continue
+        children = []
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        if done:
+            sizes[id(node)] = 1 + sum(sizes[id(c)] for c in children)
+            if sizes[id(node)] > MAX_EXPANDED_NODES:
+                raise yaml.composer.ComposerError(
+                    None, None, f"the aliases (*name) expand to more than {MAX_EXPANDED_NODES:,} nodes", node.start_mark)
+            continue
+        stack.append((node, True))
+        stack.extend((c, False) for c in children if id(c) not in sizes)
 
 
 def _unique_mapping(loader, node, deep=False):
@@ -103,6 +139,24 @@ def load_yaml(text):
     return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
 
 
+def read_text(path: str, what: str = "config", source: str | None = None) -> str:
+    """The UTF-8 text of a config or study file, at most :data:`MAX_FILE_BYTES` (a device such as
+    /dev/zero is cut there); a one-line ConfigError otherwise."""
+    source = os.path.basename(path) if source is None else source
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError("", f"cannot read {what}: {exc.strerror}", source) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ConfigError("", f"cannot read {what}: larger than {MAX_FILE_BYTES // 2**20} MiB (a limit of "
+                              "trackopt: see the README, Limits)", source)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError("", f"cannot read {what}: not UTF-8 text (byte {exc.start})", source) from None
+
+
 def load(path: str | os.PathLike) -> Model:
     """Read a YAML config into a :class:`~trackopt.model.Model`.
 
@@ -113,13 +167,7 @@ def load(path: str | os.PathLike) -> Model:
     """
     path = os.fspath(path)
     source = os.path.basename(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise ConfigError("", f"cannot read config: {exc.strerror}", source) from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError("", f"cannot read config: not UTF-8 text (byte {exc.start})", source) from None
+    text = read_text(path, "config", source)
     try:
         data = load_yaml(text)
     except yaml.YAMLError as exc:
@@ -133,12 +181,23 @@ def load(path: str | os.PathLike) -> Model:
     return dataclasses.replace(model, digest=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
+def _name(raw, source: str) -> str:
+    """The config's ``name:``: one line of printable text (it is shown in terminals and reports)."""
+    name = str(raw if raw is not None and raw != "" else (source or "model"))
+    if not all(c.isprintable() for c in name):
+        raise ConfigError("name", "expected one line of printable text (no newline, tab or control character)")
+    if len(name) > 200:
+        raise ConfigError("name", f"expected at most 200 characters, got {len(name)}")
+    return name
+
+
 def from_dict(data: Any, source: str = "") -> Model:
     """Build a :class:`~trackopt.model.Model` from an already-parsed config mapping."""
     check_keys(data, TOP_KEYS, "", required=("vehicle",))
+    name = _name(data.get("name"), source)
     vehicle = data["vehicle"]
     if not isinstance(vehicle, dict):
-        raise ConfigError("vehicle", f"expected a mapping, got {vehicle!r}")
+        raise ConfigError("vehicle", f"expected a mapping, got {shown(vehicle)}")
     check_keys(vehicle, tuple(dict.fromkeys(VEHICLE_TEMPLATE_KEYS + VEHICLE_NETWORK_KEYS)), "vehicle")
     if "template" in vehicle:
         network, params, specs, template = _template_vehicle(vehicle)
@@ -154,9 +213,9 @@ def from_dict(data: Any, source: str = "") -> Model:
         params[SPEED_PARAM] = scenario.speed_nominal_m_s
     design = data.get("design")
     if design is not None and not isinstance(design, dict):
-        raise ConfigError("design", f"expected a mapping, got {design!r}")
+        raise ConfigError("design", f"expected a mapping, got {shown(design)}")
     model = Model(
-        name=str(data.get("name") or source or "model"),
+        name=name,
         network=network,
         params=params,
         specs=specs,
@@ -267,8 +326,8 @@ class _Values:
         return Expr(0.0, ((owner, 1.0),))
 
 
-_ROT_KIND = {"k": "rotational_stiffness", "c": "rotational_damping", "b": "rotational_inertance"}
-_TRANS_KIND = {"k": "stiffness", "c": "damping", "b": "inertance"}
+ROT_KIND = {"k": "rotational_stiffness", "c": "rotational_damping", "b": "rotational_inertance"}
+TRANS_KIND = {"k": "stiffness", "c": "damping", "b": "inertance"}
 
 
 def _network_vehicle(vehicle: dict):
@@ -362,7 +421,7 @@ def _network_vehicle(vehicle: dict):
                 raise ConfigError(f"{path}.{f}", "missing required key")
         if not any(f in eraw for f in allowed):
             raise ConfigError(path, "an element needs at least one of k, c, b")
-        kinds = _ROT_KIND if direction in ROTATIONS else _TRANS_KIND
+        kinds = ROT_KIND if direction in ROTATIONS else TRANS_KIND
         fields = {f: vals.value(eraw[f], kinds[f], f"{path}.{f}", f"{ename}.{f}") for f in allowed if f in eraw}
         a, b = end(eraw["from"], f"{path}.from"), end(eraw["to"], f"{path}.to")
         if a.kind == "input" and b.kind == "input" or (a.kind == b.kind == "ground"):
@@ -449,8 +508,12 @@ def _scenario(raw, path) -> Scenario:
         if not L > 0:
             raise ConfigError(f"{epath}.wavelength", f"expected a positive length, got {L:g} m")
         harmonics = e.get("harmonics", [1])
-        if isinstance(harmonics, int) and not isinstance(harmonics, bool):
+        if isinstance(harmonics, int) and not isinstance(harmonics, bool) and harmonics <= MAX_HARMONICS:
             harmonics = list(range(1, harmonics + 1))
+        if isinstance(harmonics, (int, list)) and not isinstance(harmonics, bool) and (
+                (harmonics if isinstance(harmonics, int) else len(harmonics)) > MAX_HARMONICS):
+            raise ConfigError(f"{epath}.harmonics", f"expected at most {MAX_HARMONICS} harmonics (a limit of "
+                                                    "trackopt: see the README, Limits)")
         if (not isinstance(harmonics, list) or not harmonics
                 or not all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in harmonics)):
             raise ConfigError(f"{epath}.harmonics", f"expected a list of positive integers, got {harmonics!r}")

@@ -4,7 +4,29 @@ from __future__ import annotations
 
 import difflib
 
-__all__ = ['ConfigError', 'suggest']
+__all__ = ['ConfigError', 'suggest', 'printable', 'shown', 'MAX_MESSAGE_CHARS']
+
+#: A message longer than this is cut (a bad value can be a whole file: never echo it in full).
+MAX_MESSAGE_CHARS = 300
+
+
+def printable(text: str, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """``text`` on one line with control characters escaped (no terminal escape sequence, no newline
+    reaches the terminal or a report) and cut to ``limit`` characters."""
+    out = "".join(c if c.isprintable() else ascii(c)[1:-1] for c in str(text))
+    return out if len(out) <= limit else out[: limit - 1] + "…"
+
+
+def shown(value, limit: int = 40) -> str:
+    """A short form of a bad input value for a message: its repr when that is short, else its type and size
+    (a value can be a whole file or a huge list, which must not be echoed)."""
+    if isinstance(value, (list, tuple, dict)) and len(value) > 10:
+        kind = "a mapping" if isinstance(value, dict) else "a list"
+        return f"{kind} of {len(value)} items"
+    if isinstance(value, str) and len(value) > limit:
+        return f"a text of {len(value)} characters ({printable(repr(value[:limit - 10]))}…)"
+    text = printable(repr(value), 10 * limit)
+    return text if len(text) <= limit else f"{type(value).__name__} {text[:limit - 1]}…"
 
 
 class ConfigError(ValueError):
@@ -23,7 +45,7 @@ class ConfigError(ValueError):
     def _format(self) -> str:
         where = f"{self.path}: " if self.path else ""
         prefix = f"{self.source}: " if self.source else ""
-        return f"{prefix}{where}{self.detail}"
+        return printable(f"{prefix}{where}{self.detail}")
 
     def with_source(self, source: str) -> "ConfigError":
         """The same error, attributed to ``source`` (a file name)."""

@@ -7,13 +7,18 @@ nothing half-written; they get the mode of any new file (``0o666 & ~umask``), no
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import tempfile
 from typing import Callable
 
-__all__ = ["enable_compilation_cache", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure"]
+__all__ = ["enable_compilation_cache", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure",
+           "locked", "remove_temporaries", "write_set", "TEMP_PREFIX"]
+
+#: Prefix of the temporary files the atomic writers create next to their target.
+TEMP_PREFIX = ".tmp-"
 
 
 def enable_compilation_cache() -> None:
@@ -39,7 +44,7 @@ def _new_file_mode() -> int:
 def _atomic(path: str, write: Callable[[str], None]) -> None:
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=directory)
+    fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=os.path.splitext(path)[1], dir=directory)
     os.close(fd)
     try:
         write(tmp)
@@ -49,6 +54,100 @@ def _atomic(path: str, write: Callable[[str], None]) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def remove_temporaries(folder: str) -> list[str]:
+    """Remove the atomic writers' temporary files (``.tmp-*``, plain files only) that a killed run left in
+    ``folder``; returns their names. Call it only while holding :func:`locked` on the folder."""
+    removed = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        path = os.path.join(folder, name)
+        if name.startswith(TEMP_PREFIX) and os.path.isfile(path) and not os.path.islink(path):
+            try:
+                os.unlink(path)
+                removed.append(name)
+            except OSError:
+                pass
+    return removed
+
+
+@contextlib.contextmanager
+def locked(out: str, what: str = "run", lock_name: str = ".lock"):
+    """Hold an exclusive lock on the output folder ``out`` (``out/.lock``) while a run writes into it.
+
+    A second run into the same folder is refused at once with a ConfigError naming ``--out``. The lock is
+    an advisory ``flock`` that goes with the process, so a killed run never leaves the folder locked.
+    Where ``fcntl`` is missing (Windows) runs are not locked.
+    """
+    from .errors import ConfigError
+
+    os.makedirs(out, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover
+        yield
+        return
+    fh = open(os.path.join(out, lock_name), "a+", encoding="utf-8")
+    try:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            raise ConfigError("--out", f"'{out}' is in use by another {what} ({holder}); wait for it to finish "
+                                       "or use another --out") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()}")
+        fh.flush()
+        yield
+    finally:
+        fh.close()
+
+
+def write_set(out: str, files: dict, marker: str, marker_obj: dict, what: str = "run") -> list[str]:
+    """Write a result set into ``out``: ``files`` ({name: writer(path)}, each atomic), then the JSON
+    ``marker`` (e.g. ``result.json``) last, listing the set's file names under ``files``.
+
+    The marker is the set's commit mark: an older one is removed before anything is written, so a run
+    killed while saving leaves no marker beside a mix of new and old files; files the older marker listed
+    that the new set does not write are removed (plain names in ``out`` only, never a user's other
+    files), and temporary files a killed run left are cleared. Holds :func:`locked` on ``out``.
+    Returns the paths written, the marker last.
+    """
+    import json
+
+    with locked(out, what):
+        remove_temporaries(out)
+        marker_path = os.path.join(out, marker)
+        old = []
+        try:
+            with open(marker_path, encoding="utf-8") as fh:
+                old = json.load(fh).get("files", [])
+        except (OSError, ValueError, AttributeError):
+            pass
+        if os.path.exists(marker_path):
+            os.unlink(marker_path)
+        written = []
+        for name, write in files.items():
+            path = os.path.join(out, name)
+            write(path)
+            written.append(path)
+        names = list(files) + [marker]
+        for name in old if isinstance(old, list) else []:
+            if (isinstance(name, str) and name and os.path.basename(name) == name and not name.startswith(".")
+                    and name not in names):
+                try:
+                    os.unlink(os.path.join(out, name))
+                except OSError:
+                    pass
+        write_json(marker_path, {**marker_obj, "files": names})
+        written.append(marker_path)
+    return written
 
 
 def write_text(path: str, text: str) -> None:

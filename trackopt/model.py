@@ -256,12 +256,22 @@ class Model:
         free = np.abs(w) <= 1e-9 * max(scale, 1e-300)
         if not free.any():
             return
-        vec = v[:, np.argmax(free)]
+        i = int(np.argmax(free))
+        vec = v[:, i]
         dof = self.dof_names[int(np.argmax(np.abs(vec)))]
         body = dof.rpartition(".")[0]
+        what = "an element's internal node" if dof.endswith(".node") else f"body '{body}'"
+        if abs(w[i]) > 1e-14 * scale:  # soft, not free: beyond what float64 eigen-solvers separate from rigid
+            raise ConfigError(
+                path,
+                f"{what} is supported {scale / abs(w[i]):.1e} times softer than the stiffest part of K ({dof}): "
+                "beyond the 1e9 ratio whose modes float64 eigen-solvers tell from rigid motion; stiffen it, "
+                "make the stiff part rigid (one body), or set vehicle.allow_rigid_modes: true",
+                self.source or None,
+            )
         raise ConfigError(
             path,
-            f"body '{body}' is not supported: K is singular (free motion in {dof}); "
+            f"{what} is not supported: K is singular (free motion in {dof}); "
             "connect it to the track or ground, or set vehicle.allow_rigid_modes: true",
             self.source or None,
         )

@@ -37,6 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.starts is not None and args.starts < 1:
         parser.error("--starts must be at least 1")
+    if args.seed is not None and not -2**63 <= args.seed < 2**63:
+        parser.error(f"--seed must be a 64-bit integer (|seed| < 2^63), got {str(args.seed)[:30]}")
     from .config import load
     from .design import problem
 
@@ -44,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     enable_compilation_cache()
     pr = problem(model)
     if args.check_gradients:
-        from .design import check_gradients
+        from .design import check_gradients, gradient_summary
 
         _say("checking gradients against central finite differences at the baseline ...")
         rows = check_gradients(pr)
@@ -52,8 +54,10 @@ def main(argv: list[str] | None = None) -> int:
         for r in rows:
             print(f"{r['function'][:60]:<60} {r['variable']:<12} {r['analytic']:>13.6g} {r['fd']:>13.6g} "
                   f"{r['rel_error']:>10.2e}")
-        worst = max(r["rel_error"] for r in rows if max(abs(r["analytic"]), abs(r["fd"])) > 1e-9)
-        print(f"largest relative error: {worst:.2e}")
+        lines, ok = gradient_summary(rows)
+        print("\n".join(lines))
+        if not ok:
+            return 1
         return 0
 
     from .design import optimize
@@ -68,7 +72,11 @@ def main(argv: list[str] | None = None) -> int:
         _say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "
              f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
 
-    result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)
+    try:
+        result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)
+    except KeyboardInterrupt:
+        _say("interrupted before the first outer iteration finished: no design to report, nothing written")
+        return 130
     print(result.table())
     result.save(out, progress=_say)
     if result.result.interrupted:

@@ -244,7 +244,7 @@ def random_profile(spectrum, seed, length_m: float, dx_m: float = 0.25, waveleng
         ``"german_low"``, ``"fra4"``, … or a spectrum object.
     seed : int or jax.random key
     length_m, dx_m : float
-        Record length and spacing, m (static).
+        Record length and spacing, m (static, positive; otherwise ValueError).
     wavelength_band : (Ω_min, Ω_max) rad/m, optional
         As for :func:`trackopt.track.synthesize_profile`.
 
@@ -256,6 +256,9 @@ def random_profile(spectrum, seed, length_m: float, dx_m: float = 0.25, waveleng
     """
     from .track import synthesize_profile, track_spectrum
 
+    for name, value in (("length_m", length_m), ("dx_m", dx_m)):
+        if not (math.isfinite(float(value)) and float(value) > 0):
+            raise ValueError(f"random_profile: {name} must be a positive length, got {float(value):g} m")
     spec = track_spectrum(spectrum) if isinstance(spectrum, str) else spectrum
     x, z = synthesize_profile(spec, seed, length_m, dx_m, wavelength_band)
     return Sampled(x, z, x.shape[0] * float(dx_m))

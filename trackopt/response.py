@@ -23,13 +23,26 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from .frequency import track_frf
+from .modal import complex_eigenvalues, damping_ratio
+from .network import matrices_of, network_of, with_speed
 from .outputs import OutputSet, outputs
 from .random_response import input_band_hz, psd_from_frf, rms_from_psd, sperling_from_psd, weighted_rms_from_psd
 from .track import TrackSpectrum, track_spectrum
 
 __all__ = ["ReportedResponse", "ResponseSummary", "default_body", "reported_response", "response_outputs",
-           "response_summary", "band_note", "modes_below_band_note"]
+           "response_summary", "band_note", "modes_below_band_note", "response_notes", "UNDAMPED_ZETA",
+           "PEAK_REFINE_OFFSETS"]
+
+#: An oscillatory root with ``|ζ| <= UNDAMPED_ZETA`` is undamped: its steady-state response is unbounded.
+UNDAMPED_ZETA = 1e-9
+#: The FRF is also evaluated at ``ω_d (1 + t ζ)`` for each oscillatory root and each ``t`` here, so a peak
+#: narrower than the grid spacing (half-power width 2ζω) is found at its resonance, not between grid points.
+PEAK_REFINE_OFFSETS = (-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0)
+#: A response at a root's ω_d larger than this times the grid's largest is taken as the root being seen by
+#: that output (an undamped root evaluated at its own frequency gives ~1/eps).
+_SEEN_RATIO = 1e6
 
 
 def default_body(model) -> str:
@@ -108,6 +121,15 @@ class ResponseSummary(NamedTuple):
         integrated (see :func:`band_note`).
     band_hz : (2,) or None
         The input band ``(V/λ_max, V/λ_min)`` the integrals use (cut to the grid), Hz.
+    eigenvalues : (N,) complex
+        The state-space eigenvalues at V (rad/s), in :func:`trackopt.modal.complex_eigenvalues` order.
+    stable : bool scalar
+        No root with ``Re λ > 1e-9 max|λ|`` (rigid roots count stable). When False the steady-state response
+        is undefined: ``peak_transmissibility`` and every RMS and comfort value are NaN.
+    undamped : bool scalar
+        Some oscillatory root has ``|ζ| <= UNDAMPED_ZETA``. Values an undamped root reaches are ``inf``: the
+        peak, and the RMS/comfort values when the root lies inside the input band (per output: only outputs
+        whose response at the root exceeds 1e6 times their largest on the grid).
     """
 
     h: object
@@ -119,6 +141,9 @@ class ResponseSummary(NamedTuple):
     comfort_rms: object = None
     band_hz: object = None
     wf_rms: object = None
+    eigenvalues: object = None
+    stable: object = None
+    undamped: object = None
 
 
 def response_summary(model, params, speed_m_s, f_hz, *, rep: ReportedResponse | None = None,
@@ -154,22 +179,94 @@ def response_summary(model, params, speed_m_s, f_hz, *, rep: ReportedResponse | 
         spectrum = track_spectrum(spectrum)
     f = jnp.asarray(np.asarray(f_hz, float))
     h = track_frf(model, outs, params, speed_m_s, 2.0 * jnp.pi * f)
-    mag = jnp.abs(h[:, 0])
-    i = jnp.argmax(mag)
-    peak, f_peak = mag[i], f[i]
+    mag = jnp.abs(h)
+
+    # The roots at V: refine the peak at each resonance, and know whether a steady state exists at all.
+    net = network_of(model)
+    mats = matrices_of(model, with_speed(net, params, speed_m_s))
+    lam = complex_eigenvalues(mats.M, mats.C, mats.K, net.n_massless)
+    size = jnp.abs(lam)
+    rigid = size <= RIGID_RTOL_COMPLEX * jnp.max(size)
+    stable = ~jnp.any((lam.real > STABLE_RTOL * jnp.max(size)) & ~rigid)
+    osc = (lam.imag > 0) & ~rigid
+    zeta = damping_ratio(lam)
+    undamped_k = osc & (jnp.abs(zeta) <= UNDAMPED_ZETA)
+    t = jnp.asarray(PEAK_REFINE_OFFSETS)
+    w_pts = jnp.where(osc[:, None], lam.imag[:, None] * (1.0 + zeta[:, None] * t[None, :]), 2.0 * jnp.pi * f[0])
+    h_pts = track_frf(model, outs, params, speed_m_s, w_pts.reshape(-1))
+    mag_pts = jnp.abs(h_pts).reshape(w_pts.shape + (h.shape[1],))  # (N, nt, p)
+    mag_pts = jnp.where(jnp.isfinite(mag_pts), mag_pts, jnp.inf)
+    grid_max = jnp.max(mag, axis=0)  # (p,)
+    at_root = mag_pts[:, t.shape[0] // 2, :]  # (N, p): at ω_d itself
+    seen = undamped_k[:, None] & (at_root > _SEEN_RATIO * grid_max[None, :])  # (N, p)
+
+    i = jnp.argmax(mag[:, 0])
+    j = jnp.argmax(mag_pts[..., 0].reshape(-1))
+    refined = mag_pts[..., 0].reshape(-1)[j] > mag[i, 0]
+    peak = jnp.where(refined, mag_pts[..., 0].reshape(-1)[j], mag[i, 0])
+    f_peak = jnp.where(refined, w_pts.reshape(-1)[j] / (2.0 * jnp.pi), f[i])
+    peak = jnp.where(jnp.any(seen[:, 0]), jnp.inf, peak)
+    peak = jnp.where(stable, peak, jnp.nan)
+    undamped = jnp.any(undamped_k)
     if spectrum is None:
-        return ResponseSummary(h, peak, f_peak)
+        return ResponseSummary(h, peak, f_peak, eigenvalues=lam, stable=stable, undamped=undamped)
     psd = psd_from_frf(h, f, speed_m_s, spectrum)
     band = input_band_hz(speed_m_s, spectrum)
     band = jnp.stack([jnp.maximum(band[0], f[0]), jnp.minimum(band[1], f[-1])])
+    f_root = lam.imag / (2.0 * jnp.pi)
+    in_band = (f_root >= band[0]) & (f_root <= band[1])
+    unbounded = jnp.any(seen & in_band[:, None], axis=0)  # (p,)
+
+    def defined(x, k):  # an output's integral: inf when an undamped root in the band drives it, NaN if unstable
+        return jnp.where(stable, jnp.where(unbounded[k], jnp.inf, x), jnp.nan)
+
+    rms = rms_from_psd(psd, f, speed_m_s, spectrum)
+    rms = jnp.where(stable, jnp.where(unbounded, jnp.inf, rms), jnp.nan)
     return ResponseSummary(
-        h, peak, f_peak, psd,
-        rms_from_psd(psd, f, speed_m_s, spectrum),
-        sperling_from_psd(psd[:, 1], f, speed_m_s, spectrum, rep.sperling),
-        weighted_rms_from_psd(psd[:, 1], f, speed_m_s, spectrum, rep.weighting),
+        h, peak, f_peak, psd, rms,
+        defined(sperling_from_psd(psd[:, 1], f, speed_m_s, spectrum, rep.sperling), 1),
+        defined(weighted_rms_from_psd(psd[:, 1], f, speed_m_s, spectrum, rep.weighting), 1),
         band,
-        weighted_rms_from_psd(psd[:, 1], f, speed_m_s, spectrum, "Wf") if rep.direction == "z" else None,
+        defined(weighted_rms_from_psd(psd[:, 1], f, speed_m_s, spectrum, "Wf"), 1) if rep.direction == "z" else None,
+        lam, stable, undamped,
     )
+
+
+def response_notes(summary: ResponseSummary, grid_f_hz=None) -> list[str]:
+    """Warning lines for reports about one concrete :class:`ResponseSummary`: an unstable operating point
+    (no steady state), undamped roots (unbounded response), and lightly damped roots whose resonance is
+    narrower than the grid spacing (the peak is refined at the root; the RMS integral on the grid may
+    miss part of it)."""
+    lam = np.asarray(summary.eigenvalues)
+    notes = []
+    size = np.abs(lam)
+    rigid = size <= RIGID_RTOL_COMPLEX * size.max()
+    if not bool(summary.stable):
+        bad = lam[(lam.real > STABLE_RTOL * size.max()) & ~rigid]
+        worst = bad[np.argmax(bad.real)]
+        notes.append(f"UNSTABLE at this speed (root {worst.real:.4g} {'+' if worst.imag >= 0 else '-'} "
+                     f"{abs(worst.imag):.4g}j rad/s): no steady state exists, so the peak, RMS and comfort values "
+                     "are undefined (null)")
+        return notes
+    osc = (lam.imag > 0) & ~rigid
+    zeta = -lam.real / np.where(size > 0, size, 1.0)
+    und = osc & (np.abs(zeta) <= UNDAMPED_ZETA)
+    if und.any():
+        shown = ", ".join(f"{x:.4g}" for x in lam.imag[und] / (2 * np.pi))
+        notes.append(f"UNDAMPED mode(s) at {shown} Hz: the response at resonance is unbounded; values they drive "
+                     "are reported as infinite")
+    if grid_f_hz is not None:
+        f = np.asarray(grid_f_hz, float)
+        fd = lam.imag / (2 * np.pi)
+        inside = osc & ~und & (fd >= f[0]) & (fd <= f[-1])
+        spacing = np.interp(fd, f[1:], np.diff(f))
+        narrow = inside & (2 * zeta * fd < 2 * spacing)
+        if narrow.any():
+            shown = ", ".join(f"{x:.4g} Hz (ζ = {z:.2g})" for x, z in zip(fd[narrow], zeta[narrow]))
+            notes.append(f"WARNING: lightly damped mode(s) at {shown} are narrower than the frequency grid: the peak "
+                         "is taken at the resonance, but RMS and comfort integrals on the grid under-resolve them; "
+                         "use a finer grid there")
+    return notes
 
 
 def band_note(model, speed_m_s: float, f_hz) -> str:

@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from .errors import ConfigError, suggest
+from .errors import ConfigError, shown, suggest
 from .units import parse_quantity
 
 __all__ = [
@@ -55,10 +55,10 @@ def as_list(value, path: str) -> list:
 def check_keys(mapping, allowed, path: str, required=()) -> None:
     """Unknown keys (with the nearest valid one suggested) and missing required keys."""
     if not isinstance(mapping, dict):
-        raise ConfigError(path, f"expected a mapping, got {mapping!r}")
+        raise ConfigError(path, f"expected a mapping, got {shown(mapping)}")
     for key in mapping:
         if key not in allowed:
-            raise ConfigError(join(path, key), f"unknown key '{key}'{suggest(str(key), allowed)}")
+            raise ConfigError(join(path, key), f"unknown key {shown(str(key))}{suggest(str(key), allowed)}")
     for key in required:
         if key not in mapping:
             raise ConfigError(join(path, key), "missing required key")
@@ -92,13 +92,25 @@ def check_value(value: float, kind: str, path: str) -> None:
         raise ConfigError(path, f"expected a non-negative {kind.replace('_', ' ')}, got {value:g}")
 
 
-def number(value, path: str, kind: str = "dimensionless", positive: bool = False, integer: bool = False):
-    """A quantity of ``kind`` in SI (units allowed); ``positive`` and ``integer`` add those checks."""
+#: Limits on counts that size arrays (see the README's "Limits"): a frequency grid's points, the starts run
+#: together, harmonics of an excitation, speeds of a periodic-response term.
+MAX_FREQUENCY_POINTS = 100_000
+MAX_STARTS = 4096
+MAX_HARMONICS = 1000
+MAX_SPEED_POINTS = 2000
+
+
+def number(value, path: str, kind: str = "dimensionless", positive: bool = False, integer: bool = False,
+           maximum: float | None = None):
+    """A quantity of ``kind`` in SI (units allowed); ``positive``, ``integer`` and ``maximum`` add those checks."""
     x = parse_quantity(value, kind, path)
     if positive and not x > 0:
         raise ConfigError(path, f"expected a positive value, got {value!r}")
     if integer and (x != int(x)):
         raise ConfigError(path, f"expected an integer, got {value!r}")
+    if maximum is not None and x > maximum:
+        raise ConfigError(path, f"expected at most {maximum:g} (a limit of trackopt: see the README, Limits), "
+                                f"got {x:g}")
     return int(x) if integer else x
 
 
@@ -170,7 +182,10 @@ def frequency_grid(raw, path: str, default_min_hz: float = 0.1, default_max_hz: 
     check_keys(raw, ("min", "max", "points"), path)
     lo = parse_quantity(raw.get("min", default_min_hz), "frequency", join(path, "min"))
     hi = parse_quantity(raw.get("max", default_max_hz), "frequency", join(path, "max"))
-    n = number(raw.get("points", default_points), join(path, "points"), positive=True, integer=True)
+    n = number(raw.get("points", default_points), join(path, "points"), positive=True, integer=True,
+               maximum=MAX_FREQUENCY_POINTS)
+    if n < 2:
+        raise ConfigError(join(path, "points"), f"expected at least 2 points (an integral needs a band), got {n}")
     if not 0 < lo < hi:
         raise ConfigError(path, f"expected 0 < min < max, got min={lo:g} Hz, max={hi:g} Hz")
     return np.geomspace(lo, hi, n)

@@ -13,14 +13,21 @@ position. A thin shell over :func:`trackopt.simulation.simulate` (importable fro
     profile.csv                               measured profile: columns position (m), height (m)
     csv:path=profile.csv,scale=0.001          heights in mm, scaled to m
     free:car.z=10 mm,bogie.z=0 m              free vibration from initial displacements
+
+Limits: a run whose estimated memory (output times x columns, profile points, solver state) exceeds half
+the physical memory is refused before anything is allocated (raise --dt, shorten --duration, or use a
+shorter length= / larger dx= for a random profile); non-finite profile heights and non-finite results are
+refused, nothing is written.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import sys
+from array import array
 
 import numpy as np
 
@@ -30,7 +37,72 @@ from .errors import ConfigError
 from .simulation import Simulation, simulate  # noqa: F401  (trackopt.simulate.simulate)
 from .units import parse_quantity
 
-__all__ = ["simulate", "parse_input", "read_profile_csv", "main"]
+__all__ = ["simulate", "parse_input", "read_profile_csv", "main", "MemoryBudget", "memory_limit",
+           "output_bytes", "PROFILE_POINT_BYTES", "MEMORY_FRACTION"]
+
+# ----- resource guard ------------------------------------------------------------------------------------
+#: A run is refused when its estimated memory exceeds this fraction of the physical memory
+#: (``os.sysconf('SC_PHYS_PAGES') * os.sysconf('SC_PAGE_SIZE')``).
+MEMORY_FRACTION = 0.5
+#: The cap where the physical memory cannot be read (no ``os.sysconf``), bytes.
+MEMORY_FALLBACK_BYTES = 8e9
+#: Bytes per point of a sampled profile (random or CSV): the samples, the synthesis (FFT, phases,
+#: amplitudes) and the spline's slopes and intervals evaluated at each solver stage (measured: about
+#: 175-300 B/point on the 2-DOF wagon).
+PROFILE_POINT_BYTES = 320.0
+#: Bytes per stored value of the output arrays, with the temporaries of their evaluation (x2).
+_ARRAY_VALUE_BYTES = 16.0
+#: Bytes per written value: its CSV text, the row strings, the figure's copy (measured with the arrays:
+#: 500-900 B per output time on the 2-DOF wagon).
+_WRITTEN_VALUE_BYTES = 80.0
+
+
+def memory_limit() -> tuple[float, str]:
+    """The memory a simulate run may use, bytes, and where that number comes from (for messages)."""
+    try:
+        phys = float(os.sysconf("SC_PHYS_PAGES")) * float(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        phys = -1.0
+    if phys > 0:
+        return MEMORY_FRACTION * phys, f"half the {_gb(phys)} of physical memory"
+    return MEMORY_FALLBACK_BYTES, f"the {_gb(MEMORY_FALLBACK_BYTES)} cap used where the physical memory is unknown"
+
+
+def _gb(nbytes: float) -> str:
+    return f"{nbytes / 1e9:.3g} GB"
+
+
+def output_bytes(n_times: float, n_dof: int, n_state: int, n_inputs: int, n_outputs: int) -> float:
+    """Estimated memory of the output side of a run, bytes: per output time the trajectory (t, q, v, a,
+    u, u', y and the solver's saved states x, x', z) and the written rows (CSV text, figure), plus the
+    solver's own state (stages, an implicit solver's Jacobian)."""
+    values = 1 + 3 * n_dof + 2 * n_inputs + n_outputs + 3 * n_state
+    written = 1 + n_outputs + n_inputs
+    per_time = _ARRAY_VALUE_BYTES * values + _WRITTEN_VALUE_BYTES * written
+    solver_state = 8.0 * (16 * n_state + 4 * n_state * n_state)
+    return float(n_times) * per_time + solver_state
+
+
+@dataclasses.dataclass
+class MemoryBudget:
+    """Memory committed so far against the limit; :meth:`take` refuses what would exceed it."""
+
+    limit: float
+    source: str
+    used: float = 0.0
+
+    def take(self, nbytes: float, path: str, what: str, fix: str) -> None:
+        """Commit ``nbytes`` for ``what`` or raise a one-line ConfigError at ``path`` naming the estimate,
+        the limit and ``fix`` (the option that lowers it)."""
+        total = self.used + float(nbytes)
+        if not total <= self.limit:
+            raise ConfigError(path, f"{what} needs about {_gb(total)} of memory, over the limit of "
+                                    f"{_gb(self.limit)} ({self.source}); {fix}")
+        self.used = total
+
+    def points_left(self) -> int:
+        """How many sampled-profile points still fit."""
+        return max(0, int((self.limit - self.used) // PROFILE_POINT_BYTES))
 
 _INPUT_TYPES = ("dips", "step", "ramp", "harmonic", "random", "csv", "free")
 _FIELDS = {
@@ -44,40 +116,61 @@ _FIELDS = {
 }
 
 
-def read_profile_csv(path: str, scale: float = 1.0, where: str = "--input"):
+def read_profile_csv(path: str, scale: float = 1.0, where: str = "--input", memory: MemoryBudget | None = None):
     """A measured profile from a CSV file of ``position, height`` rows (m; a header line is allowed).
 
     Returns a :class:`~trackopt.profiles.Sampled` profile with heights multiplied by ``scale``. Errors are
-    one-line :class:`ConfigError` naming the file and row.
+    one-line :class:`ConfigError` naming the file and line: text, NaN or infinite numbers, positions
+    that do not increase, and (with a ``memory`` budget) a file with more rows than the memory allows
+    (the file is read row by row, so such a file is refused before it is held in memory).
     """
     from .profiles import Sampled
 
+    name = os.path.basename(path)
+    max_rows = memory.points_left() if memory is not None else None
+    s_m, z_m = array("d"), array("d")
     try:
         with open(path, encoding="utf-8") as fh:
-            lines = fh.read().splitlines()
+            for i, line in enumerate(fh, 1):
+                text = line.strip()
+                if not text or text.startswith("#"):
+                    continue
+                parts = [p.strip() for p in text.replace(";", ",").split(",")]
+                try:
+                    s, z = float(parts[0]), float(parts[1])
+                except (ValueError, IndexError):
+                    if not s_m:  # a header (text before the first row of numbers)
+                        continue
+                    raise ConfigError(where, f"{name} line {i}: expected 'position, height' numbers, "
+                                             f"got {text!r}") from None
+                if not (math.isfinite(s) and math.isfinite(z)):
+                    which = "position" if not math.isfinite(s) else "height"
+                    raise ConfigError(where, f"{name} line {i}: the {which} is not a finite number, got {text!r}")
+                s_m.append(s)
+                z_m.append(z)
+                if max_rows is not None and len(s_m) > max_rows:
+                    memory.take(len(s_m) * PROFILE_POINT_BYTES, where,
+                                f"{name}: a profile of more than {max_rows} rows with the output",
+                                "resample the profile more coarsely or trim it")
     except OSError as exc:
         raise ConfigError(where, f"cannot read profile '{path}': {exc.strerror}") from None
-    rows = []
-    for i, line in enumerate(lines, 1):
-        text = line.strip()
-        if not text or text.startswith("#"):
-            continue
-        parts = [p.strip() for p in text.replace(";", ",").split(",")]
-        try:
-            s, z = float(parts[0]), float(parts[1])
-        except (ValueError, IndexError):
-            if not rows:  # a header (text before the first row of numbers)
-                continue
-            raise ConfigError(where, f"{os.path.basename(path)} line {i}: expected 'position, height' "
-                                     f"numbers, got {text!r}") from None
-        rows.append((s, z))
-    if len(rows) < 3:
-        raise ConfigError(where, f"{os.path.basename(path)}: expected at least 3 rows of 'position, height'")
-    data = np.asarray(rows, float)
-    if np.any(np.diff(data[:, 0]) <= 0):
-        k = int(np.argmax(np.diff(data[:, 0]) <= 0)) + 2
-        raise ConfigError(where, f"{os.path.basename(path)}: positions must increase (row {k})")
-    return Sampled(data[:, 0], data[:, 1] * scale, 0.0)
+    except UnicodeDecodeError:
+        raise ConfigError(where, f"{name}: not a UTF-8 text file") from None
+    if len(s_m) < 3:
+        raise ConfigError(where, f"{name}: expected at least 3 rows of 'position, height'")
+    x = np.frombuffer(s_m, dtype=float).copy()
+    with np.errstate(over="ignore"):  # an overflow is refused below
+        z = np.frombuffer(z_m, dtype=float) * float(scale)
+    if np.any(np.diff(x) <= 0):
+        k = int(np.argmax(np.diff(x) <= 0)) + 2
+        raise ConfigError(where, f"{name}: positions must increase (row {k})")
+    if not np.all(np.isfinite(z)):
+        raise ConfigError(where, f"{name}: heights times scale {scale:g} overflow (largest |height| "
+                                 f"{np.max(np.abs(np.frombuffer(z_m, dtype=float))):g})")
+    if memory is not None:
+        memory.take(len(x) * PROFILE_POINT_BYTES, where, f"{name}: a profile of {len(x)} rows with the output",
+                    "resample the profile more coarsely or trim it")
+    return Sampled(x, z, 0.0)
 
 
 def _fields(spec: str, kind: str, where: str) -> dict:
@@ -90,6 +183,9 @@ def _fields(spec: str, kind: str, where: str) -> dict:
         key = key.strip()
         if not eq or not key:
             raise ConfigError(where, f"expected key=value in '{item.strip()}'")
+        if key in out:
+            raise ConfigError(f"{where} {kind}.{key}", f"given twice ('{out[key]}' and '{value.strip()}'); "
+                                                       "give it once")
         out[key] = value.strip()
     allowed = _FIELDS.get(kind)
     if allowed is not None:
@@ -106,15 +202,18 @@ def _q(fields, key, kind, where, default=None):
     return parse_quantity(fields[key], _FIELDS[kind][key], f"{where} {kind}.{key}")
 
 
-def parse_input(spec: str, model, speed_m_s: float, where: str = "--input"):
-    """Turn an input spec (see the module docstring) into ``(profile, x0)``; ``x0`` is None or (q0, v0)."""
+def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memory: MemoryBudget | None = None):
+    """Turn an input spec (see the module docstring) into ``(profile, x0)``; ``x0`` is None or (q0, v0).
+
+    With ``memory`` a sampled profile (random, CSV) is refused before it is built when its points would
+    not fit in what is left of the budget."""
     from . import profiles
 
     spec = spec.strip()
     kind = spec.partition(":")[0].strip().lower()
     if kind not in _INPUT_TYPES:
         if spec.lower().endswith(".csv") or os.path.exists(spec):
-            return read_profile_csv(spec, 1.0, where), None
+            return read_profile_csv(spec, 1.0, where, memory), None
         raise ConfigError(where, f"unknown input '{kind}': expected one of {', '.join(_INPUT_TYPES)} "
                                  "or a CSV file")
     f = _fields(spec, kind, where)
@@ -164,16 +263,25 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input"):
             seed = int(f.get("seed", "0"))
         except ValueError:
             raise ConfigError(f"{where} random.seed", f"expected an integer, got '{f['seed']}'") from None
+        length = _q(f, "length", kind, where, 2000.0)
+        dx = _q(f, "dx", kind, where, 0.2)
+        for key, value in (("length", length), ("dx", dx)):
+            if not value > 0:
+                raise ConfigError(f"{where} random.{key}", f"expected a positive length, got {value:g} m")
+        n_points = length / dx
+        if memory is not None:
+            memory.take(n_points * PROFILE_POINT_BYTES, f"{where} random",
+                        f"a profile of {n_points:.3g} points (length {length:g} m / dx {dx:g} m) with the output",
+                        "use a shorter length= or a larger dx=")
         try:
-            prof = profiles.random_profile(spec_obj, seed, _q(f, "length", kind, where, 2000.0),
-                                           _q(f, "dx", kind, where, 0.2))
+            prof = profiles.random_profile(spec_obj, seed, length, dx)
         except ValueError as exc:
             raise ConfigError(f"{where} random", str(exc)) from None
         return prof, None
     if kind == "csv":
         if "path" not in f:
             raise ConfigError(f"{where} csv.path", "missing required field")
-        return read_profile_csv(f["path"], _q(f, "scale", kind, where, 1.0), where), None
+        return read_profile_csv(f["path"], _q(f, "scale", kind, where, 1.0), where, memory), None
     # free vibration
     n = model.n_dof
     n_massive = n - model.n_massless
@@ -238,27 +346,37 @@ def main(argv: list[str] | None = None) -> int:
         raise ConfigError("--duration", f"expected a positive time, got {duration:g} s")
     if not 0 < dt <= duration:
         raise ConfigError("--dt", f"expected a time in (0, duration], got {dt:g} s")
-    profile, x0 = parse_input(args.input, model, speed)
-    from .profiles import Flat
-
-    if not isinstance(profile, Flat) and not model.network.inputs:
-        raise ConfigError("--input", "this model has no track inputs; use free:<dof>=<displacement> for free "
-                                     "vibration")
     specs = None
     if args.output:
         specs = [_output_spec(o, "--output") for o in args.output]
-        from .outputs import outputs as _outs
+    from .outputs import outputs as _outs
+    from .simulation import default_outputs
 
-        try:
-            _outs(model, specs)
-        except ValueError as exc:
-            raise ConfigError("--output", str(exc)) from None
+    try:
+        n_outputs = len(_outs(model, specs if specs is not None else default_outputs(model)))
+    except ValueError as exc:
+        raise ConfigError("--output", str(exc)) from None
     try:
         from .simulation import solver_named
 
         solver_named(args.solver)
     except ValueError as exc:
         raise ConfigError("--solver", str(exc)) from None
+    # the resource guard, before anything big is allocated: the output arrays, then the profile
+    n_times = duration / dt + 1.0  # a float: 1e300 output times must not overflow before the check
+    limit, source = memory_limit()
+    memory = MemoryBudget(limit, source)
+    n_inputs = len(model.network.inputs)
+    n_state = 2 * (model.n_dof - model.n_massless) + model.n_massless
+    memory.take(output_bytes(n_times, model.n_dof, n_state, n_inputs, n_outputs), "--duration/--dt",
+                f"{n_times:.4g} output times ({duration:g} s every {dt:g} s) of {1 + n_outputs + n_inputs} columns",
+                "use a larger --dt or a shorter --duration")
+    profile, x0 = parse_input(args.input, model, speed, memory=memory)
+    from .profiles import Flat
+
+    if not isinstance(profile, Flat) and not model.network.inputs:
+        raise ConfigError("--input", "this model has no track inputs; use free:<dof>=<displacement> for free "
+                                     "vibration")
     enable_compilation_cache()
     n_t = int(round(duration / dt)) + 1
     t_s = np.linspace(0.0, (n_t - 1) * dt, n_t)
@@ -274,23 +392,97 @@ def main(argv: list[str] | None = None) -> int:
     # diffrax's failure channel (throw=False): the solve is the same, a failure comes back in the result
     sim = simulate(model, profile=profile, t_s=t_s, speed_m_s=speed, outputs=specs, x0=x0, solver=args.solver,
                    max_steps=max_steps, throw=False)
-    _check_solver_result(sim.trajectory.result, max_steps)
+    _check_solver_result(sim.trajectory.result, max_steps, sim=sim, model=model, solver=args.solver)
     print(sim.table())
     _warn_lift_off(model, sim)
     sim.save(out, progress=say)
     return 0
 
 
-def _check_solver_result(result, max_steps: int) -> None:
-    """The step budget running out is bad input (too long a record for the model): a one-line ConfigError.
-    Any other solver failure is a RuntimeError with diffrax's message."""
+def _check_solver_result(result, max_steps: int, *, sim: Simulation | None = None, model=None,
+                         solver: str = "tsit5") -> None:
+    """What went wrong, as far as it is known, as a one-line ConfigError; nothing written.
+
+    In this order: a track input that is not finite (the profile); an initial state that is not finite (no
+    solver can start from it, so no other solver is suggested); the step budget running out (too long a
+    record for the model: the message says what sets the step count, the input's shortest feature or the
+    model's fastest mode, and suggests an implicit solver only for the latter); a result that is not finite
+    (an overflow, e.g. heights of 1e300 m). Any other solver failure is a RuntimeError with diffrax's
+    message.
+    """
     import diffrax
 
+    if sim is not None:
+        tr = sim.trajectory
+        t = np.asarray(tr.t)
+        u = np.asarray(tr.u)
+        if u.size and not np.all(np.isfinite(u)):
+            i, j = (int(k) for k in np.argwhere(~np.isfinite(u))[0])
+            raise ConfigError("--input", f"the track input is not finite at t = {t[i]:g} s (wheel "
+                                         f"'{sim.input_names[j]}'): check the profile's heights")
+        start = np.concatenate([np.asarray(tr.q)[0], np.asarray(tr.v)[0]])
+        if not np.all(np.isfinite(start)):
+            raise ConfigError("--input", "the initial state is not finite (the static start K q = K_u u(0), "
+                                         "or the given initial displacements), so no solver can integrate from "
+                                         "it; check the input at t = 0 and the model's parameters")
     if bool(result == diffrax.RESULTS.max_steps_reached):
-        raise ConfigError("--duration", f"the solver needed more than {max_steps} steps; simulate a shorter "
-                                        "time, or use --solver kvaerno5 for a stiff model")
+        msg = f"the solver needed more than {max_steps} steps"
+        hint = "simulate a shorter time"
+        if sim is not None:
+            msg, hint = _step_budget_diagnosis(sim, model, solver, max_steps, msg, hint)
+        raise ConfigError("--duration", f"{msg}; {hint}")
     if not bool(result == diffrax.RESULTS.successful):
         raise RuntimeError(f"simulate: the solver failed: {diffrax.RESULTS[result]}")
+    if sim is not None:
+        bad = sim.first_non_finite()
+        if bad is not None:
+            umax = float(np.max(np.abs(np.asarray(sim.trajectory.u)), initial=0.0))
+            raise ConfigError("--input", f"the response is not finite from t = {bad[0]:g} s ('{bad[1]}'): it "
+                                         f"overflows (largest track input {umax:g} m); nothing was written, "
+                                         "check the input's heights or scale")
+
+
+#: Numbers beyond this (m, m/s) leave too little room below the float64 maximum (1.8e308) for the products
+#: of the state equations (stiffness/mass ratios up to 1e12, their squares): a failed solve with such an
+#: input or state is an overflow, not a long or stiff record.
+_OVERFLOW_DANGER = 1e150
+
+
+def _step_budget_diagnosis(sim: Simulation, model, solver: str, max_steps: int, msg: str, hint: str):
+    """The step budget ran out: where the solver stopped and what is known to set the step count."""
+    from .network import with_speed
+    from .state_space import state_space_input
+
+    tr = sim.trajectory
+    t = np.asarray(tr.t)
+    finite = np.isfinite(np.asarray(tr.q)).all(axis=1) & np.isfinite(np.asarray(tr.v)).all(axis=1)
+    reached = float(t[int(np.nonzero(finite)[0][-1])]) if finite.any() else float(t[0])
+    duration = float(t[-1] - t[0])
+    msg += f" and stopped after t = {reached:g} s of {float(t[-1]):g} s"
+    hint = "simulate a shorter --duration"
+    u = np.asarray(tr.u)
+    u_max = float(np.max(np.abs(u[np.isfinite(u)]), initial=0.0))
+    x_max = max(float(np.max(np.abs(np.asarray(a)[finite]), initial=0.0)) for a in (tr.q, tr.v))
+    if max(u_max, x_max) > _OVERFLOW_DANGER:
+        return (msg, f"the response overflows (track input up to {u_max:.3g} m, state up to {x_max:.3g}), "
+                     "which no solver or duration changes: check the input's heights or scale")
+    V = sim.speed_m_s
+    feature = float(np.asarray(sim.profile.feature_m())) if hasattr(sim.profile, "feature_m") else math.inf
+    if V > 0 and math.isfinite(feature) and feature > 0:
+        dtmax = 0.5 * feature / V
+        n_feature = duration / dtmax
+        if n_feature > 0.5 * max_steps:
+            return (msg, f"the input's shortest feature ({feature:g} m) caps the step at {dtmax:.3g} s at this "
+                         f"speed, about {n_feature:.3g} steps: {hint}, or use a coarser input (a larger dx=)")
+    if model is not None and str(solver).lower() not in ("kvaerno3", "kvaerno5"):
+        mats = model.matrices(with_speed(model.network, model.params, V))
+        A = np.asarray(state_space_input(mats.M, mats.C, mats.K, None, mats.C_u, mats.K_u, model.n_massless).A)
+        lam = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+        n_stable = duration * lam / 3.0  # an explicit Runge-Kutta step must stay below about 3/|λ|
+        if n_stable > 0.5 * max_steps:
+            return (msg, f"the model is stiff: its fastest mode (|λ| = {lam:.3g} 1/s) needs about "
+                         f"{n_stable:.3g} steps of an explicit solver; use --solver kvaerno5 or {hint}")
+    return msg, hint
 
 
 def _warn_lift_off(model, sim: Simulation) -> None:
@@ -307,7 +499,8 @@ def _warn_lift_off(model, sim: Simulation) -> None:
     names = [inp.name for inp in model.network.inputs if inp.direction == "z"]
     if worst[j] >= 1.0:
         t_hit = float(np.asarray(sim.trajectory.t)[int(np.nanargmax(ratio[:, j] >= 1.0))])
-        print(f"warning: wheel '{names[j]}' unloads by {100 * worst[j]:.0f} % of its static load (first at "
+        print(f"warning: wheel '{names[j]}' unloads by {100 * worst[j]:.{'0f' if worst[j] < 1e4 else '3g'}} % of "
+              f"its static load (first at "
               f"t = {t_hit:.3f} s): it would lift off, and the linear contact model is not valid beyond that",
               file=sys.stderr)
     else:

@@ -16,6 +16,14 @@ length 0) therefore gives the exact impulse response of the dampers to the track
 velocity by ``D Δu``) and the solver never sees an infinite input rate. Outputs need u' only through
 the accelerations ``x' = A z + B u + D u'``, which the profile's slope gives exactly.
 
+Static start
+------------
+Without initial conditions the vehicle starts at rest in static equilibrium on the profile at ``t_s[0]``,
+``K q = K_u u(t₀)`` (:func:`static_displacement`). A model with rigid modes (``vehicle.allow_rigid_modes``:
+a body tied to the track by dampers only, a free longitudinal DOF) has a singular K, so the equilibrium
+is a family ``q_p + span(rigid modes)``; the start taken is its member without a rigid-mode component (the
+minimum-norm, pseudo-inverse solution): a free body starts at its reference (u = 0) position.
+
 Solver
 ------
 The default, Tsit5 (5th order explicit Runge–Kutta) with a PID step-size controller at ``rtol = 1e-8``,
@@ -41,6 +49,7 @@ Functions
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
@@ -55,7 +64,12 @@ from .network import SPEED_PARAM, Matrices, gravity_load, with_speed
 from .profiles import Flat, jump_positions
 
 __all__ = ["Trajectory", "Simulation", "simulator", "simulate", "energy", "dissipated_power", "solver_named",
-           "static_wheel_loads", "wheel_unloading"]
+           "static_displacement", "static_wheel_loads", "wheel_unloading"]
+
+#: A singular value of K below this fraction of the largest counts as zero (a rigid mode): the criterion of
+#: :meth:`trackopt.model.Model.check_supported` (1e-9 of the largest stiffness), so what loading refuses as
+#: "not supported" is what the simulator treats as free.
+RIGID_RTOL = 1e-9
 
 
 class Trajectory(NamedTuple):
@@ -122,6 +136,35 @@ def dissipated_power(C, v):
     return jnp.einsum("...i,ij,...j->...", v, C, v)
 
 
+def static_displacement(K, f):
+    """A static displacement ``q`` with ``K q = f``, also when K is singular (rigid modes).
+
+    A non-singular K (the usual, supported vehicle) gives ``solve(K, f)``. A singular one (singular values
+    below ``RIGID_RTOL`` of the largest: a model loaded with ``vehicle.allow_rigid_modes: true``) has a
+    family of solutions ``q_p + span(null K)`` when f is consistent: the track loads a body only through
+    springs, which act on its supported motion, so ``K_u u`` never pushes along a rigid mode. Statics cannot
+    tell where a free body sits, so the minimum-norm (pseudo-inverse) member is taken: no component along
+    the rigid modes, i.e. a free body stays at its reference (u = 0) position. That choice needs no guess
+    about which element "should" be unstretched, is continuous in the parameters while the rank is fixed,
+    and is differentiable. For an inconsistent f (a weight no spring carries) it is the least-squares
+    solution; callers that need a true equilibrium check the residual (:func:`static_wheel_loads`).
+
+    Concrete matrices are examined in NumPy (supported models keep the exact ``solve``); under tracing
+    (jit, vmap, grad with traced parameters) the rank is unknown and the pseudo-inverse is used, which
+    equals ``solve`` for a non-singular K.
+    """
+    K = jnp.asarray(K, float)
+    f = jnp.asarray(f, float)
+    if is_concrete(K):
+        Kc = np.asarray(K)
+        if not np.all(np.isfinite(Kc)):
+            return jnp.linalg.solve(K, f)  # not finite: NaN, which the caller reports
+        sv = np.linalg.svd(Kc, compute_uv=False)
+        if sv.size == 0 or sv[-1] > RIGID_RTOL * sv[0]:
+            return jnp.linalg.solve(K, f)
+    return jnp.linalg.pinv(K, rtol=RIGID_RTOL) @ f
+
+
 def _system(mats: Matrices, n_massless: int):
     ss = state_space_input(mats.M, mats.C, mats.K, None, mats.C_u, mats.K_u, n_massless)
     return ss.A, ss.B, ss.D
@@ -177,7 +220,9 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
         * ``t_s`` — (T,) increasing output times, s; the integration runs from ``t_s[0]`` to ``t_s[-1]``;
         * ``x0`` — ``None`` (static equilibrium on the profile at ``t_s[0]``, at rest) or a pair
           ``(q0, v0)`` of shape (n,), (n − n_massless,): displacements of every DOF and velocities
-          of the massive ones at ``t_s[0]``, relative to the undeflected (u = 0) position.
+          of the massive ones at ``t_s[0]``, relative to the undeflected (u = 0) position. The static
+          start of a model with rigid modes puts the free bodies at their reference position
+          (:func:`static_displacement`).
 
     Examples
     --------
@@ -220,8 +265,9 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
         t0, t1 = t_s[0], t_s[-1]
         u0, _ = inputs(t0)
         if x0 is None:
-            # at rest in static equilibrium on the profile: K q = K_u u(t0)
-            q_static = jnp.linalg.solve(mats.K, mats.K_u @ u0)
+            # at rest in static equilibrium on the profile: K q = K_u u(t0); a singular K (rigid modes) takes
+            # the equilibrium without a rigid-mode component (see static_displacement for why)
+            q_static = static_displacement(mats.K, mats.K_u @ u0)
             x_start = jnp.concatenate([q_static[:n_massive], jnp.zeros(n_massive), q_static[n_massive:]])
         else:
             q0, v0 = x0
@@ -300,10 +346,20 @@ def static_wheel_loads(model, params: Mapping, g: float = 9.80665, *, _om=None):
 
     Solves ``K q = f_g`` (every body's weight on its z DOF, :func:`trackopt.network.gravity_load`) and
     evaluates the wheel forces; their sum is the vehicle's weight when every body rests on the track.
+    With rigid modes (singular K, :func:`static_displacement`) the loads are those of the minimum-norm
+    equilibrium when the springs carry the weight, and NaN when they do not (a body held vertically by
+    dampers alone has no static load).
     """
     om = _vertical_wheel_outputs(model).matrices(params) if _om is None else _om
     mats = model.matrices(params)
-    return om.Cq @ jnp.linalg.solve(mats.K, gravity_load(model.network, params, g))
+    f = gravity_load(model.network, params, g)
+    q = static_displacement(mats.K, f)
+    # a weight no spring carries leaves a residual of its own size; round-off stays near eps·‖K‖‖q‖
+    residual = jnp.max(jnp.abs(mats.K @ q - f), initial=0.0)
+    scale = (jnp.max(jnp.sum(jnp.abs(mats.K), axis=1), initial=0.0) * jnp.max(jnp.abs(q), initial=0.0)
+             + jnp.max(jnp.abs(f), initial=0.0))
+    carried = residual <= 1e-9 * jnp.maximum(scale, 1e-300)
+    return jnp.where(carried, om.Cq @ q, jnp.nan)
 
 
 def wheel_unloading(model, params: Mapping, trajectory: Trajectory, g: float = 9.80665):
@@ -353,11 +409,13 @@ class Simulation:
     def summary(self) -> list[dict]:
         """Per output: peak absolute value, RMS and value at the end."""
         y = np.asarray(self.trajectory.y)
-        return [
-            {"output": nm, "unit": un, "peak_abs": float(np.max(np.abs(y[:, j]))),
-             "rms": float(np.sqrt(np.mean(y[:, j] ** 2))), "final": float(y[-1, j])}
-            for j, (nm, un) in enumerate(zip(self.output_names, self.output_units))
-        ]
+        rows = []
+        for j, (nm, un) in enumerate(zip(self.output_names, self.output_units)):
+            peak = float(np.max(np.abs(y[:, j])))
+            scale = peak if math.isfinite(peak) and peak > 0 else 1.0  # y² must not overflow a finite y
+            rms = scale * float(np.sqrt(np.mean((y[:, j] / scale) ** 2)))
+            rows.append({"output": nm, "unit": un, "peak_abs": peak, "rms": rms, "final": float(y[-1, j])})
+        return rows
 
     def table(self) -> str:
         lines = [f"{'output':<44} {'unit':<7} {'peak |y|':>12} {'RMS':>12} {'final':>12}"]
@@ -399,29 +457,58 @@ class Simulation:
         fig.tight_layout()
         return fig
 
-    def to_json(self) -> dict:
+    def to_json(self, histories: bool = True) -> dict:
+        """Plain data: speed, profile, summary, solver steps and (``histories``) the time and outputs."""
         tr = self.trajectory
-        return {
+        out = {
             "speed_m_s": self.speed_m_s,
             "profile": {"type": type(self.profile).__name__,
                         **{k: np.asarray(v).tolist() for k, v in self.profile._asdict().items()
                            if np.asarray(v).size <= 16}},
             "summary": self.summary(),
             "solver_steps": int(tr.steps),
-            "t_s": np.asarray(tr.t).tolist(),
-            "outputs": {nm: np.asarray(tr.y[:, j]).tolist() for j, nm in enumerate(self.output_names)},
             "units": dict(zip(self.output_names, self.output_units)),
         }
+        if histories:
+            out["t_s"] = np.asarray(tr.t).tolist()
+            out["outputs"] = {nm: np.asarray(tr.y[:, j]).tolist() for j, nm in enumerate(self.output_names)}
+        return out
+
+    def first_non_finite(self):
+        """``(time, name)`` of the first non-finite output, wheel input or DOF state, or None when all
+        are finite (an overflowed or failed integration gives inf/NaN, which no file should carry)."""
+        tr = self.trajectory
+        cols = [(np.asarray(tr.y), self.output_names), (np.asarray(tr.u), self.input_names),
+                (np.asarray(tr.q), self.dof_names), (np.asarray(tr.v), self.dof_names)]
+        first = None
+        for data, names in cols:
+            if data.size == 0:
+                continue
+            bad = ~np.isfinite(data.reshape(data.shape[0], -1))
+            if bad.any():
+                i = int(np.argmax(bad.any(axis=1)))
+                j = int(np.argmax(bad[i]))
+                if first is None or i < first[0]:
+                    first = (i, names[j] if j < len(names) else str(j))
+        if first is None:
+            return None
+        return float(np.asarray(tr.t)[first[0]]), first[1]
 
     def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
         """Write ``time_history.csv``, ``simulation.json`` and ``time_history.png`` into ``out`` (each
         atomically); returns the paths written. ``progress`` gets a "wrote PATH" line per file.
 
         The CSV has the time, every output and every wheel input (one row per output time); the JSON is
-        :meth:`to_json` without the time histories (they are in the CSV).
+        :meth:`to_json` without the time histories (they are in the CSV). A trajectory with a non-finite
+        value (an overflow, a failed integration returned with ``throw=False``) raises ValueError and
+        writes nothing.
         """
         from .io import save_figure, write_json, write_text
 
+        bad = self.first_non_finite()
+        if bad is not None:
+            raise ValueError(f"simulate: the result is not finite from t = {bad[0]:g} s ('{bad[1]}'); "
+                             "nothing was written")
         say = progress or (lambda msg: None)
         tr = self.trajectory
         header = ["t_s"] + [f"{n} [{u}]" for n, u in zip(self.output_names, self.output_units)] + \
@@ -432,10 +519,7 @@ class Simulation:
                  os.path.join(out, "time_history.png")]
         write_text(paths[0], "\n".join(lines) + "\n")
         say(f"wrote {paths[0]}")
-        summary = self.to_json()
-        summary.pop("t_s")
-        summary.pop("outputs")
-        write_json(paths[1], summary)
+        write_json(paths[1], self.to_json(histories=False))
         say(f"wrote {paths[1]}")
         save_figure(self.plot(), paths[2])
         say(f"wrote {paths[2]}")

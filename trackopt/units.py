@@ -94,8 +94,11 @@ def parse_quantity(value, kind: str, path: str = "") -> float:
             q = ureg.Quantity(value.strip())
         except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError, AssertionError):
             raise ConfigError(path, f"{expected}, got {value!r}") from None
-        if not isinstance(q, ureg.Quantity):  # a bare number string such as "12"
-            x = float(q)
+        if not isinstance(q, ureg.Quantity) or not tuple(q.unit_items()):  # a bare number ("12"): SI
+            try:  # (pint gives a unitless Quantity, older pint a plain number)
+                x = float(getattr(q, "magnitude", q))
+            except (TypeError, ValueError):
+                raise ConfigError(path, f"{expected}, got {value!r}") from None
         else:
             if q.dimensionality != _dimensionality(kind):
                 raise ConfigError(path, f"{expected}, got {value!r}") from None

@@ -20,7 +20,7 @@ from .constraints import CONSTRAINTS, register_constraint
 from .objectives import OBJECTIVES, Term, register_objective
 from .optimizer import Box, Result, Settings, minimize, sample_starts
 from .problem import Problem, problem
-from .result import OptimizationResult, check_gradients, optimize, settings_of
+from .result import OptimizationResult, check_gradients, gradient_summary, optimize, settings_of
 from .spec import DesignSpec, DriverSpec, LoadCase, Variable
 
 __all__ = [
@@ -40,6 +40,7 @@ __all__ = [
     "optimize",
     "OptimizationResult",
     "check_gradients",
+    "gradient_summary",
     "minimize",
     "Box",
     "Settings",

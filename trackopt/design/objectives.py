@@ -31,7 +31,7 @@ from ..aggregates import soft_max
 from ..errors import ConfigError, suggest
 from ..outputs import QUANTITIES, Output, OutputSet, outputs
 from ..response import default_body
-from ..schema import check_keys, join, number, speeds as parse_speeds
+from ..schema import MAX_SPEED_POINTS, check_keys, join, number, speeds as parse_speeds
 from ..units import parse_quantity, si_unit
 
 __all__ = ["Term", "ObjectiveType", "OBJECTIVES", "TERM_KEYS", "register_objective", "parse_term", "parse_output",
@@ -273,6 +273,7 @@ def _periodic_parse(model, raw, path, weight) -> Term:
         raise ConfigError(fpath, "expected a mapping such as {excitation: rail joints, depth: 5 mm, length: 1 m}")
     check_keys(feat, ("excitation", "wavelength", "shape", "depth", "length"), fpath, required=("depth", "length"))
     n_speeds = number(raw.get("speed_points", PERIODIC_BAND_SPEEDS), join(path, "speed_points"), positive=True,
+                      maximum=MAX_SPEED_POINTS,
                       integer=True)
     if "excitation" in feat and "wavelength" in feat:
         raise ConfigError(fpath, "give excitation (a scenario excitation) or wavelength, not both")

@@ -34,6 +34,8 @@ import numpy as np
 import optax
 import optax.tree_utils as otu
 
+from .. import interrupts
+
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
 
 # Logits are kept in [-Z_MAX, Z_MAX]: sigmoid(±18) lies within 1.5e-8 of the bounds, and the gradient
@@ -196,7 +198,10 @@ def minimize(
     Returns
     -------
     Result
-        On KeyboardInterrupt the best design found so far, with ``interrupted=True``.
+        On KeyboardInterrupt (or an interrupt swallowed earlier, see :mod:`trackopt.interrupts`) after at
+        least one outer iteration: the best design of the last completed one, with ``interrupted=True``.
+        Before the first outer iteration completes the KeyboardInterrupt propagates: the random starts
+        are not a result.
 
     Examples
     --------
@@ -221,7 +226,6 @@ def minimize(
         return z, jnp.maximum(0.0, lam + rho * gi), fz, gi, it, evals
 
     step = jax.jit(jax.vmap(outer_step))
-    evaluate = jax.jit(jax.vmap(fg))
 
     z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
     n_starts = z.shape[0]
@@ -236,16 +240,21 @@ def minimize(
     last = None
     try:
         for k in range(settings.outer_iterations):
-            z_new, lam_new, fz, gz, it, evals = step(z, lam, jnp.broadcast_to(rho, (n_starts,)))
-            z, lam = z_new, lam_new
+            interrupts.check()  # an interrupt Python swallowed during compilation ends the run here
+            # Block until the step is done before any state changes: an interrupt while it runs leaves
+            # (z, λ, ρ) and the history at the last completed outer iteration.
+            z_new, lam_new, fz, gz, it, evals = jax.block_until_ready(
+                step(z, lam, jnp.broadcast_to(rho, (n_starts,))))
             violation = jnp.max(jnp.maximum(gz, 0.0), axis=1) if n_con else jnp.zeros(n_starts)
+            done = (np.asarray(z_new), np.asarray(fz), np.asarray(violation), np.asarray(lam_new), np.asarray(it),
+                    np.asarray(gz).reshape(n_starts, n_con))
+            z, lam, last = z_new, lam_new, done
             # Raise ρ where the violation did not at least quarter (standard AL safeguard).
             rho = jnp.where(violation > 0.25 * prev_violation, jnp.minimum(rho * settings.rho_growth,
                                                                           settings.rho_max), rho)
             prev_violation = violation
-            total_it += np.asarray(it)
+            total_it += last[4]
             total_evals += int(np.sum(np.asarray(evals)))
-            last = (np.asarray(z), np.asarray(fz), np.asarray(violation), np.asarray(lam), np.asarray(it))
             best = _pick(last[1], last[2], settings.feasibility_tol)
             entry = {
                 "outer": k + 1,
@@ -268,17 +277,15 @@ def minimize(
                 break
     except KeyboardInterrupt:
         interrupted = True
+    interrupted = interrupted or interrupts.requested()
     if last is None:
-        zs = np.asarray(z)
-        fz, gz = (np.asarray(a) for a in evaluate(jnp.asarray(zs)))
-        viol = np.max(np.maximum(gz, 0.0), axis=1) if n_con else np.zeros(n_starts)
-        last = (zs, fz, viol, np.zeros((n_starts, n_con)), np.zeros(n_starts, int))
+        # No outer iteration finished: there is no optimised design to report, only the random starts.
+        raise KeyboardInterrupt
 
-    zs, fz, viol, lams, _ = last
+    zs, fz, viol, lams, _, gs = last
     thetas = np.asarray(jax.vmap(box.to_physical)(jnp.asarray(zs)))
     best = _pick(fz, viol, settings.feasibility_tol)
-    f_best, g_best = (np.asarray(a) for a in jax.jit(fun)(jnp.asarray(thetas[best])))
-    g_best = np.atleast_1d(g_best)
+    f_best, g_best = float(fz[best]), gs[best]
     feasible = bool(viol[best] <= settings.feasibility_tol)
     # Converged: feasible, and the last outer iteration changed the objective by < 1e-9 relative.
     converged = bool(

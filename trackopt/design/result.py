@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import problem as design_mod
+from .problem import Problem, problem as build_problem
 from ..model import Model
 from .optimizer import Box, Result, Settings, minimize, sample_starts
 from ..units import format_quantity
@@ -29,7 +29,7 @@ __all__ = ["OptimizationResult", "optimize", "check_gradients", "settings_of"]
 class OptimizationResult:
     """Baseline and optimised design of one problem, with the optimiser's record."""
 
-    problem: design_mod.Problem
+    problem: Problem
     baseline: dict
     optimized: dict
     result: Result
@@ -375,23 +375,19 @@ class OptimizationResult:
         return "\n".join(out) + "\n"
 
     def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
-        """Write ``result.json``, ``report.md`` and the figures into ``out`` (each atomically)."""
+        """Write ``report.md``, the figures and ``result.json`` into ``out`` (each atomically).
+
+        ``result.json`` is the commit mark of the set (:func:`trackopt.io.write_set`): written last, listing
+        the set's files, so a run killed while saving never leaves a ``result.json`` beside older figures.
+        """
         from .. import plots
-        from ..io import write_json, write_text
+        from ..io import write_set, write_text
 
         say = progress or (lambda msg: None)
-        os.makedirs(out, exist_ok=True)
-        written = []
-        path = os.path.join(out, "result.json")
-        write_json(path, self.to_json())
-        written.append(path)
-        path = os.path.join(out, "report.md")
-        write_text(path, self.markdown())
-        written.append(path)
+        files = {"report.md": lambda path: write_text(path, self.markdown())}
         for name, fig in self.plot().items():
-            path = os.path.join(out, name)
-            plots.save(fig, path)
-            written.append(path)
+            files[name] = lambda path, fig=fig: plots.save(fig, path)
+        written = write_set(out, files, "result.json", self.to_json(), "optimize run")
         for p in written:
             say(f"wrote {p}")
         return written
@@ -410,7 +406,7 @@ def settings_of(driver) -> Settings:
 
 
 def optimize(model: Model, *, seed: int | None = None, starts: int | None = None,
-             progress: Callable[[dict], None] | None = None, problem: design_mod.Problem | None = None,
+             progress: Callable[[dict], None] | None = None, problem: Problem | None = None,
              settings: Settings | None = None) -> OptimizationResult:
     """Run the design problem of ``model`` (its ``design:`` section) from many starts at once.
 
@@ -427,7 +423,7 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
         Optimiser settings replacing those of the config's ``design.optimizer`` (the driver spec).
     """
     t0 = time.perf_counter()
-    pr = design_mod.problem(model) if problem is None else problem
+    pr = build_problem(model) if problem is None else problem
     seed = pr.seed if seed is None else int(seed)
     n_starts = pr.starts if starts is None else int(starts)
     settings = settings_of(pr.driver) if settings is None else settings
@@ -447,7 +443,7 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     return OptimizationResult(pr, baseline, optimized, res, seed, n_starts, time.perf_counter() - t0)
 
 
-def check_gradients(pr: design_mod.Problem, theta=None, rel_step: float = 1e-6) -> list[dict]:
+def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6) -> list[dict]:
     """Gradients of the objective and of every constraint entry against central finite differences.
 
     Derivatives are taken in the physical design variables at ``theta`` (default: the baseline), with a
@@ -468,3 +464,30 @@ def check_gradients(pr: design_mod.Problem, theta=None, rel_step: float = 1e-6) 
             rows.append({"function": name, "variable": v.name, "analytic": a, "fd": b,
                          "rel_error": 0.0 if scale == 0 else abs(a - b) / scale})
     return rows
+
+
+def gradient_summary(rows: list[dict]) -> tuple[list[str], bool]:
+    """Summary lines of :func:`check_gradients` rows, and whether every row is finite.
+
+    Rows where the analytic gradient or the finite difference is NaN or inf are counted and named, never
+    dropped silently; the largest relative error is taken over the finite rows above 1e-9 in magnitude.
+    """
+    bad = [r for r in rows if not (math.isfinite(r["analytic"]) and math.isfinite(r["fd"]))]
+    compared = [r["rel_error"] for r in rows
+                if r not in bad and max(abs(r["analytic"]), abs(r["fd"])) > 1e-9]
+    lines = []
+    if bad:
+        first = bad[0]
+        lines.append(f"{len(bad)} of {len(rows)} rows are not finite (NaN or inf), first: "
+                     f"{first['function']} / {first['variable']}: the model or a constraint is undefined there")
+    if compared:
+        worst = max(compared)
+        lines.append(f"largest relative error: {worst:.2e} (over the {len(compared)} finite rows above 1e-9)")
+        if worst > 1e-3:
+            lines.append("note: a large error on a mode-ordered or max-type row is expected at a kink (two modes "
+                         "crossing, repeated frequencies, an active max; the objective's max over load cases ties at "
+                         "the baseline, where every case is normalised to 1): the finite difference averages the "
+                         "one-sided slopes there")
+    else:
+        lines.append("no finite row above 1e-9 to compare")
+    return lines, not bad

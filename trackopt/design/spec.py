@@ -50,7 +50,8 @@ from __future__ import annotations
 import dataclasses
 
 from ..errors import ConfigError, suggest
-from ..schema import (ParameterRange, as_list, check_keys, frequency_grid, join, number, parameter_range)
+from ..schema import (MAX_STARTS, ParameterRange, as_list, check_keys, frequency_grid, join, number,
+                      parameter_range)
 from ..units import parse_quantity
 from .constraints import parse_constraint
 from .objectives import parse_term
@@ -165,7 +166,8 @@ def _driver(raw, path) -> DriverSpec:
     d = DriverSpec()
     return DriverSpec(
         method=method,
-        starts=number(raw.get("starts", d.starts), join(path, "starts"), positive=True, integer=True),
+        starts=number(raw.get("starts", d.starts), join(path, "starts"), positive=True, integer=True,
+                      maximum=MAX_STARTS),
         seed=number(raw.get("seed", d.seed), join(path, "seed"), integer=True),
         outer_iterations=number(raw.get("outer_iterations", d.outer_iterations), join(path, "outer_iterations"),
                                 positive=True, integer=True),

@@ -7,6 +7,8 @@
 * :mod:`~trackopt.study.runner` — :func:`run`, chunk by chunk over every device;
 * :mod:`~trackopt.study.store` — the files of a study folder, :class:`Results`, :func:`load_results`;
 * :mod:`~trackopt.study.devices` — per-device dispatch of a chunk;
+* :mod:`~trackopt.study.validity` — the config's physical rules on axes and designs (the ``status`` column);
+* :mod:`~trackopt.study.limits` — the caps on a study's sizes and the memory estimate of a chunk;
 * :mod:`~trackopt.study.sensitivity` — elasticities ∂ln y/∂ln p by autodiff.
 
 ``python -m trackopt.study STUDY.yaml`` is the CLI (:mod:`trackopt.study.__main__`).
@@ -15,7 +17,7 @@
 from .definition import Study, load_study, study_from_dict
 from .doe import Axis, Design
 from .outputs import OUTPUTS, Evaluator, check_outputs, evaluate_fn
-from .runner import run
+from .runner import Interrupted, run
 from .sensitivity import Elasticities, elasticities, study_elasticities
 from .store import Results, load_results
 
@@ -30,6 +32,7 @@ __all__ = [
     "evaluate_fn",
     "check_outputs",
     "run",
+    "Interrupted",
     "Results",
     "load_results",
     "Elasticities",

@@ -31,6 +31,13 @@ The study file
       chunk_size: 1024                      # designs per compiled evaluation (the memory bound)
       format: csv                           # csv | npy | both
 
+Axis bounds obey the parameter's physical kind as the config does (no zero mass, no negative stiffness or
+damping, positive creep coefficients; :func:`trackopt.study.validity.check_axis`); a design whose
+combination still breaks a rule is not evaluated and gets a nonzero ``status`` column
+(:mod:`trackopt.study.validity`). Sizes are capped (:mod:`trackopt.study.limits`: designs, grid points,
+chunk files, output columns), and a chunk whose memory estimate exceeds the machine's (or a device's)
+memory is refused when the study runs, naming ``chunk_size``.
+
 Several devices and hosts
 -------------------------
 Each chunk is split over ``jax.devices()`` along the design axis (:class:`trackopt.study.devices.Sharded`);
@@ -44,6 +51,7 @@ computes its own devices' share, the results are gathered and process 0 writes t
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 
 import numpy as np
@@ -55,7 +63,9 @@ from ..model import Model
 from ..schema import check_choices, check_keys, parameter_range, speeds
 from . import store as study_store
 from .doe import DESIGN_TYPES, Axis, Design
+from .limits import MAX_CHUNKS, MAX_COLUMNS, MAX_DESIGNS, MAX_GRID_POINTS, MAX_SOBOL_DESIGNS
 from .outputs import OUTPUTS, check_outputs
+from .validity import check_axis
 
 __all__ = ["Study", "load_study", "study_from_dict", "STUDY_KEYS", "FORMATS", "DEFAULT_CHUNK"]
 
@@ -64,6 +74,9 @@ DESIGN_KEYS = ("type", "parameters", "n", "seed")
 AXIS_KEYS = ("min", "max", "scale", "points")
 FORMATS = ("csv", "npy", "both")
 DEFAULT_CHUNK = 1024
+#: Enters every fingerprint: 2 = the LHS of keyed permutations (doe.py) and the ``status`` column; a folder
+#: written by an older trackopt is refused (a new --out or --restart) rather than mixed with new rows.
+TABLE_VERSION = 2
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -176,11 +189,18 @@ def study_from_dict(data, base_dir: str = ".", default_name: str = "study", mode
     chunk = data.get("chunk_size", DEFAULT_CHUNK)
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise ConfigError(f"{prefix}chunk_size", f"expected a positive integer, got {chunk!r}")
+    n_chunks = -(-design.n // chunk)
+    if n_chunks > MAX_CHUNKS:
+        raise ConfigError(f"{prefix}chunk_size", f"{design.n} designs in chunks of {chunk} make {n_chunks} chunk "
+                                                 f"files, more than {MAX_CHUNKS} (a limit of trackopt: see the "
+                                                 f"README, Limits); raise chunk_size to at least "
+                                                 f"{-(-design.n // MAX_CHUNKS)}")
     fmt = data.get("format", "csv")
     if fmt not in FORMATS:
         raise ConfigError(f"{prefix}format", f"expected one of {', '.join(FORMATS)}, got {fmt!r}")
     check_outputs(model, outs, f"{prefix}outputs")
-    definition = {
+    _check_columns(model, outs, f"{prefix}outputs")
+    definition = {"table_version": TABLE_VERSION,
         "design": {"type": design.type, "n": design.n, "seed": design.seed,
                    "axes": [[a.name, a.lo, a.hi, a.log, a.points] for a in design.axes]},
         "outputs": list(outs), "speed_m_s": speed, "f_hz": [float(f_hz[0]), float(f_hz[-1]), len(f_hz)],
@@ -205,11 +225,15 @@ def _design(model: Model, raw, path) -> Design:
         if isinstance(spec, dict) and typ == "grid" and "points" not in spec:
             raise ConfigError(f"{p}.points", "missing required key")
         rng = parameter_range(model, name, spec, p, keys=AXIS_KEYS, allow_equal=True)
+        check_axis(model, str(name), rng.lo, rng.hi, p)  # the config's physical rules, at the axis' bounds
         points = 0
         if typ == "grid":
             points = spec["points"]
             if isinstance(points, bool) or not isinstance(points, int) or points < 1:
                 raise ConfigError(f"{p}.points", f"expected a positive integer, got {points!r}")
+            if points > MAX_GRID_POINTS:
+                raise ConfigError(f"{p}.points", f"expected at most {MAX_GRID_POINTS} points (a limit of "
+                                                 f"trackopt: see the README, Limits), got {points}")
         elif "points" in spec:
             raise ConfigError(f"{p}.points", f"points belongs to grid designs; a {typ} design takes design.n")
         axes.append(Axis(str(name), rng.lo, rng.hi, rng.log, points))
@@ -217,14 +241,41 @@ def _design(model: Model, raw, path) -> Design:
         for key in ("n", "seed"):
             if key in raw:
                 raise ConfigError(f"{path}.{key}", "a grid's size is the product of its points; remove this key")
-        n, seed = int(np.prod([a.points for a in axes])), 0
+        n, seed = math.prod(a.points for a in axes), 0  # Python ints: no silent int64 overflow
+        if n > MAX_DESIGNS:
+            raise ConfigError(f"{path}.parameters", f"the grid has {n:.3g} designs (the product of its points), "
+                                                    f"more than {MAX_DESIGNS:.0e} (a limit of trackopt: see the "
+                                                    "README, Limits); use fewer points")
     else:
         n, seed = raw.get("n"), raw.get("seed", 0)
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ConfigError(f"{path}.n", f"expected a positive number of designs, got {n!r}")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ConfigError(f"{path}.seed", f"expected a non-negative integer, got {seed!r}")
+        cap = MAX_SOBOL_DESIGNS if typ == "sobol" else MAX_DESIGNS
+        if n > cap:
+            why = "scipy's Sobol generator has 2^30 points; use type: lhs for more" if typ == "sobol" else \
+                "the index column is exact to 2^53"
+            raise ConfigError(f"{path}.n", f"expected at most {cap} designs for a {typ} design (a limit of "
+                                           f"trackopt: see the README, Limits; {why}), got {n}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0 or seed >= 2**64:
+            raise ConfigError(f"{path}.seed", f"expected an integer from 0 to 2^64 - 1, got {seed!r}")
     return Design(typ, tuple(axes), n, seed)
+
+
+def _check_columns(model: Model, outs, path: str) -> None:
+    """At most :data:`MAX_COLUMNS` output columns (resonance_speeds: excitations × harmonics × modes)."""
+    n_massive = model.n_dof - model.n_massless
+    sc = model.scenario
+    counts = {"frequencies": n_massive, "damping_ratios": n_massive, "peak_transmissibility": 2,
+              "rms": 1 + len(model.network.elements) + len(model.network.inputs), "sperling": 1, "wb": 1,
+              "resonance_speeds": n_massive * sum(len(e.harmonics) for e in (sc.excitations if sc else ())),
+              "constraint_margins": 0}
+    total = sum(counts[o] for o in outs)
+    if total > MAX_COLUMNS:
+        worst = max(outs, key=lambda o: counts[o])
+        hint = ("; list fewer excitation harmonics in the config's scenario.excitations"
+                if worst == "resonance_speeds" else "")
+        raise ConfigError(path, f"the outputs give about {total} columns per design ({worst}: {counts[worst]}), "
+                                f"more than {MAX_COLUMNS} (a limit of trackopt: see the README, Limits){hint}")
 
 
 def _speed(model: Model, raw, path) -> float | None:

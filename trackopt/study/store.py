@@ -9,20 +9,31 @@ Files in the output folder
 chunk, written to a temporary file and renamed: the record of progress), ``results.csv`` (appended and
 fsynced as chunks finish; rebuilt from the chunk files on resume, so a kill mid-row loses nothing) and,
 with ``format: npy``, ``results.npy`` (float64 (n, columns), assembled at the end without holding it in
-memory). Once the study is complete the chunk files are removed. Rerunning the same command resumes;
-a changed study definition or config is refused unless ``--restart`` (or a new ``--out``).
+memory). Once the study is complete the chunk files are removed (and ``chunks/`` with them unless it
+holds a user's own files or folders, which are never touched). Rerunning the same command resumes; a
+changed study definition or config is refused unless ``--restart`` (or a new ``--out``).
+
+A full disk (ENOSPC, or a quota: EDQUOT) while writing is a one-line :class:`~trackopt.errors.ConfigError`
+("no space left on device writing PATH; free space and rerun to resume"): a chunk file is written to a
+temporary file that is removed again, and results.csv is cut back to its last whole row, so the
+finished chunks stay and a rerun resumes from them (:func:`load_results` also ignores a last line without
+its newline, should a crash leave one).
 
 A table (a chunk, the CSV, the npy file) has one row per design and the columns ``index`` (the design's
-position in the study, stored as float), the study's parameters (SI) and the outputs of
-:func:`trackopt.study_outputs.evaluate_fn`.
+position in the study, stored as float), the study's parameters (SI), the outputs of
+:func:`trackopt.study.outputs.evaluate_fn` and ``status`` (0: evaluated; otherwise the design breaks a
+physical rule and its outputs are NaN, see :mod:`trackopt.study.validity`; the count is ``invalid`` in
+study.json).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
 import glob
 import hashlib
+import io
 import json
 import os
 from typing import Mapping
@@ -30,10 +41,49 @@ from typing import Mapping
 import numpy as np
 
 from ..io import write_json
-from ..errors import suggest
+from ..errors import ConfigError, suggest
 
 __all__ = ["Results", "load_results", "fingerprint", "prepare", "locked", "chunk_path", "save_npy", "rebuild_csv",
-           "append_rows", "finish", "COMPLETE", "MISMATCH", "MANIFEST", "CSV", "NPY"]
+           "append_rows", "CsvAppender", "no_space", "count_invalid", "complete_invalid", "finish", "COMPLETE", "MISMATCH",
+           "MANIFEST", "CSV", "NPY"]
+
+#: errno values of a full disk or quota
+_NO_SPACE = {errno.ENOSPC} | ({errno.EDQUOT} if hasattr(errno, "EDQUOT") else set())
+_write = os.write  # every byte of a chunk file, results.csv and results.npy goes through this (a test hook)
+
+
+@contextlib.contextmanager
+def no_space(path: str, exact: bool = False):
+    """Turn a full disk while writing into the one-line ConfigError of the module docstring, naming ``path``
+    (``exact``) or else the file the error names, if any, in the folder ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.errno in _NO_SPACE:
+            where = exc.filename if not exact and isinstance(exc.filename, str) and exc.filename else path
+            raise ConfigError("", f"no space left on device writing {where}; free space and rerun to resume") from None
+        raise
+
+
+def _space(path: str):
+    return no_space(path, exact=True)
+
+
+def _write_all(fd: int, data) -> None:
+    view = memoryview(data).cast("B")
+    while view.nbytes:
+        n = _write(fd, view)
+        view = view[n:]
+
+
+def _is_file(path: str) -> bool:
+    return os.path.isfile(path) and not os.path.islink(path)
+
+
+def _own_files(out: str) -> list[str]:
+    """The study's own files in ``out/chunks``: chunk files and temporaries (plain files, never a folder)."""
+    paths = glob.glob(os.path.join(out, CHUNKS, "chunk-*.npy")) + glob.glob(os.path.join(out, CHUNKS, ".tmp-*"))
+    return [p for p in paths if _is_file(p)]
 
 MANIFEST, CSV, NPY, CHUNKS, LOCK = "study.json", "results.csv", "results.npy", "chunks", ".lock"
 COMPLETE, MISMATCH = -1, -2  # codes of prepare() besides the number of finished chunks
@@ -79,9 +129,10 @@ def load_results(out: str) -> Results:
         import csv
 
         with open(os.path.join(out, CSV), encoding="utf-8", newline="") as fh:
-            reader = csv.reader(fh)
-            next(reader)
-            data = np.array([[float(v) for v in row] for row in reader], float).reshape(-1, len(columns))
+            lines = fh.read().split("\n")
+        # every whole row ends in a newline: a last line without one is a row a crash cut off (dropped)
+        reader = csv.reader(lines[1:-1])
+        data = np.array([[float(v) for v in row] for row in reader], float).reshape(-1, len(columns))
     shape = tuple(manifest["grid_shape"]) if manifest.get("design_type") == "grid" else None
     return Results(columns, data, shape)
 
@@ -100,7 +151,7 @@ def prepare(out: str, manifest: Mapping, *, restart: bool = False) -> int:
     complete, or :data:`MISMATCH` when it holds another study (nothing is touched then). ``restart`` (or an
     unreadable study.json) discards what ``out`` holds.
     """
-    os.makedirs(os.path.join(out, CHUNKS), exist_ok=True)
+    os.makedirs(out, exist_ok=True)
     manifest_path = os.path.join(out, MANIFEST)
     old = None
     if os.path.exists(manifest_path):
@@ -111,16 +162,24 @@ def prepare(out: str, manifest: Mapping, *, restart: bool = False) -> int:
             old = None
     if restart or old is None:
         # only the study's own files: chunk files, their temporaries, the results (never a user's file)
-        own = glob.glob(os.path.join(out, CHUNKS, "chunk-*.npy")) + glob.glob(os.path.join(out, CHUNKS, ".tmp-*"))
-        for path in own + [os.path.join(out, f) for f in (CSV, NPY)]:
-            if os.path.exists(path):
+        for path in _own_files(out) + [os.path.join(out, f) for f in (CSV, NPY)]:
+            if _is_file(path):
                 os.unlink(path)
         old = None
     if old is not None and old.get("fingerprint") != manifest["fingerprint"]:
         return MISMATCH
     if old is not None and old.get("status") == "complete":
         return COMPLETE
-    write_json(manifest_path, dict(manifest))
+    os.makedirs(os.path.join(out, CHUNKS), exist_ok=True)
+    for i in range(manifest["n_chunks"]):  # a folder where a chunk file goes would stop the run midway
+        path = chunk_path(out, i)
+        if not os.path.lexists(path):
+            break
+        if not _is_file(path):
+            raise ConfigError("--out", f"'{path}' is in the way of the study's chunk file (it is not a plain "
+                                       "file); move it away and rerun")
+    with _space(manifest_path):
+        write_json(manifest_path, dict(manifest))
     return _completed_chunks(out, manifest["n_chunks"], len(manifest["columns"]))
 
 
@@ -129,15 +188,43 @@ def chunk_path(out: str, i: int) -> str:
     return os.path.join(out, CHUNKS, f"chunk-{i:06d}.npy")
 
 
+def _npy_header(dtype, shape) -> bytes:
+    """The .npy header np.save writes for a C-ordered array of ``dtype`` and ``shape`` (format 1.0)."""
+    from numpy.lib import format as npy_format
+
+    buf = io.BytesIO()
+    npy_format.write_array_header_1_0(buf, {"descr": npy_format.dtype_to_descr(np.dtype(dtype)),
+                                            "fortran_order": False, "shape": tuple(shape)})
+    return buf.getvalue()
+
+
+@contextlib.contextmanager
+def _atomic_fd(path: str):
+    """An fd on a temporary file beside ``path``, fsynced and renamed to ``path`` on success, removed on any
+    failure (a full disk included: then the one-line ConfigError)."""
+    tmp = os.path.join(os.path.dirname(path), f".tmp-{os.path.basename(path)}")
+    with _space(path):
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+        try:
+            try:
+                yield fd
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+
+
 def save_npy(path: str, array: np.ndarray) -> None:
-    """np.save to a temporary file, fsync, rename: the file exists complete or not at all."""
-    directory = os.path.dirname(path)
-    tmp = os.path.join(directory, f".tmp-{os.path.basename(path)}")
-    with open(tmp, "wb") as fh:
-        np.save(fh, array)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    """The .npy file of ``array`` (the bytes of np.save) via a temporary file, fsync and rename: the file
+    exists complete or not at all."""
+    array = np.ascontiguousarray(array)
+    with _atomic_fd(path) as fd:
+        _write_all(fd, _npy_header(array.dtype, array.shape))
+        _write_all(fd, array.reshape(-1).view(np.uint8))
 
 
 def _fmt_rows(table: np.ndarray) -> str:
@@ -159,10 +246,36 @@ def append_rows(fh, table: np.ndarray) -> None:
     os.fsync(fh.fileno())
 
 
+class CsvAppender:
+    """results.csv of ``out``, open for appending whole chunks of rows: one buffer per chunk, fsynced; on
+    any failure (a full disk, Ctrl-C) the file is cut back to its last whole row before the error goes on."""
+
+    def __init__(self, out: str):
+        self.path = os.path.join(out, CSV)
+        self.fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+
+    def append(self, table: np.ndarray) -> None:
+        data = _fmt_rows(table).encode("utf-8")
+        size = os.fstat(self.fd).st_size
+        try:
+            with _space(self.path):
+                _write_all(self.fd, data)
+                os.fsync(self.fd)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self.fd, size)  # needs no space
+            raise
+
+    def close(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+
+
 def _completed_chunks(out: str, n_chunks: int, width: int) -> int:
     """How many chunk files 0, 1, … exist complete (in order); later strays are removed."""
     done = 0
-    while done < n_chunks and os.path.exists(chunk_path(out, done)):
+    while done < n_chunks and _is_file(chunk_path(out, done)):
         try:
             arr = np.load(chunk_path(out, done), mmap_mode="r")
             if arr.ndim != 2 or arr.shape[1] != width:
@@ -172,74 +285,55 @@ def _completed_chunks(out: str, n_chunks: int, width: int) -> int:
         done += 1
     for path in glob.glob(os.path.join(out, CHUNKS, "*")):
         name = os.path.basename(path)
-        stray_chunk = name.startswith("chunk-") and name.endswith(".npy") and name[6:12].isdigit() \
-            and int(name[6:12]) >= done
-        if name.startswith(".tmp-") or stray_chunk:
+        stray_chunk = name.startswith("chunk-") and name.endswith(".npy") and name[6:-4].isdigit() \
+            and int(name[6:-4]) >= done
+        if (name.startswith(".tmp-") or stray_chunk) and _is_file(path):  # a user's folder is left alone
             os.unlink(path)
     return done
 
 
-@contextlib.contextmanager
+def count_invalid(out: str, n_chunks: int) -> int:
+    """Designs whose ``status`` (the last column) is not 0 in the first ``n_chunks`` chunk files."""
+    total = 0
+    for i in range(n_chunks):
+        status = np.load(chunk_path(out, i), mmap_mode="r")[:, -1]
+        total += int(np.count_nonzero(status != 0))
+    return total
+
+
+def complete_invalid(out: str) -> int:
+    """``invalid`` of a complete study's study.json (0 if absent)."""
+    try:
+        with open(os.path.join(out, MANIFEST), encoding="utf-8") as fh:
+            return int(json.load(fh).get("invalid") or 0)
+    except (OSError, ValueError, TypeError):
+        return 0
+
+
 def locked(out: str):
-    """Hold an exclusive lock on the study folder ``out`` (``out/.lock``) for the duration of a run.
+    """Hold an exclusive lock on the study folder ``out`` (``out/.lock``) for the duration of a run
+    (:func:`trackopt.io.locked`): a second run into the same folder is refused at once with a ConfigError
+    naming ``--out``, since two runs appending to one results.csv would lose rows."""
+    from ..io import locked as locked_folder
 
-    A second run into the same folder is refused at once with a ConfigError naming ``--out`` (two runs
-    appending to one results.csv would lose rows). The lock goes with the process (an advisory
-    ``flock``), so a killed run never leaves the folder locked. Where ``fcntl`` is missing (Windows)
-    runs are not locked.
-    """
-    from ..errors import ConfigError
-
-    os.makedirs(out, exist_ok=True)
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover
-        yield
-        return
-    fh = open(os.path.join(out, LOCK), "a+", encoding="utf-8")
-    try:
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
-            raise ConfigError("--out", f"'{out}' is in use by another study run ({holder}); wait for it to "
-                                       "finish or use another --out") from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"pid {os.getpid()}")
-        fh.flush()
-        yield
-    finally:
-        fh.close()
+    return locked_folder(out, "study run", LOCK)
 
 
 def rebuild_csv(out: str, columns, done: int) -> None:
     """results.csv from the first ``done`` chunk files, streamed, via a temporary file and a rename."""
-    path = os.path.join(out, CSV)
-    tmp = os.path.join(out, f".tmp-{CSV}")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(_csv_header(columns))
+    with _atomic_fd(os.path.join(out, CSV)) as fd:
+        _write_all(fd, _csv_header(columns).encode("utf-8"))
         for i in range(done):
-            fh.write(_fmt_rows(np.load(chunk_path(out, i))))
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+            _write_all(fd, _fmt_rows(np.load(chunk_path(out, i))).encode("utf-8"))
 
 
 def _assemble_npy(out: str, n: int, width: int, n_chunks: int) -> None:
-    from numpy.lib.format import open_memmap
-
-    tmp = os.path.join(out, f".tmp-{NPY}")
-    mm = open_memmap(tmp, mode="w+", dtype=np.float64, shape=(n, width))
-    row = 0
-    for i in range(n_chunks):
-        part = np.load(chunk_path(out, i))
-        mm[row: row + part.shape[0]] = part
-        row += part.shape[0]
-    mm.flush()
-    del mm
-    os.replace(tmp, os.path.join(out, NPY))
+    # written in order, a chunk at a time (not a memory map: a full disk under a map is a SIGBUS)
+    with _atomic_fd(os.path.join(out, NPY)) as fd:
+        _write_all(fd, _npy_header(np.float64, (n, width)))
+        for i in range(n_chunks):
+            part = np.ascontiguousarray(np.load(chunk_path(out, i)), dtype=np.float64)
+            _write_all(fd, part.reshape(-1).view(np.uint8))
 
 
 def finish(out: str, manifest: Mapping, *, npy: bool) -> None:
@@ -247,8 +341,10 @@ def finish(out: str, manifest: Mapping, *, npy: bool) -> None:
     chunk files removed."""
     if npy:
         _assemble_npy(out, manifest["n"], len(manifest["columns"]), manifest["n_chunks"])
-    write_json(os.path.join(out, MANIFEST), {**manifest, "status": "complete"})
-    for path in glob.glob(os.path.join(out, CHUNKS, "chunk-*.npy")) + glob.glob(os.path.join(out, CHUNKS, ".tmp-*")):
+    with _space(os.path.join(out, MANIFEST)):
+        write_json(os.path.join(out, MANIFEST), {**manifest, "status": "complete"})
+    for path in _own_files(out):
         os.unlink(path)
-    if not os.listdir(os.path.join(out, CHUNKS)):  # a user's own file there keeps the folder
-        os.rmdir(os.path.join(out, CHUNKS))
+    chunks = os.path.join(out, CHUNKS)
+    if os.path.isdir(chunks) and not os.listdir(chunks):  # a user's own file or folder there keeps it
+        os.rmdir(chunks)
