@@ -245,3 +245,55 @@ def test_an_ill_conditioned_support_is_not_called_singular():
     # 1 N/m under the car above a 1e12 N/m primary: K has no zero eigenvalue, but a ratio of 1e-12
     with pytest.raises(ConfigError, match=r"body 'car' is supported 1\.\de\+12 times softer"):
         _two_dof("1 N/m", "1 N*s/m", "1e12 N/m", "10 kN*s/m")
+
+
+# ----- every frequency-like input keeps its 2π (H2), table-driven over the places that take one ------------
+
+def _design_grid(raw_frequencies):
+    from trackopt.design import problem
+
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["design"]["frequencies"] = raw_frequencies
+    return problem(from_dict(raw)).f_hz
+
+
+def _study_grid(raw_frequencies):
+    from trackopt.study.definition import study_from_dict
+
+    return study_from_dict({"study": {
+        "config": config_path("paper_wagon.yaml"), "outputs": ["frequencies"], "frequencies": raw_frequencies,
+        "design": {"type": "grid", "parameters": {"K_w": {"min": "1 MN/m", "max": "2 MN/m", "points": 2}}}}}).f_hz
+
+
+def _objective_band(band):
+    from trackopt.design import problem
+
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["design"]["objective"] = [{"type": "peak_transmissibility", "output": {"displacement": "car"}, "band": band}]
+    return np.asarray(problem(from_dict(raw)).terms[0].band_hz)
+
+
+def _harmonic_wavelength(field):
+    from trackopt.simulate import parse_input
+
+    profile, _ = parse_input(f"harmonic:amplitude=1 mm,{field}", load(config_path("paper_wagon.yaml")), 10.0)
+    return np.asarray([profile.wavelength_m])
+
+
+TWO_PI = 2 * math.pi
+
+
+@pytest.mark.parametrize("where, in_hz, in_rad_s, expected", [
+    ("design.frequencies", {"min": "0.1 Hz", "max": "30 Hz", "points": 16},
+     {"min": f"{0.1 * TWO_PI!r} rad/s", "max": f"{30 * TWO_PI!r} rad/s", "points": 16}, np.geomspace(0.1, 30, 16)),
+    ("study frequencies", {"min": "0.1 Hz", "max": "30 Hz", "points": 16},
+     {"min": f"{0.1 * TWO_PI!r} rad/s", "max": f"{30 * TWO_PI!r} rad/s", "points": 16}, np.geomspace(0.1, 30, 16)),
+    ("objective band", ["0.5 Hz", "20 Hz"], [f"{0.5 * TWO_PI!r} rad/s", f"{20 * TWO_PI!r} rad/s"], np.array([0.5, 20.0])),
+    ("simulate harmonic", "frequency=1 Hz", f"omega={TWO_PI!r} rad/s", np.array([10.0])),  # L = V/f at 10 m/s
+    ("simulate harmonic omega in Hz", "omega=1 Hz", "frequency=1 Hz", np.array([10.0])),
+])
+def test_every_frequency_input_reads_hz_and_rad_s_alike(where, in_hz, in_rad_s, expected):
+    read = {"design.frequencies": _design_grid, "study frequencies": _study_grid,
+            "objective band": _objective_band}.get(where, _harmonic_wavelength)
+    np.testing.assert_allclose(read(in_hz), expected, rtol=1e-12)
+    np.testing.assert_allclose(read(in_rad_s), expected, rtol=1e-12)

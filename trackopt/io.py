@@ -181,6 +181,23 @@ def check_out_dir(path: str, key: str = "--out") -> None:
         raise ConfigError(key, f"cannot create '{path}': '{parent}' is not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ConfigError(key, f"cannot create '{path}' (permission denied in '{parent}')")
+    # Permission bits do not tell everything (root, /proc, read-only mounts): create the folders, then
+    # remove exactly those this check created.
+    created = []
+    probe = path
+    while probe != parent:
+        created.append(probe)
+        probe = os.path.dirname(probe)
+    try:
+        os.makedirs(path)
+    except OSError as exc:
+        raise ConfigError(key, f"cannot create '{path}' ({exc.strerror or exc})") from None
+    finally:
+        for folder in created:  # deepest first
+            try:
+                os.rmdir(folder)
+            except OSError:
+                pass
 
 
 def json_safe(obj):

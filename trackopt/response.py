@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -184,15 +185,17 @@ def response_summary(model, params, speed_m_s, f_hz, *, rep: ReportedResponse | 
     # The roots at V: refine the peak at each resonance, and know whether a steady state exists at all.
     net = network_of(model)
     mats = matrices_of(model, with_speed(net, params, speed_m_s))
-    lam = complex_eigenvalues(mats.M, mats.C, mats.K, net.n_massless)
+    lam, stable = _roots(net, mats)
     size = jnp.abs(lam)
     rigid = size <= RIGID_RTOL_COMPLEX * jnp.max(size)
-    stable = ~jnp.any((lam.real > STABLE_RTOL * jnp.max(size)) & ~rigid)
     osc = (lam.imag > 0) & ~rigid
     zeta = damping_ratio(lam)
     undamped_k = osc & (jnp.abs(zeta) <= UNDAMPED_ZETA)
     t = jnp.asarray(PEAK_REFINE_OFFSETS)
-    w_pts = jnp.where(osc[:, None], lam.imag[:, None] * (1.0 + zeta[:, None] * t[None, :]), 2.0 * jnp.pi * f[0])
+    # The points are where the peak is sought, not part of it: the derivative is |H|'s at fixed points (at
+    # a maximum over ω the point's own derivative contributes nothing to first order).
+    w_pts = jax.lax.stop_gradient(
+        jnp.where(osc[:, None], lam.imag[:, None] * (1.0 + zeta[:, None] * t[None, :]), 2.0 * jnp.pi * f[0]))
     h_pts = track_frf(model, outs, params, speed_m_s, w_pts.reshape(-1))
     mag_pts = jnp.abs(h_pts).reshape(w_pts.shape + (h.shape[1],))  # (N, nt, p)
     mag_pts = jnp.where(jnp.isfinite(mag_pts), mag_pts, jnp.inf)
@@ -232,6 +235,15 @@ def response_summary(model, params, speed_m_s, f_hz, *, rep: ReportedResponse | 
     )
 
 
+def _roots(net, mats):
+    """The state-space eigenvalues at V (rad/s) and whether the operating point is stable
+    (no root with ``Re λ > 1e-9 max|λ|``; rigid roots count stable)."""
+    lam = complex_eigenvalues(mats.M, mats.C, mats.K, net.n_massless)
+    size = jnp.abs(lam)
+    rigid = size <= RIGID_RTOL_COMPLEX * jnp.max(size)
+    return lam, ~jnp.any((lam.real > STABLE_RTOL * jnp.max(size)) & ~rigid)
+
+
 def response_notes(summary: ResponseSummary, grid_f_hz=None) -> list[str]:
     """Warning lines for reports about one concrete :class:`ResponseSummary`: an unstable operating point
     (no steady state), undamped roots (unbounded response), and lightly damped roots whose resonance is
@@ -244,9 +256,9 @@ def response_notes(summary: ResponseSummary, grid_f_hz=None) -> list[str]:
     if not bool(summary.stable):
         bad = lam[(lam.real > STABLE_RTOL * size.max()) & ~rigid]
         worst = bad[np.argmax(bad.real)]
-        notes.append(f"UNSTABLE at this speed (root {worst.real:.4g} {'+' if worst.imag >= 0 else '-'} "
-                     f"{abs(worst.imag):.4g}j rad/s): no steady state exists, so the peak, RMS and comfort values "
-                     "are undefined (null)")
+        why = (f"UNSTABLE at this speed (root {worst.real:.4g} {'+' if worst.imag >= 0 else '-'} "
+               f"{abs(worst.imag):.4g}j rad/s)")
+        notes.append(f"{why}: no steady state exists, so the peak, RMS and comfort values are undefined (null)")
         return notes
     osc = (lam.imag > 0) & ~rigid
     zeta = -lam.real / np.where(size > 0, size, 1.0)

@@ -1,0 +1,91 @@
+"""Bad, hostile and oversized input through the real CLIs (the reliability review's §4 and §8 cases): every
+case ends with exit code 0 or 2, no traceback, a message naming the path, option or key, within 60 s, and
+the whole run stays under 2 GB of resident memory. One subprocess runs all cases (``tests/cli_cases.py``),
+so JAX is imported once."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT, config_path
+
+WAGON = config_path("paper_wagon.yaml")
+
+
+def _files(tmp):
+    bomb = ['a: &a ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    for i in range(1, 9):
+        bomb.append(f"{chr(97 + i)}: &{chr(97 + i)} [" + ", ".join([f"*{chr(96 + i)}"] * 9) + "]")
+    files = {
+        "bomb.yaml": "name: bomb\ndescription:\n" + "".join(f"  {l}\n" for l in bomb) + "vehicle:\n  parameters: {M_w: *i}\n",
+        "passwd": "".join(f"user{i}:x:{i}:{i}::/home/user{i}:/bin/sh\n" for i in range(200)),
+        "ansi.yaml": re.sub(r"(?m)^name: .*$", r'name: "\\e]0;T\\a\\e[2J x"', open(WAGON, encoding="utf-8").read(), 1),
+        "afile": "not a folder\n",
+        "huge_chunk.yaml": ("study:\n  config: " + WAGON + "\n  design:\n    type: grid\n    parameters:\n"
+                            "      K_w: {min: 300 kN/m, max: 6000 kN/m, points: 3000}\n"
+                            "      D_w: {min: 5 kN*s/m, max: 300 kN*s/m, points: 3000}\n"
+                            "  outputs: [frequencies, peak_transmissibility]\n  chunk_size: 10000000\n"),
+        "lhs_huge.yaml": ("study:\n  config: " + WAGON + "\n  design:\n    type: lhs\n    n: 1000000000\n    parameters:\n"
+                          "      K_w: {min: 300 kN/m, max: 6000 kN/m}\n      D_w: {min: 5 kN*s/m, max: 300 kN*s/m}\n"
+                          "  outputs: [frequencies]\n  chunk_size: 4096\n"),
+        "mass_zero.yaml": ("study:\n  config: " + WAGON + "\n  design:\n    type: grid\n    parameters:\n"
+                           "      M_w: {min: 0 t, max: 40 t, scale: linear, points: 3}\n  outputs: [frequencies]\n"),
+    }
+    (tmp / "nonutf8.yaml").write_bytes(b"name: caf\xe9\nvehicle: {}\n")
+    for name, text in files.items():
+        (tmp / name).write_text(text, encoding="utf-8")
+    return tmp
+
+
+def _cases(tmp):
+    t = str(tmp)
+    c = [
+        ("alias bomb", "analyze", [f"{t}/bomb.yaml"], 2, "expand to more than"),
+        ("endless device", "analyze", ["/dev/zero"], 2, "larger than 4 MiB"),
+        ("not a config", "analyze", [f"{t}/passwd"], 2, "expected a mapping"),
+        ("not UTF-8", "analyze", [f"{t}/nonutf8.yaml"], 2, "not UTF-8"),
+        ("escape codes in name", "analyze", [f"{t}/ansi.yaml"], 2, "name: expected one line of printable text"),
+        ("--out is a file", "analyze", [WAGON, "--out", f"{t}/afile"], 2, "--out"),
+        ("--out /proc", "analyze", [WAGON, "--out", "/proc/x/y"], 2, "--out"),
+        ("seed beyond 64 bits", "optimize", [WAGON, "--seed", "1" + "0" * 24], 2, "--seed"),
+        ("no starts", "optimize", [WAGON, "--starts", "0"], 2, "--starts"),
+        ("a million seconds", "simulate", [WAGON, "--duration", "1e6 s", "--out", f"{t}/s1"], 2, "--dt"),
+        ("a nanosecond step", "simulate", [WAGON, "--dt", "1 ns", "--out", f"{t}/s2"], 2, "--dt"),
+        ("random dx 0", "simulate", [WAGON, "--input", "random:dx=0 m", "--out", f"{t}/s3"], 2, "dx"),
+        ("random a million km", "simulate", [WAGON, "--input", "random:length=1e9 m", "--out", f"{t}/s4"], 2, "length"),
+        ("field given twice", "simulate", [WAGON, "--input", "harmonic:amplitude=5 mm,amplitude=1 m",
+                                           "--out", f"{t}/s5"], 2, "given twice"),
+        ("huge chunk", "study", [f"{t}/huge_chunk.yaml", "--out", f"{t}/t1"], 2, "chunk_size"),
+        ("LHS of 1e9, one chunk", "study", [f"{t}/lhs_huge.yaml", "--out", f"{t}/t2", "--max-chunks", "1",
+                                            "--quiet"], 0, ""),
+        ("zero mass axis", "study", [f"{t}/mass_zero.yaml", "--out", f"{t}/t3"], 2, "M_w"),
+        ("max chunks -1", "study", [f"{t}/lhs_huge.yaml", "--out", f"{t}/t4", "--max-chunks", "-1"], 2, "--max-chunks"),
+        ("distributed without a cluster", "study", [f"{t}/lhs_huge.yaml", "--out", f"{t}/t5", "--distributed"], 2,
+         "--coordinator"),
+    ]
+    return [{"name": n, "cli": cli, "argv": argv, "rc": rc, "says": says} for n, cli, argv, rc, says in c]
+
+
+@pytest.mark.slow
+def test_every_abuse_case_ends_cleanly_fast_and_small(tmp_path):
+    cases = _cases(_files(tmp_path))
+    spec = tmp_path / "cases.json"
+    spec.write_text(json.dumps(cases))
+    env = dict(os.environ, MPLBACKEND="Agg")
+    proc = subprocess.run([sys.executable, str(ROOT / "tests" / "cli_cases.py"), str(spec)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    got = {r["name"]: r for r in map(json.loads, proc.stdout.splitlines())}
+    for case in cases:
+        r = got[case["name"]]
+        assert r["rc"] == case["rc"] and not r["traceback"], (case["name"], r)
+        assert case["says"] in r["last"], (case["name"], r["last"])
+        assert "\x1b" not in r["last"] and len(r["last"]) <= 400, case["name"]
+        assert r["seconds"] < 60, (case["name"], r["seconds"])
+    assert max(r["rss_mib"] for r in got.values()) < 2048
