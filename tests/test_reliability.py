@@ -297,3 +297,19 @@ def test_every_frequency_input_reads_hz_and_rad_s_alike(where, in_hz, in_rad_s, 
             "objective band": _objective_band}.get(where, _harmonic_wavelength)
     np.testing.assert_allclose(read(in_hz), expected, rtol=1e-12)
     np.testing.assert_allclose(read(in_rad_s), expected, rtol=1e-12)
+
+
+def test_an_optimum_of_an_undamped_model_says_its_response_is_unbounded():
+    from trackopt.design import optimize
+    from trackopt.design.optimizer import Settings
+
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["vehicle"]["parameters"].update({"D_w": "0 kN*s/m", "D_b": "0 kN*s/m"})
+    raw["design"]["variables"] = {k: v for k, v in raw["design"]["variables"].items() if k.startswith("K")}
+    res = optimize(from_dict(raw), starts=1, settings=Settings(outer_iterations=1, inner_iterations=3))
+    warnings = res.response_warnings
+    assert any(w.startswith("baseline [laden]: UNDAMPED mode(s) at 0.7565, 3.242 Hz") for w in warnings)
+    assert any(w.startswith("optimized [tare]: UNDAMPED") for w in warnings)
+    table = res.table()
+    assert "unbounded" in table and "UNDAMPED" in table
+    assert res.to_json()["response_warnings"] == warnings

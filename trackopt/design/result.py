@@ -100,10 +100,25 @@ class OptimizationResult:
                 "band_m_s": None if sc is None else (sc.speed_min_m_s, sc.speed_max_m_s)}
 
     @functools.cached_property
+    def _trade_off_data(self) -> tuple[list[dict], list[str]]:
+        return self._compute_trade_offs()
+
+    @property
     def _trade_offs(self) -> list[dict]:
-        return self.trade_offs()
+        return self._trade_off_data[0]
+
+    @property
+    def response_warnings(self) -> list[str]:
+        """Warnings about the response at the nominal speed of the baseline and the optimum, per load case:
+        an unstable operating point, undamped modes, resonances narrower than the grid
+        (:func:`trackopt.response.response_notes`), e.g. ``"optimized [laden]: UNDAMPED mode(s) at ..."``."""
+        return self._trade_off_data[1]
 
     def trade_offs(self) -> list[dict]:
+        """See :meth:`_compute_trade_offs` (the rows; cached)."""
+        return self._trade_offs
+
+    def _compute_trade_offs(self) -> tuple[list[dict], list[str]]:
         """Every comfort and safety figure of the baseline and the optimum, per load case.
 
         Whatever the objective, so a reviewer sees what got worse: at the nominal speed on the analysis
@@ -116,13 +131,15 @@ class OptimizationResult:
         longer oscillates) and the least damping ratio of the oscillating modes below 20 Hz.
 
         Rows: ``{name, unit, better, baseline: {case: value}, optimized: {case: value}}``, ``better`` one of
-        ``"lower"``, ``"higher"`` or ``None`` (no direction). NaN marks an overdamped mode.
+        ``"lower"``, ``"higher"`` or ``None`` (no direction). NaN marks an overdamped mode (in a mode row) or
+        an undefined response (an unstable operating point); inf an unbounded one (an undamped mode).
+        Returned with the :attr:`response_warnings` lines.
         """
         from .. import modal
         from ..analysis import DEFAULT_F_HZ
         from ..network import gravity_load
         from ..outputs import Output, outputs as make_outputs
-        from ..response import reported_response, response_outputs, response_summary
+        from ..response import reported_response, response_notes, response_outputs, response_summary
         from .case import GRAVITY
         from .constraints import mode_root, rigid_roots
 
@@ -151,6 +168,7 @@ class OptimizationResult:
         travels = make_outputs(model, [Output("travel", e) for e in suspension])  # built once
         v = sc.speed_nominal_m_s if sc is not None else None
         other = set()
+        warnings = []
         for which, d in (("baseline", self.baseline), ("optimized", self.optimized)):
             theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
             p_all = pr.params(theta)
@@ -180,6 +198,7 @@ class OptimizationResult:
                 if not net.inputs or v is None:
                     continue
                 s = response_summary(model, p, v, f, rep=rep, outs=outs)
+                warnings += [f"{which} [{case}]: {note}" for note in response_notes(s, f)]
                 put(f"peak transmissibility {rep.body} {rep.motion}", "-", "lower", which, case, s.peak_transmissibility)
                 put("peak transmissibility frequency", "Hz", None, which, case, s.peak_frequency_hz)
                 if s.rms is None:
@@ -197,7 +216,7 @@ class OptimizationResult:
             if all(math.isfinite(x) and x > 20.0 for x in f):
                 rows.pop(f"{label} f_d")
                 rows.pop(f"{label} damping ratio")
-        return list(rows.values())
+        return list(rows.values()), warnings
 
     def bound_limited(self, rtol: float = 1e-3) -> dict[str, str]:
         """Variables of the optimum that end on a bound: ``{name: "lower" | "upper"}``.
@@ -257,6 +276,7 @@ class OptimizationResult:
             "bound_limited": self.bound_limited(),
             "baseline_outside_bounds": list(self.problem.baseline_outside),
             "trade_offs": self._trade_offs,
+            "response_warnings": self.response_warnings,
             "wall_time_s": self.wall_time_s,
             "history": self.result.history,
         }
@@ -345,7 +365,9 @@ class OptimizationResult:
                 flag = ""
                 if r["better"] == "lower" and ratio > worse or r["better"] == "higher" and ratio < 1 / worse:
                     flag, n_worse = "  WORSE", n_worse + 1
-                fmt = lambda x: "overdamped" if not math.isfinite(x) else f"{x:.4g}"  # noqa: E731
+                mode_row = r["name"].endswith((" f_d", " damping ratio"))
+                fmt = lambda x: (f"{x:.4g}" if math.isfinite(x) else "overdamped" if mode_row  # noqa: E731
+                                 else "unbounded" if math.isinf(x) else "undefined")
                 lines.append(f"  {r['name'] + ' [' + r['unit'] + ']':<52} {case[:8]:<8} {fmt(b):>10} {fmt(o):>10} "
                              f"{ratio:>7.3f}{flag}")
         lines.append(f"  {n_worse} figure(s) worse than the baseline by more than {worse - 1:.0%}" if n_worse
@@ -355,6 +377,7 @@ class OptimizationResult:
         if dead:
             lines.append("  OVERDAMPED in the optimum (no oscillation; band avoidance on their undamped frequency "
                          "says nothing): " + ", ".join(dead))
+        lines.extend(f"  {w}" for w in self.response_warnings)
         return lines
 
     def markdown(self) -> str:
