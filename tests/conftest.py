@@ -79,3 +79,12 @@ def bogie_comfort():
 def wheelset():
     """configs/wheelset.yaml: the single lateral wheelset of REFERENCES §6."""
     return trackopt.load(config_path("wheelset.yaml"))
+
+
+def write_study(tmp_path, name: str, body: dict, **over) -> str:
+    """Write ``{"study": body | over}`` as ``tmp_path/name`` (YAML) and return its path."""
+    import yaml
+
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump({"study": {**body, **over}}, sort_keys=False))
+    return str(path)

@@ -25,7 +25,7 @@ from trackopt.study import Axis, Design
 from trackopt.study.runner import KILL_ENV
 from trackopt.errors import ConfigError
 
-from conftest import ROOT, config_path
+from conftest import ROOT, config_path, write_study
 
 G = 9.80665
 
@@ -44,10 +44,7 @@ def _write_study(tmp_path, name="s.yaml", **over):
         "chunk_size": 6,
         "format": "both",
     }
-    body.update(over)
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump({"study": body}, sort_keys=False))
-    return str(path)
+    return write_study(tmp_path, name, body, **over)
 
 
 def _cli(args, env_extra=None, check=True):

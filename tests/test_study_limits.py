@@ -31,7 +31,7 @@ from trackopt.study import doe
 from trackopt.study.__main__ import main
 from trackopt.study.runner import KILL_ENV
 
-from conftest import ROOT, config_path
+from conftest import ROOT, config_path, write_study
 
 
 def _study(tmp_path, name="s.yaml", **over):
@@ -44,10 +44,7 @@ def _study(tmp_path, name="s.yaml", **over):
         "chunk_size": 2,
         "format": "both",
     }
-    body.update(over)
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump({"study": body}, sort_keys=False))
-    return str(path)
+    return write_study(tmp_path, name, body, **over)
 
 
 def _cli(argv, capsys):
