@@ -19,6 +19,20 @@ from trackopt.study import __main__ as study
 MAINS = {"analyze": analyze.main, "optimize": optimize.main, "simulate": simulate.main, "study": study.main}
 
 
+def peak_rss_mib() -> float:
+    """Peak resident memory of this process, MiB: VmHWM of /proc/self/status (Linux), which starts afresh at
+    exec. ``ru_maxrss`` does not: Linux keeps it across execve, so a child started from a pytest worker
+    that had grown to 2.6 GB reported 2.6 GB itself."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def main() -> None:
     cases = json.load(open(sys.argv[1], encoding="utf-8"))
     for case in cases:
@@ -33,7 +47,7 @@ def main() -> None:
         lines = [l for l in text.splitlines() if l.strip()]
         print(json.dumps({"name": case["name"], "rc": rc, "traceback": "Traceback" in text,
                           "last": lines[-1] if lines else "", "seconds": time.perf_counter() - t0,
-                          "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}), flush=True)
+                          "rss_mib": peak_rss_mib()}), flush=True)
 
 
 if __name__ == "__main__":

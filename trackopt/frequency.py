@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._numerics.batching import batch_map
+from ._numerics.staging import evaluate_now
 from ._numerics.linsolve import dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan, sparse_solve
 from .aggregates import band_distance, soft_max
 from .network import assemble, matrices_of, network_of, wheel_positions, with_speed
@@ -69,9 +70,7 @@ def _plan(net):
     parameter does not)."""
     rng = np.random.default_rng(12345)
     generic = {name: float(rng.uniform(0.5, 1.5)) for name in sorted(net.parameter_names())}
-    with jax.ensure_compile_time_eval():
-        mats = assemble(net)(generic)
-    return sparse_plan(*mats)
+    return sparse_plan(*evaluate_now(assemble(net), generic))
 
 
 # ---------------------------------------------------------------------------------------------------

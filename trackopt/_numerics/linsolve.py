@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -67,21 +68,45 @@ def _lu_solve(factors, b):
     return x
 
 
+def _dense_jvp(Z, dZ, F, dF):
+    """(X, dX) for X = Z⁻¹ F, dX = Z⁻¹ (dF − dZ X), reusing one pivoted LU (:func:`_lu_factor`).
+
+    Layout (n, n, nw) for Z, dZ and (n, nw, r) for F, dF, X. This is what differentiated programs run:
+    the dense LU is ~10 array operations per elimination step, where the sparse elimination is one
+    operation per structural entry, whose reverse-mode adjoint took most of a design problem's compile
+    time (ICE objective and constraints: value and gradient 23 s → 7 s, at the same run time). Not a
+    LAPACK call: batched LAPACK calls inside the optimiser's vmapped loops hang jaxlib 0.10 (see
+    :mod:`trackopt._xla`)."""
+    factors = _lu_factor(Z)
+    X = _lu_solve(factors, F)
+    dX = _lu_solve(factors, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
+    return _batch_first(X), _batch_first(dX)
+
+
+def _batch_first(x):
+    """``x`` unchanged, with its vmap batch dimension (if any) moved to the front.
+
+    A custom_jvp function under ``vmap`` inside ``jit`` and then differentiated (grad of a vmapped jitted
+    FRF) must return its primal output with the same batch layout from its function and from its rule,
+    or jax 0.10 mis-tracks it (a broadcast_in_dim shape error). Both end here, so both put it first (the
+    batching rule of reshape does)."""
+    return x.reshape(-1).reshape(x.shape)
+
+
 @jax.custom_jvp
 def solve(Z, F):
-    """X = Z⁻¹ F per frequency. Z: (n, n, nw) complex; F: (n, nw, r) complex; X: (n, nw, r)."""
-    return _lu_solve(_lu_factor(Z), F)
+    """X = Z⁻¹ F per frequency. Z: (n, n, nw) complex; F: (n, nw, r) complex; X: (n, nw, r).
+
+    Evaluated by the hand-unrolled LU (fast for many small systems, e.g. 10⁴ designs × 512 frequencies);
+    differentiated through the same LU, reusing its factors (:func:`_dense_jvp`), with ``dX = Z⁻¹ (dF − dZ X)``."""
+    return _batch_first(_lu_solve(_lu_factor(Z), F))
 
 
 @solve.defjvp
 def _solve_jvp(primals, tangents):
-    # dX = Z⁻¹ (dF − dZ X): the derivative of the inverse (dH = −H dZ H) applied to F, reusing the
-    # factors. Linear in (dZ, dF), so reverse mode transposes it into one adjoint solve.
     Z, F = primals
     dZ, dF = tangents
-    factors = _lu_factor(Z)
-    X = _lu_solve(factors, F)
-    return X, _lu_solve(factors, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
+    return _dense_jvp(Z + 0j, dZ + 0j, jnp.asarray(F) + 0j, dF + 0j)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,19 +157,8 @@ def sparse_plan(M, C, K, M_u, C_u, K_u) -> SparsePlan:
     return SparsePlan(n, m_p, c_p, k_p, frozenset(int(i) for i in np.flatnonzero(rhs)), tuple(order))
 
 
-def sparse_solve(plan: SparsePlan, M, C, K, w, F):
-    """X = Z(ω)⁻¹ F for ``Z = K − ω²M + iωC`` with the static structure of ``plan``.
-
-    Gaussian elimination in the plan's order without pivoting, unrolled over the structurally non-zero
-    entries only (each an array over frequency), so that XLA fuses it. F: dict row -> (nw, r) array for
-    the structurally non-zero rows. Returns (n, nw, r).
-
-    Without pivoting the pivots are Schur complements of Z. For a passive network Z is complex symmetric
-    with Im Z = ωC ⪰ 0, and every body DOF of a railway model carries damping, so the pivots stay away
-    from 0. Creep models (wheel–rail contacts) have a non-symmetric, non-passive K, where that argument
-    does not hold: their FRFs are checked against the pivoted :func:`solve` in the tests (lateral
-    models), and a zero pivot shows as inf/NaN, never as a silently wrong finite value.
-    """
+def _sparse_entries(plan: SparsePlan, M, C, K, w):
+    """The structurally non-zero entries of Z(ω) = K − ω²M + iωC, each an array over ω (dict (i, j) → (nw,))."""
     w2, iw = w**2, 1j * w
     A = {}
     for ij in plan.m_pattern | plan.c_pattern | plan.k_pattern:
@@ -156,23 +170,44 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
         if ij in plan.c_pattern:
             z = z + iw * C[ij]
         A[ij] = jnp.broadcast_to(jnp.asarray(z) + 0j, w.shape)
-    b = dict(F)
-    done, inv_pivot, u_rows = set(), {}, {}
+    return A
+
+
+def _sparse_factor(plan: SparsePlan, A):
+    """Gaussian elimination of the entries ``A`` in the plan's order, without pivoting.
+
+    Returns (1/pivot per DOF, multipliers per eliminated entry (i, k), U rows per DOF) for
+    :func:`_sparse_substitute`."""
+    A = dict(A)
+    done, inv_pivot, mults, u_rows = set(), {}, {}, {}
     for k in plan.order:
         done.add(k)
         inv = 1.0 / A[(k, k)]
         rows = [i for i in plan.order if i not in done and (i, k) in A]
         cols = [j for j in plan.order if j not in done and (k, j) in A]
+        mults[k] = []
         for i in rows:
             m = A.pop((i, k)) * inv
+            mults[k].append((i, m))
             for j in cols:
                 upd = m * A[(k, j)]
                 A[(i, j)] = A[(i, j)] - upd if (i, j) in A else -upd
-            if k in b:
-                upd = m[:, None] * b[k]
-                b[i] = b[i] - upd if i in b else -upd
         inv_pivot[k] = inv
         u_rows[k] = [(j, A[(k, j)]) for j in cols]
+    return inv_pivot, mults, u_rows
+
+
+def _sparse_substitute(plan: SparsePlan, factors, F):
+    """Forward and back substitution with :func:`_sparse_factor`'s factors; F: dict row → (nw, r).
+    Returns dict DOF → (nw, r) array, or None for a DOF that is structurally zero."""
+    inv_pivot, mults, u_rows = factors
+    b = dict(F)
+    for k in plan.order:
+        if k not in b:
+            continue
+        for i, m in mults[k]:
+            upd = m[:, None] * b[k]
+            b[i] = b[i] - upd if i in b else -upd
     x = {}
     for k in reversed(plan.order):
         s = b.get(k)
@@ -181,9 +216,48 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
                 t = u[:, None] * x[j]
                 s = -t if s is None else s - t
         x[k] = None if s is None else s * inv_pivot[k][:, None]
+    return x
+
+
+def _stack(plan: SparsePlan, x):
     shape = next(v for v in x.values() if v is not None).shape
     zero = jnp.zeros(shape, dtype=complex)
     return jnp.stack([zero if x[i] is None else x[i] for i in range(plan.n)])
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def sparse_solve(plan: SparsePlan, M, C, K, w, F):
+    """X = Z(ω)⁻¹ F for ``Z = K − ω²M + iωC`` with the static structure of ``plan``.
+
+    Gaussian elimination in the plan's order without pivoting, unrolled over the structurally non-zero
+    entries only (each an array over frequency), so that XLA fuses it. F: dict row -> (nw, r) array for
+    the structurally non-zero rows. Returns (n, nw, r).
+
+    Differentiated through the dense pivoted LU (:func:`_dense_jvp`), ``dX = Z⁻¹ (dF − dZ X)``: the elimination
+    itself is never differentiated, so a gradient program stays small.
+
+    Without pivoting the pivots are Schur complements of Z. For a passive network Z is complex symmetric
+    with Im Z = ωC ⪰ 0, and every body DOF of a railway model carries damping, so the pivots stay away
+    from 0. Creep models (wheel–rail contacts) have a non-symmetric, non-passive K, where that argument
+    does not hold: their FRFs are checked against the pivoted :func:`solve` in the tests (lateral
+    models), and a zero pivot shows as inf/NaN, never as a silently wrong finite value.
+    """
+    factors = _sparse_factor(plan, _sparse_entries(plan, M, C, K, w))
+    return _batch_first(_stack(plan, _sparse_substitute(plan, factors, F)))
+
+
+@sparse_solve.defjvp
+def _sparse_solve_jvp(plan, primals, tangents):
+    # Differentiated programs solve with the dense pivoted LU (see _dense_jvp); the plan's sparsity only
+    # speeds up the undifferentiated evaluation.
+    M, C, K, w, F = primals
+    dM, dC, dK, dw, dF = tangents
+    Z = dynamic_stiffness_nnw(M, C, K, w)
+    # dZ = dK − ω² dM + iω dC + dω (i C − 2ω M)
+    dZ = dynamic_stiffness_nnw(dM, dC, dK, w) + (1j * jnp.asarray(C)[..., None] - 2.0 * jnp.asarray(M)[..., None] * w) * dw
+    shape = next(iter(F.values())).shape  # (nw, r)
+    dense = lambda d: jnp.stack([d[i] + 0j if i in d else jnp.zeros(shape, complex) for i in range(plan.n)])  # noqa: E731
+    return _dense_jvp(Z, dZ, dense(F), dense(dF))
 
 
 def dynamic_stiffness_nnw(M, C, K, w):

@@ -1,4 +1,4 @@
-"""Bound-constrained, inequality-constrained minimisation with optax, many starts at once.
+"""Bound-constrained, inequality-constrained minimisation, many starts at once.
 
 The problem is
 
@@ -14,25 +14,28 @@ Method
   unconstrained z maps inside the box.
 * **Constraints** by an augmented Lagrangian (Powell–Hestenes–Rockafellar for inequalities):
   L(z; λ, ρ) = f + (1/2ρ) Σ [max(0, λ_i + ρ g_i)² − λ_i²]; each outer iteration minimises L over z with
-  optax L-BFGS (zoom line search) or Adam, then updates λ ← max(0, λ + ρ g) and raises ρ where the
-  violation did not fall enough. The returned design is checked against the exact constraints; a start
+  L-BFGS (weak Wolfe line search; the default) or optax Adam, then updates λ ← max(0, λ + ρ g)
+  and raises ρ where the violation did not fall enough. The returned design is checked against the exact constraints; a start
   that ends infeasible is never reported as the answer.
 * **Multi-start**: all starts run in one ``jax.vmap``-ed computation; the best feasible start wins.
 
 The outer loop runs in Python (a handful of iterations), so callers see progress and keep the best
-design found so far if interrupted; each outer iteration is one jitted call over all starts.
+design found so far if interrupted. L-BFGS runs its iterations in Python too, on (starts, variables)
+NumPy arrays, around one compiled program that evaluates L and ∇L of every start: compiling that one
+evaluation is most of a design run's start-up, and a loop compiled into XLA would hold several copies
+of it (the line search's and the iteration's). Adam's fixed-length loop is one jitted call.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Callable
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-import optax.tree_utils as otu
 
 from .. import interrupts
 
@@ -86,6 +89,7 @@ class Settings:
     ftol: float = 1e-11
     feasibility_tol: float = 1e-6
     memory_size: int = 10
+    max_linesearch_steps: int = 20
 
 
 @dataclasses.dataclass
@@ -123,38 +127,120 @@ def sample_starts(box: Box, n: int, seed: int, first=None) -> np.ndarray:
     return starts
 
 
-def _augmented_lagrangian(fg, lam, rho):
-    def L(z):
-        f, gi = fg(z)
-        shifted = jnp.maximum(0.0, lam + rho * gi)
-        return f + jnp.sum(shifted**2 - lam**2) / (2.0 * rho)
-
-    return L
+def _augmented_lagrangian(fg, z, lam, rho):
+    """(L(z; λ, ρ), (f, g)): the PHR augmented Lagrangian, with the objective and constraints it came from."""
+    f, gi = fg(z)
+    shifted = jnp.maximum(0.0, lam + rho * gi)
+    return f + jnp.sum(shifted**2 - lam**2) / (2.0 * rho), (f, gi)
 
 
-def _inner_lbfgs(L, z0, settings: Settings):
-    linesearch = optax.scale_by_zoom_linesearch(max_linesearch_steps=20, initial_guess_strategy="one")
-    opt = optax.lbfgs(memory_size=settings.memory_size, linesearch=linesearch)
-    value_and_grad = optax.value_and_grad_from_state(L)
+def _two_loop(g, S_hist, Y_hist, n_hist, newest):
+    """L-BFGS direction −H g for every start (two-loop recursion; histories in ring buffers).
 
-    def cond(carry):
-        _, _, it, gnorm, _, df, f = carry
-        # Stop on a small gradient or when an iteration no longer lowers L (relative 'ftol', as
-        # L-BFGS-B does): a variable pressed against its bound has a vanishing logit gradient.
-        small_step = (it > 5) & (df <= settings.ftol * (1.0 + jnp.abs(f)))
-        return (it < settings.inner_iterations) & (gnorm > settings.gradient_tol) & ~small_step
+    g (S, d); S_hist, Y_hist (S, m, d); n_hist (S,) pairs stored; newest (S,) slot of the latest pair."""
+    S, m, _ = S_hist.shape
+    q = g.copy()
+    alphas = np.zeros((S, m))
+    rows = np.arange(S)
+    order = [(newest - i) % m for i in range(m)]  # newest first
+    for i, slot in enumerate(order):
+        use = n_hist > i
+        s_i, y_i = S_hist[rows, slot], Y_hist[rows, slot]
+        sy = np.sum(s_i * y_i, axis=1)
+        r = np.where(use, 1.0 / np.where(use, sy, 1.0), 0.0)
+        alphas[:, i] = r * np.sum(s_i * q, axis=1)
+        q -= alphas[:, i, None] * y_i
+    s0, y0 = S_hist[rows, newest], Y_hist[rows, newest]
+    yy = np.sum(y0 * y0, axis=1)
+    gamma = np.where(n_hist > 0, np.sum(s0 * y0, axis=1) / np.where(yy > 0, yy, 1.0), 1.0)
+    q *= gamma[:, None]
+    for i in reversed(range(m)):
+        slot = order[i]
+        use = n_hist > i
+        s_i, y_i = S_hist[rows, slot], Y_hist[rows, slot]
+        sy = np.sum(s_i * y_i, axis=1)
+        r = np.where(use, 1.0 / np.where(use, sy, 1.0), 0.0)
+        beta = r * np.sum(y_i * q, axis=1)
+        q += (alphas[:, i] - beta)[:, None] * s_i
+    return -q
 
-    def body(carry):
-        z, state, it, _, evals, _, f_prev = carry
-        value, grad = value_and_grad(z, state=state)
-        updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=L)
-        z = jnp.clip(optax.apply_updates(z, updates), -_Z_MAX, _Z_MAX)
-        ls_evals = otu.tree_get(state, "num_linesearch_steps", 1)
-        return z, state, it + 1, otu.tree_norm(grad), evals + 1 + ls_evals, f_prev - value, value
 
-    init = (z0, opt.init(z0), jnp.asarray(0), jnp.asarray(jnp.inf), jnp.asarray(0), jnp.asarray(jnp.inf),
-            jnp.asarray(jnp.inf))
-    z, _, it, gnorm, evals, _, _ = jax.lax.while_loop(cond, body, init)
+def _inner_lbfgs(vg, z0, settings: Settings):
+    """Minimise L(z) for every start at once: L-BFGS with a backtracking (Armijo) line search.
+
+    ``vg(z)`` evaluates every start together: (L (S,), ∇L (S, d)) as NumPy arrays. The loop itself runs
+    in Python on (S, d) arrays (a few variables): the compiled program is the one batched evaluation, not
+    a loop that holds several copies of it (the optimiser's former in-XLA L-BFGS with a zoom line search
+    took ~60 s to compile for the ICE problem). Returns (z, inner iterations per start, evaluations)."""
+    S, d = z0.shape
+    m = settings.memory_size
+    z = np.clip(np.asarray(z0, float), -_Z_MAX, _Z_MAX)
+    Lz, g = vg(z)
+    evals = S
+    S_hist, Y_hist = np.zeros((S, m, d)), np.zeros((S, m, d))
+    n_hist, newest = np.zeros(S, int), np.full(S, m - 1)
+    it = np.zeros(S, int)
+    active = np.isfinite(Lz) & np.all(np.isfinite(g), axis=1) & (np.linalg.norm(g, axis=1) > settings.gradient_tol)
+    c1, c2 = 1e-4, 0.9
+    for _ in range(settings.inner_iterations):
+        if not active.any():
+            break
+        interrupts.check()
+        direction = _two_loop(g, S_hist, Y_hist, n_hist, newest)
+        slope = np.sum(g * direction, axis=1)
+        uphill = ~(slope < 0)  # not a descent direction (or NaN): restart from steepest descent
+        direction[uphill] = -g[uphill]
+        n_hist[uphill] = 0
+        slope = np.sum(g * direction, axis=1)
+        gnorm = np.linalg.norm(g, axis=1)
+        alpha = np.where(n_hist > 0, 1.0, np.minimum(1.0, 1.0 / np.maximum(gnorm, 1e-300)))
+        pending = active.copy()
+        z_new, L_new, g_new = z.copy(), Lz.copy(), g.copy()
+        # Weak Wolfe line search by bracketing (Lewis and Overton, Math. Program. 141, 2013): sound for
+        # the kinks a design objective has (a max over load cases), and it keeps sᵀy > 0 for the update.
+        lo, hi = np.zeros(S), np.full(S, np.inf)
+        armijo_found = np.zeros(S, bool)
+        for _ in range(settings.max_linesearch_steps):
+            trial = np.where(pending[:, None], np.clip(z + alpha[:, None] * direction, -_Z_MAX, _Z_MAX), z)
+            Lt, gt = vg(trial)
+            evals += int(pending.sum())
+            finite = np.isfinite(Lt) & np.all(np.isfinite(gt), axis=1)
+            armijo = pending & finite & (Lt <= Lz + c1 * alpha * slope)
+            curvature = np.sum(gt * direction, axis=1) >= c2 * slope
+            # remember the latest point with sufficient decrease: the fallback if the bracket runs out
+            z_new[armijo], L_new[armijo], g_new[armijo] = trial[armijo], Lt[armijo], gt[armijo]
+            armijo_found |= armijo
+            done = armijo & curvature
+            pending &= ~done
+            if not pending.any():
+                break
+            hi = np.where(pending & ~armijo, alpha, hi)
+            lo = np.where(pending & armijo, alpha, lo)
+            alpha = np.where(pending, np.where(np.isfinite(hi), 0.5 * (lo + hi), 2.0 * lo), alpha)
+            # a decrease the step could bring is below the rounding of L: no point in bisecting further
+            pending &= ~(~armijo_found & (alpha * np.abs(slope) < 1e-13 * (1.0 + np.abs(Lz))))
+            if not pending.any():
+                break
+        pending &= ~armijo_found  # out of steps: take the last sufficient-decrease point if there is one
+        # No acceptable step: along an L-BFGS direction, forget the curvature pairs and try steepest
+        # descent next; along steepest descent, this start is done (a kink or the limit of precision).
+        stuck = pending & (n_hist == 0)
+        n_hist[pending] = 0
+        step, dg = z_new - z, g_new - g
+        sy = np.sum(step * dg, axis=1)
+        keep = active & ~pending & (sy > 1e-12 * np.linalg.norm(step, axis=1) * np.linalg.norm(dg, axis=1))
+        newest = np.where(keep, (newest + 1) % m, newest)
+        rows = np.flatnonzero(keep)
+        S_hist[rows, newest[rows]] = step[rows]
+        Y_hist[rows, newest[rows]] = dg[rows]
+        n_hist = np.where(keep, np.minimum(n_hist + 1, m), n_hist)
+        df = Lz - L_new
+        it += active & ~pending
+        z, Lz, g = z_new, L_new, g_new
+        # Stop on a small gradient or when an iteration no longer lowers L (relative 'ftol', as L-BFGS-B
+        # does): a variable pressed against its bound has a vanishing logit gradient.
+        small_step = (it > 5) & ~pending & (df <= settings.ftol * (1.0 + np.abs(Lz)))
+        active &= ~stuck & (np.linalg.norm(g, axis=1) > settings.gradient_tol) & ~small_step
     return z, it, evals
 
 
@@ -218,14 +304,30 @@ def minimize(
         f, g = fun(box.to_physical(z))
         return f, jnp.atleast_1d(g)
 
-    inner = _inner_lbfgs if settings.method == "lbfgs" else _inner_adam
+    if settings.method == "lbfgs":
+        # One compiled program: L, ∇L, f and g of every start, with (λ, ρ) as arguments, so that every
+        # outer iteration reuses it.
+        value_and_grad = jax.jit(jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg),
+                                                              has_aux=True)))
 
-    def outer_step(z, lam, rho):
-        z, it, evals = inner(_augmented_lagrangian(fg, lam, rho), z, settings)
-        fz, gi = fg(z)
-        return z, jnp.maximum(0.0, lam + rho * gi), fz, gi, it, evals
+        def step(z, lam, rho):
+            lam_np, rho_np = np.asarray(lam), np.asarray(rho)
 
-    step = jax.jit(jax.vmap(outer_step))
+            def vg(zz):
+                (value, _), grad = value_and_grad(jnp.asarray(zz), lam_np, rho_np)
+                return np.asarray(value), np.asarray(grad)
+
+            z, it, evals = _inner_lbfgs(vg, np.asarray(z), settings)
+            (_, (fz, gi)), _ = value_and_grad(jnp.asarray(z), lam_np, rho_np)
+            return (jnp.asarray(z), jnp.maximum(0.0, lam + rho[:, None] * gi), fz, gi, jnp.asarray(it),
+                    jnp.asarray(evals))
+    else:
+        def outer_step(z, lam, rho):
+            z, it, evals = _inner_adam(lambda zz: _augmented_lagrangian(fg, zz, lam, rho)[0], z, settings)
+            fz, gi = fg(z)
+            return z, jnp.maximum(0.0, lam + rho * gi), fz, gi, it, evals
+
+        step = jax.jit(jax.vmap(outer_step))
 
     z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
     n_starts = z.shape[0]

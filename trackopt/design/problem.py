@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import modal
 from ..errors import ConfigError
+from .._numerics.staging import evaluate_now
 from ..frequency import track_frf, track_frf_points
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
@@ -263,9 +264,7 @@ class Problem:
     @functools.cached_property
     def _baseline_raw(self) -> dict:
         """:meth:`raw_evaluate` at the baseline, concrete (computed, and compiled, on first use)."""
-        with jax.ensure_compile_time_eval():
-            ev = jax.jit(self.raw_evaluate)(jnp.asarray(self.baseline_theta))
-            return {k: np.asarray(v) for k, v in ev.items()}
+        return evaluate_now(self.raw_evaluate, np.asarray(self.baseline_theta, float))
 
     @functools.cached_property
     def baseline_terms(self) -> np.ndarray:

@@ -1,0 +1,27 @@
+"""Concrete values from inside a trace.
+
+Some quantities are constants of a problem that are computed from its own functions on first use: the
+baseline values a design objective is normalised by, the sparsity plan of a network's matrices. That first
+use may be inside a traced function (``jax.jit(problem.objective)``), where an ordinary call would be staged
+into the caller's program rather than computed. ``jax.ensure_compile_time_eval`` computes it, but op by op:
+every primitive is dispatched (and compiled) on its own, which cost ~10 s per process for the ICE design
+problem. :func:`evaluate_now` instead lowers and compiles the function as one program, ahead of time, and
+runs the executable on the concrete arguments: it works the same inside and outside a trace.
+"""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+
+__all__ = ["evaluate_now"]
+
+
+def evaluate_now(fn, *args):
+    """``fn(*args)`` as NumPy arrays (a pytree), computed now by one compiled program, even inside a trace.
+
+    ``args`` must be concrete (NumPy arrays, Python scalars or pytrees of them), never tracers."""
+    args = jax.tree_util.tree_map(np.asarray, args)
+    shapes = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype), args)
+    compiled = jax.jit(fn).lower(*shapes).compile()
+    return jax.tree_util.tree_map(np.asarray, compiled(*args))
