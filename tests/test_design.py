@@ -33,7 +33,7 @@ def test_builtin_types_are_registered():
 
 def test_building_a_problem_compiles_nothing(wagon):
     pr = problem(wagon, _design([{"type": "rms"}]))
-    assert "_jit_evaluate" not in pr.__dict__ and "baseline_terms" not in pr.__dict__
+    assert "_raw_compiled" not in pr.__dict__ and "baseline_terms" not in pr.__dict__
     assert pr.constraint_labels == []
 
 

@@ -1,7 +1,8 @@
 """Concrete values from inside a trace.
 
-Some quantities are constants of a problem that are computed from its own functions on first use: the
-baseline values a design objective is normalised by, the sparsity plan of a network's matrices. That first
+Some quantities are constants computed from traceable functions on first use: the sparsity plan of a
+network's matrices (:mod:`trackopt.frequency`), the baseline values a design objective is normalised by
+(:class:`trackopt.design.Problem`, which compiles its evaluation ahead of time the same way). That first
 use may be inside a traced function (``jax.jit(problem.objective)``), where an ordinary call would be staged
 into the caller's program rather than computed. ``jax.ensure_compile_time_eval`` computes it, but op by op:
 every primitive is dispatched (and compiled) on its own, which cost ~10 s per process for the ICE design

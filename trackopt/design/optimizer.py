@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import time
 from typing import Callable
 
 import jax
@@ -278,8 +279,8 @@ def minimize(
         Starting designs (physical units), run together under ``jax.vmap``.
     settings : Settings
     progress : callable, optional
-        Called after each outer iteration with a dict (``outer``, ``objective``, ``max_violation``,
-        ``feasible_starts``, ``inner_iterations``) for the best start so far.
+        Called after each outer iteration with a dict (``outer``, ``elapsed_s``, ``objective``,
+        ``max_violation``, ``feasible_starts``, ``inner_iterations``) for the best start so far.
 
     Returns
     -------
@@ -298,6 +299,7 @@ def minimize(
     >>> round(float(r.theta[0]), 6), r.feasible
     (1.5, True)
     """
+    t_start = time.perf_counter()
     if settings.method not in ("lbfgs", "adam"):
         raise ValueError(f"method must be 'lbfgs' or 'adam', got {settings.method!r}")
     def fg(z):
@@ -360,6 +362,7 @@ def minimize(
             best = _pick(last[1], last[2], settings.feasibility_tol)
             entry = {
                 "outer": k + 1,
+                "elapsed_s": time.perf_counter() - t_start,  # since minimize began (the first includes compiling)
                 "objective": float(last[1][best]),
                 "max_violation": float(last[2][best]),
                 "feasible_starts": int(np.sum(last[2] <= settings.feasibility_tol)),

@@ -21,7 +21,6 @@ import numpy as np
 
 from .. import modal
 from ..errors import ConfigError
-from .._numerics.staging import evaluate_now
 from ..frequency import track_frf, track_frf_points
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
@@ -241,7 +240,11 @@ class Problem:
 
     def evaluate(self, theta) -> dict:
         """Every load case at θ: ``terms`` (n_cases, n_terms), ``g``, ``value``, ``limit`` (n_cases, n_entries)."""
-        ev = self.raw_evaluate(theta)
+        return self._normalise(self.raw_evaluate(theta))
+
+    def _normalise(self, ev) -> dict:
+        """:meth:`raw_evaluate`'s values with the entries that do not apply set to −1 and the relative
+        (max_ratio) constraints divided by their baseline values."""
         if not self._applies.all():
             ev = dict(ev)
             ev["g"] = jnp.where(jnp.asarray(self._applies), ev["g"], -1.0)
@@ -258,13 +261,21 @@ class Problem:
 
     # ----- compiled pieces (built on first use) ----------------------------------------------------------
     @functools.cached_property
-    def _jit_evaluate(self):
-        return jax.jit(self.evaluate)
+    def _raw_compiled(self):
+        """:meth:`raw_evaluate` compiled ahead of time: it serves the baseline (also when that is first
+        asked for inside a traced objective) and every report, as one program."""
+        shape = jax.ShapeDtypeStruct(self.baseline_theta.shape, self.baseline_theta.dtype)
+        return jax.jit(self.raw_evaluate).lower(shape).compile()
+
+    def _raw_now(self, theta) -> dict:
+        """:meth:`raw_evaluate` at a concrete θ, as NumPy arrays."""
+        ev = self._raw_compiled(np.asarray(theta, self.baseline_theta.dtype))
+        return {k: np.asarray(v) for k, v in ev.items()}
 
     @functools.cached_property
     def _baseline_raw(self) -> dict:
         """:meth:`raw_evaluate` at the baseline, concrete (computed, and compiled, on first use)."""
-        return evaluate_now(self.raw_evaluate, np.asarray(self.baseline_theta, float))
+        return self._raw_now(self.baseline_theta)
 
     @functools.cached_property
     def baseline_terms(self) -> np.ndarray:
@@ -315,8 +326,8 @@ class Problem:
 
         ``tol``: a constraint entry counts as satisfied when ``g <= tol``.
         """
-        theta = jnp.asarray(theta, float)
-        ev = jax.tree_util.tree_map(np.asarray, self._jit_evaluate(theta))
+        theta = np.asarray(theta, float)
+        ev = jax.tree_util.tree_map(np.asarray, self._normalise(self._raw_now(theta)))
         obj = float(self._aggregate(jnp.asarray(ev["terms"])))
         freqs = []
         p_all = self.params(theta)

@@ -187,16 +187,22 @@ class OptimizationResult:
         v = sc.speed_nominal_m_s if sc is not None else None
         other = set()
         warnings = []
+        # Each per-case computation as one compiled program, reused for every case and both designs (run op
+        # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run)
+        modes_of = jax.jit(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless))
+        roots_of = jax.jit(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs])
+        summary_of = jax.jit(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs))
         for which, d in (("baseline", self.baseline), ("optimized", self.optimized)):
             theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
             p_all = pr.params(theta)
             for c, case in enumerate(pr.case_names):
                 p = {k: val[c] for k, val in p_all.items()}
                 mats = pr.case_matrices(p)
-                cm = modal.complex_modes(mats.M, mats.C, mats.K, model.n_massless)
+                cm = modes_of(p)
                 lam = np.asarray(cm.eigenvalues)
-                for i in ([] if net.has_contacts else body_dofs):
-                    k, osc = (np.asarray(x) for x in mode_root(cm, mats.M, i, n_massive))
+                roots = [] if net.has_contacts else roots_of(cm, mats.M)
+                for i, root in zip(body_dofs, roots):
+                    k, osc = (np.asarray(x) for x in root)
                     name = model.dof_names[i]
                     f_d = lam[k].imag / (2 * np.pi) if osc else np.nan
                     if name.split(".")[0] != rep.body:
@@ -222,7 +228,7 @@ class OptimizationResult:
                         q0 = np.abs(np.asarray(outs.matrices(p).Cq)[first:first + n_w] @ q)
                 if not net.inputs or v is None:
                     continue
-                s = response_summary(model, p, v, f, rep=rep, outs=outs)
+                s = summary_of(p)
                 warnings += [f"{which} [{case}]: {note}" for note in response_notes(s, f)]
                 put(f"peak transmissibility {rep.body} {rep.motion}", "-", "lower", which, case, s.peak_transmissibility)
                 put("peak transmissibility frequency", "Hz", None, which, case, s.peak_frequency_hz)
@@ -307,6 +313,7 @@ class OptimizationResult:
             "interrupted": self.result.interrupted,
             "iterations": self.result.iterations,
             "evaluations": self.result.evaluations,
+            "time_to_first_iteration_s": self.result.history[0]["elapsed_s"] if self.result.history else None,
             "seed": self.seed,
             "starts": self.starts,
             "best_start": self.result.best_start,
