@@ -88,3 +88,18 @@ def write_study(tmp_path, name: str, body: dict, **over) -> str:
     path = tmp_path / name
     path.write_text(yaml.safe_dump({"study": {**body, **over}}, sort_keys=False))
     return str(path)
+
+
+def assemble_beam(Ke, Me, n_elements):
+    """Global (K, M) of ``n_elements`` equal two-node beam elements in a row (2 DOFs per node: w, θ), as
+    dense NumPy arrays: the finite-element references of the beam tests."""
+    import numpy as np
+
+    Ke, Me = np.asarray(Ke), np.asarray(Me)
+    n = 2 * (n_elements + 1)
+    K, M = np.zeros((n, n)), np.zeros((n, n))
+    for e in range(n_elements):
+        i = slice(2 * e, 2 * e + 4)
+        K[i, i] += Ke
+        M[i, i] += Me
+    return K, M

@@ -35,13 +35,7 @@ def test_roots_solve_the_frequency_equation_and_match_the_published_values():
 def _fe_free_free(n_el=400):
     """Dense FE free–free beam (Euler Hermite elements): frequencies and shapes at the nodes."""
     h = L / n_el
-    Ke, Me = (np.asarray(a) for a in element_matrices({"EI": EI, "m_r": MU, "kGA": 1.0, "rhoI": 0.0}, h))
-    n = 2 * (n_el + 1)
-    K, M = np.zeros((n, n)), np.zeros((n, n))
-    for e in range(n_el):
-        i = slice(2 * e, 2 * e + 4)
-        K[i, i] += Ke
-        M[i, i] += Me
+    K, M = assemble_beam(*element_matrices({"EI": EI, "m_r": MU, "kGA": 1.0, "rhoI": 0.0}, h), n_el)
     w2, v = scipy.linalg.eigh(K, M)
     return np.sqrt(np.abs(w2[2:5])), v[0::2, 2:5], np.linspace(-L / 2, L / 2, n_el + 1)
 
@@ -80,7 +74,7 @@ def test_bending_stiffness_for_a_target_frequency_and_its_derivative():
 
 
 # ----- a flexible body in a network -------------------------------------------------------------------
-from conftest import CONFIGS  # noqa: E402
+from conftest import CONFIGS, assemble_beam  # noqa: E402
 
 
 def _flexible_ice(tmp_path, f_bend=None):

@@ -18,6 +18,8 @@ from trackopt.superstructure.continuous import seat_stiffness
 from trackopt.superstructure.discrete import (DiscreteTrack, discrete_track, element_matrices,
                                               pinned_pinned_frequency)
 
+from conftest import assemble_beam
+
 #: 60E1 rail, ballasted track (the brief's example values), SI.
 P60 = dict(
     EI=210e9 * 3038.3e-8, m_r=60.2, kGA=0.4 * 81e9 * 76.7e-4, rhoI=7850 * 3038.3e-8, d=0.6,
@@ -29,13 +31,8 @@ STIFF = dict(P60, k_pad=1e10, m_s=1.0, k_b=1e10)
 
 def _simply_supported_frequencies_hz(beam, length_m, n_elements, n_modes=4):
     """Lowest natural frequencies of a simply supported beam assembled here from element_matrices."""
-    K, M = (np.asarray(a) for a in element_matrices(P60, length_m / n_elements, beam))
-    n = 2 * (n_elements + 1)
-    KK, MM = np.zeros((n, n)), np.zeros((n, n))
-    for e in range(n_elements):
-        i = slice(2 * e, 2 * e + 4)
-        KK[i, i] += K
-        MM[i, i] += M
+    KK, MM = assemble_beam(*element_matrices(P60, length_m / n_elements, beam), n_elements)
+    n = KK.shape[0]
     keep = [i for i in range(n) if i not in (0, n - 2)]  # w = 0 at both ends, rotations free
     lam = scipy.linalg.eigh(KK[np.ix_(keep, keep)], MM[np.ix_(keep, keep)], eigvals_only=True)
     return np.sqrt(lam[:n_modes]) / (2 * np.pi)

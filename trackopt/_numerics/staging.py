@@ -15,7 +15,14 @@ from __future__ import annotations
 import jax
 import numpy as np
 
-__all__ = ["evaluate_now"]
+__all__ = ["compile_now", "evaluate_now"]
+
+
+def compile_now(fn, *args):
+    """``fn`` compiled ahead of time for arguments shaped like ``args`` (concrete or ShapeDtypeStructs):
+    an executable that can be called with concrete arguments, also from inside a trace."""
+    shapes = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(np.shape(a), np.result_type(a)), args)
+    return jax.jit(fn).lower(*shapes).compile()
 
 
 def evaluate_now(fn, *args):
@@ -23,6 +30,4 @@ def evaluate_now(fn, *args):
 
     ``args`` must be concrete (NumPy arrays, Python scalars or pytrees of them), never tracers."""
     args = jax.tree_util.tree_map(np.asarray, args)
-    shapes = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape, a.dtype), args)
-    compiled = jax.jit(fn).lower(*shapes).compile()
-    return jax.tree_util.tree_map(np.asarray, compiled(*args))
+    return jax.tree_util.tree_map(np.asarray, compile_now(fn, *args)(*args))

@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import modal
 from ..errors import ConfigError
+from .._numerics.staging import compile_now
 from ..frequency import track_frf, track_frf_points
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
@@ -264,8 +265,7 @@ class Problem:
     def _raw_compiled(self):
         """:meth:`raw_evaluate` compiled ahead of time: it serves the baseline (also when that is first
         asked for inside a traced objective) and every report, as one program."""
-        shape = jax.ShapeDtypeStruct(self.baseline_theta.shape, self.baseline_theta.dtype)
-        return jax.jit(self.raw_evaluate).lower(shape).compile()
+        return compile_now(self.raw_evaluate, self.baseline_theta)
 
     def _raw_now(self, theta) -> dict:
         """:meth:`raw_evaluate` at a concrete θ, as NumPy arrays."""
