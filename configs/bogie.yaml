@@ -30,8 +30,12 @@ scenario:
   speed: {nominal: 250 km/h, min: 120 km/h, max: 300 km/h}
 design:
   # Curving wants a soft primary yaw stiffness (k_px) and a small yaw damper; stability wants them
-  # large. Minimise both (normalised by their baseline values) subject to a hunting speed of at least
-  # 10 % above the top speed: the critical-speed constraint is active at the optimum.
+  # large. Minimise both (normalised by their baseline values) subject to a hunting speed at least 10 %
+  # above the top speed over the conicity range the wheels see in service (0.05 new profiles to 0.3
+  # worn), and no hunting below the top speed with one of the two yaw dampers failed (a plane model
+  # halves the yaw damping: factors act on whatever damping the design gives). A design checked at the
+  # nominal conicity alone drove the yaw damper to its bound with V* = 1.1 V_max at 0.15 only (the
+  # domain review): worn wheels would hunt at 318 km/h on the baseline already.
   variables:
     k_px: {min: 1 MN/m, max: 40 MN/m}
     c_yd: {min: 10 kN*s/m, max: 600 kN*s/m}
@@ -39,5 +43,12 @@ design:
     - {type: parameter, parameter: k_px}
     - {type: parameter, parameter: c_yd, weight: 0.5}
   constraints:
-    - {type: critical_speed, margin: 0.1, bracket: [5 km/h, 1200 km/h]}
+    - {type: critical_speed, margin: 0.1, bracket: [5 km/h, 1200 km/h],
+       load_cases: [new wheels, nominal, worn wheels]}
+    - {type: critical_speed, margin: 0.0, bracket: [5 km/h, 1200 km/h], load_cases: [one yaw damper failed]}
+  load_cases:
+    - {name: new wheels, parameters: {conicity: 0.05}}
+    - {name: nominal, parameters: {conicity: 0.15}}
+    - {name: worn wheels, parameters: {conicity: 0.3}}
+    - {name: one yaw damper failed, parameters: {conicity: 0.15}, factors: {c_yd: 0.5}}
   optimizer: {method: lbfgs, starts: 4, seed: 0}

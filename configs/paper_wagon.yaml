@@ -19,22 +19,42 @@ scenario:
     - {name: rail joints, wavelength: 20 m, harmonics: [1, 2, 3]}
   track_spectrum: fra4
 design:
-  # The seed's wagon passes its car-body resonance (0.76 Hz, 54 km/h) inside its 40-120 km/h band.
-  # Moving it below the first-harmonic band (< 0.53 Hz) would need ~0.9 m of static deflection, so
-  # the feasible designs lie above the band: a stiffer, freight-like suspension whose car-body mode
-  # sits above 2*pi*V_max/L. Comfort pulls the mode down, the resonance constraint holds it up: it is
-  # active at the optimum.
+  # The seed's vehicle stays as it is (a teaching and regression case, not a real wagon: 0.46 m of
+  # total static deflection, one bogie, no unsprung mass); its design problem is the one a designer of
+  # this suspension would pose. The car-body mode (0.76 Hz laden, 1.05 Hz tare) passes through the
+  # first joint harmonic inside the 40-120 km/h band, and with a 0.05 damping ratio that is judged by
+  # the response it causes, not by band avoidance: moving the mode out of the band would take ~0.9 m of
+  # static deflection below it or a freight-like suspension above it (the previous design section,
+  # which made Sperling 4.05/4.75 and put the mode into the 2nd and 3rd harmonics).
+  # * objective, worst of laden and tare: Wb over the speed band on FRA class 4 plus the steady-state
+  #   peak car-body acceleration over a row of 5 mm x 1 m cosine dips at the 20 m joints, 40-120 km/h
+  #   (the Fourier series of the joints through the FRF: the forced response of the periodic input);
+  # * no ride index worse than the baseline in any load case (Sperling and Wb capped at 1 x);
+  # * every mode at least 10 % damped (a coach-like floor; the seed's body has 5 %);
+  # * static deflections no larger than the seed's (262 mm secondary, 196 mm primary laden), so ride
+  #   is not bought with a still softer suspension.
+  # The optimum keeps the springs (static deflection active) and doubles the body damping to the
+  # 0.1 floor (D_w 50 -> 92 kN*s/m) with a firmer primary damper (D_b 10 -> 35 kN*s/m): Wb -27 %,
+  # Sperling -9 %, body transmissibility peak halved; the joint peak is -1 % laden and +4 % tare (the
+  # higher damping passes more of the short dip), the price of the damping floor.
   variables:
     K_w: {min: 0.5 MN/m, max: 20 MN/m}
     K_b: {min: 1 MN/m, max: 30 MN/m}
     D_w: {min: 5 kN*s/m, max: 300 kN*s/m}
     D_b: {min: 2 kN*s/m, max: 200 kN*s/m}
   objective:
-    - {type: rms, output: {acceleration: car}, speed: band}
+    - {type: wb_rms, output: {acceleration: car}, speed: band}
+    - type: periodic_response
+      output: {acceleration: car}
+      speed: band
+      feature: {excitation: rail joints, depth: 5 mm, length: 1 m}
+  load_case_objective: max
   constraints:
-    - {type: resonance_avoidance, modes: [1], harmonics: [1], margin: 0.05}
+    - {type: max_ratio, term: {type: sperling, output: {acceleration: car}, speed: band}, max: 1.0}
+    - {type: max_ratio, term: {type: wb_rms, output: {acceleration: car}, speed: band}, max: 1.0}
     - {type: min_damping_ratio, min: 0.1}
-    - {type: static_deflection, element: [secondary, primary], max: 0.1 m}
+    - {type: static_deflection, element: secondary, max: 270 mm}
+    - {type: static_deflection, element: primary, max: 200 mm}
     - {type: stability}
   load_cases:
     - {name: laden, parameters: {M_w: 40 t}}

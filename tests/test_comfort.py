@@ -45,6 +45,8 @@ ISO_TABLE = {
     "Wd": (0.4, 100, 2, 2, 0.63, None, None, None, None, 1.0),
     "Wb": (0.4, 100, 16, 16, 0.55, 2.5, 0.9, 4, 0.95, 1.024),
     "Wf": (0.08, 0.63, None, 0.25, 0.86, 0.0625, 0.80, 0.10, 0.80, 1.0),  # REFERENCES §9 (ISO 2631-1)
+    # EN 12299 Wb as REFERENCES §9 and the domain review recall it: ISO 2631-4's with Q4 0.63, Q5 = Q6 0.80
+    "Wb_EN12299": (0.4, 100, 16, 16, 0.63, 2.5, 0.80, 4, 0.80, 1.024),
 }
 
 
@@ -289,3 +291,89 @@ def test_categories_reject_nan():
         comfort_category(float("nan"))
     with pytest.raises(ValueError):
         sperling_category(float("nan"))
+
+
+# --- EN 12299 Wb, N_MV from time histories and its frequency-domain approximation -----------------------
+
+
+def test_en12299_wb_differs_from_iso_2631_4_as_the_review_evaluates():
+    # Reference: the domain review's own evaluation of the two recalled filter sets (EN 12299:2009
+    # Q4 0.63, Q5 = Q6 0.80 against ISO 2631-4 Q4 0.55, Q5 0.90, Q6 0.95): −8 % at 4 Hz, +8 % at 10 Hz
+    # (rounded to whole per cent); the ISO set itself is pinned by the REFERENCES check values above.
+    from trackopt.comfort import WB_STANDARDS
+
+    assert WB_STANDARDS == {"ISO 2631-4": "Wb", "EN 12299": "Wb_EN12299"}
+    ratio = np.asarray(iso_weighting_magnitude([4.0, 10.0], "Wb_EN12299") / iso_weighting_magnitude([4.0, 10.0], "Wb"))
+    np.testing.assert_allclose(ratio - 1, [-0.08, 0.08], atol=0.005)
+
+
+def test_wb_rms_objective_takes_the_standard_by_name(wagon):
+    from trackopt.design import problem
+
+    base = {"variables": {"K_w": {"min": "1 MN/m", "max": "3 MN/m"}},
+            "objective": [{"type": "wb_rms", "output": {"acceleration": "car"}}],
+            "frequencies": {"min": "0.1 Hz", "max": "30 Hz", "points": 256}}
+    iso = problem(wagon, base)
+    en = problem(wagon, dict(base, objective=[dict(base["objective"][0], standard="EN 12299")]))
+    assert en.terms[0].label.endswith("(EN 12299)") and en.terms[0].extra == ("Wb_EN12299",)
+    a_iso, a_en = (float(np.asarray(pr.baseline_terms)[0, 0]) for pr in (iso, en))
+    # the same response through the two filters: the ratio lies between the filters' extreme ratios
+    assert a_en != a_iso and 0.92 < a_en / a_iso < 1.08
+    from trackopt.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"design.objective.0.standard: expected one of ISO 2631-4, EN 12299"):
+        problem(wagon, dict(base, objective=[dict(base["objective"][0], standard="EN12299")]))
+
+
+def test_nmv_of_a_sine_is_six_times_weighted_amplitude_over_root_two():
+    # Reference: a 4 Hz sine of amplitude A weighted by Wb (|Wb(4 Hz)| = 0.889, REFERENCES §4 check value)
+    # has the RMS A·0.889/√2 in every 5 s block (20 whole periods), so a_ZP95 is that and
+    # N_MV = 6·a_ZP95 (EN 12299 standard method with the lateral and longitudinal parts zero).
+    from trackopt.comfort import block_rms, nmv_from_time_histories
+
+    dt, A = 0.005, 0.4
+    t = np.arange(int(60 / dt)) * dt  # 5 min would be 60 blocks; 12 are enough for a stationary sine
+    nmv, p95, n = nmv_from_time_histories(dt, a_z=A * np.sin(2 * np.pi * 4.0 * t), wb="Wb")
+    assert n == 12
+    assert float(p95["z"]) == pytest.approx(A * 0.889 / math.sqrt(2), abs=A * 5e-4 / math.sqrt(2))
+    assert float(nmv) == pytest.approx(6 * float(p95["z"]), rel=1e-14)
+    # lateral: Wd at 1 Hz is 1.011 (check value); x and y add in quadrature
+    # the default vertical weighting is EN 12299's Wb: |W(4 Hz)| from the python-control product above
+    _, p_en, _ = nmv_from_time_histories(dt, a_z=A * np.sin(2 * np.pi * 4.0 * t))
+    w_en = abs(complex(control_weighting("Wb_EN12299")(2j * math.pi * 4.0)))
+    assert float(p_en["z"]) == pytest.approx(A * w_en / math.sqrt(2), rel=1e-10)
+    nmv2, p, _ = nmv_from_time_histories(dt, a_y=A * np.sin(2 * np.pi * 1.0 * t), a_z=A * np.sin(2 * np.pi * 4.0 * t),
+                                         wb="Wb")
+    assert float(p["y"]) == pytest.approx(A * 1.011 / math.sqrt(2), abs=A * 5e-4)
+    assert float(nmv2) == pytest.approx(6 * math.hypot(float(p["y"]), float(p["z"])), rel=1e-14)
+    with pytest.raises(ValueError, match="shorter than one block"):
+        block_rms(np.ones(100), dt)
+
+
+@pytest.mark.parametrize("case", ["broadband", "resonant"])
+def test_p95_of_block_rms_from_the_psd_matches_a_monte_carlo(case):
+    # Reference: numpy Monte Carlo: a long Gaussian record synthesised with that PSD (random phases, FFT),
+    # cut into 5 s blocks, the empirical 95th percentile of their RMS (4000 blocks: its sampling error is
+    # ~0.5 % of σ). The formula's χ² with ν = 2·B_e·T must predict the excess over σ within 15 % of it.
+    from trackopt.comfort import p95_block_rms_from_psd
+
+    dt, T = 0.01, 5.0
+    n = int(4000 * T / dt)
+    f = np.fft.rfftfreq(n, dt)
+    if case == "broadband":
+        S = np.where((f >= 1.0) & (f <= 10.0), 1e-3, 0.0)
+    else:  # acceleration of a 1 Hz oscillator with ζ = 0.2 on a white base input
+        r = f / 1.0
+        S = 1e-3 * (1 + (0.4 * r) ** 2) / ((1 - r**2) ** 2 + (0.4 * r) ** 2)
+        S = np.where((f >= 0.2) & (f <= 20.0), S, 0.0)
+    rng = np.random.default_rng(7)
+    df = f[1] - f[0]
+    c = np.sqrt(S * df) * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size))  # E|c|² = 2 S df
+    x = np.fft.irfft(c / 2, n=n) * n  # x(t) = Σ Re(c_j e^{iω_j t}): one-sided PSD S, E[x²] = Σ S df
+    sigma = math.sqrt(np.sum(S) * df)
+    blocks = np.sqrt(np.mean(x.reshape(-1, int(T / dt)) ** 2, axis=1))
+    empirical = np.percentile(blocks, 95)
+    got = float(p95_block_rms_from_psd(f, S, band=(0.0, f[-1])))
+    assert float(np.sqrt(np.mean(x**2))) == pytest.approx(sigma, rel=0.01)
+    assert (got - sigma) == pytest.approx(empirical - sigma, rel=0.15)
+    assert got > sigma

@@ -300,6 +300,68 @@ def test_shipped_ice_optimum_passes_the_design_review(ice):
         assert max(o["wb"][0] / b["wb"][0], o["wb"][1] / b["wb"][1]) <= 0.9, (name, o["wb"], b["wb"])
 
 
+SHIPPED_WAGON = "studies/results/paper_wagon/result.json"
+
+
+def test_shipped_wagon_optimum_makes_no_ride_index_worse(wagon):
+    """The optimum that ``python -m trackopt.optimize configs/paper_wagon.yaml`` ships in
+    studies/results/paper_wagon, rechecked with numpy (2-DOF FRF, FRA class 4 PSD, the Wb and Sperling
+    formulas of REFERENCES §4) at 40, 80 and 120 km/h separately in each load case: Wb and Sperling no
+    worse than the baseline by more than 5 % (issue 13), the body's peak transmissibility lower, its
+    damping ratio >= 0.1 and the static deflections M g / K within the config's limits."""
+    import hashlib
+    import json
+
+    from conftest import ROOT, config_path
+    from trackopt.track import psd_temporal
+    from trackopt.units import parse_quantity
+
+    res = json.loads((ROOT / SHIPPED_WAGON).read_text())
+    digest = hashlib.sha256(open(config_path("paper_wagon.yaml"), "rb").read()).hexdigest()
+    assert res["config_sha256"] == digest, "configs/paper_wagon.yaml changed: rerun its optimisation"
+    assert res["feasible"]
+    spec = wagon.scenario.spectrum()
+    g = 9.80665
+    for case in wagon.design["load_cases"]:
+        M_w = parse_quantity(case["parameters"]["M_w"], "mass", "M_w")
+        fig = {}
+        for which in ("baseline", "optimized"):
+            q = res[which]["params"]
+            M = np.diag([M_w, wagon.params["M_b"]])
+            K = np.array([[q["K_w"], -q["K_w"]], [-q["K_w"], q["K_w"] + q["K_b"]]])
+            C = np.array([[q["D_w"], -q["D_w"]], [-q["D_w"], q["D_w"] + q["D_b"]]])
+            rows = []
+            for V in (40 / 3.6, 80 / 3.6, 120 / 3.6):
+                f = np.geomspace(V / spec.wavelength_max_m, V / spec.wavelength_min_m, 20000)
+                w = 2 * np.pi * f
+                Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
+                u = np.stack([np.zeros_like(w), q["K_b"] + 1j * w * q["D_b"]], axis=-1)[..., None]
+                a = -(w**2) * np.linalg.solve(Z, u)[:, 0, 0]  # car acceleration per m of track
+                S = np.asarray(psd_temporal(spec, f, V, unit="Hz", sided="one"))
+                wb = np.sqrt(np.trapezoid(np.abs(np.asarray(comfort.iso_weighting(f, "Wb"))) ** 2 * np.abs(a) ** 2 * S, f))
+                fb = f  # Sperling: B(f) of REFERENCES §4 on cm/s^2, from 0.5 Hz (the band rule)
+                B2 = 0.588**2 * (1.911 * fb**2 + (0.25 * fb**2) ** 2) / (
+                    (1 - 0.277 * fb**2) ** 2 + (1.563 * fb - 0.0368 * fb**3) ** 2)
+                wz = np.trapezoid(B2 * np.abs(a) ** 2 * S * 1e4 * (f >= 0.5), f) ** (1 / 6.67)
+                rows.append((wb, wz))
+            A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+            lam = np.linalg.eigvals(A)
+            zeta = -lam.real / np.abs(lam)
+            ff = np.geomspace(0.05, 30.0, 40000)
+            w = 2 * np.pi * ff
+            Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
+            u = np.stack([np.zeros_like(w), q["K_b"] + 1j * w * q["D_b"]], axis=-1)[..., None]
+            peak = np.max(np.abs(np.linalg.solve(Z, u)[:, 0, 0]))
+            sag = (M_w * g / q["K_w"], (M_w + wagon.params["M_b"]) * g / q["K_b"])
+            fig[which] = dict(rows=np.array(rows), zeta=zeta.min(), peak=peak, sag=sag)
+        b, o = fig["baseline"], fig["optimized"]
+        name = case["name"]
+        assert np.all(o["rows"] <= 1.05 * b["rows"]), (name, o["rows"], b["rows"])
+        assert o["peak"] < b["peak"], (name, o["peak"], b["peak"])
+        assert o["zeta"] >= 0.1 * (1 - 1e-4), (name, o["zeta"])
+        assert o["sag"][0] <= 0.270 * (1 + 1e-6) and o["sag"][1] <= 0.200 * (1 + 1e-6), (name, o["sag"])
+
+
 def test_periodic_term_from_the_shared_solve_equals_the_direct_series(wagon):
     """The problem adds the harmonics to its one FRF solve; the value equals the direct series' peak
     (the smooth maximum overestimates the hard one by at most T·ln N, T = PERIODIC_TEMPERATURE)."""

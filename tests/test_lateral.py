@@ -209,8 +209,10 @@ def test_contact_model_without_scenario_or_speed_is_a_config_error():
 
 @pytest.mark.slow
 def test_critical_speed_constraint_value_and_gradient_match_finite_differences(bogie):
-    pr = problem(bogie)
-    assert pr.constraint_labels == ["critical speed >= (1 + 0.1) x top speed = 330 km/h"]
+    design = {k: v for k, v in bogie.design.items() if k != "load_cases"}  # one case: the nominal conicity
+    pr = problem(bogie, dict(design, constraints=[{"type": "critical_speed", "margin": 0.1,
+                                                   "bracket": ["5 km/h", "1200 km/h"]}]))
+    assert pr.constraint_labels == ["critical speed [m/s] >= 1.1 x top speed = 330 km/h"]
     theta = jnp.asarray(pr.baseline_theta)
     g_fun = lambda t: pr.report(t)["constraints"][0]["g"]  # noqa: E731  (evaluation compiled by problem())
     v_star = float(hunting.critical_speed(bogie, bogie.params, 1.0, 300.0))
@@ -221,6 +223,32 @@ def test_critical_speed_constraint_value_and_gradient_match_finite_differences(b
         e = jnp.zeros_like(theta).at[j].set(h)
         fd = (float(g_fun(theta + e)) - float(g_fun(theta - e))) / (2 * h)
         assert grad[j] == pytest.approx(fd, rel=1e-5)
+
+
+def test_shipped_bogie_design_checks_every_conicity_and_a_failed_yaw_damper(bogie):
+    """configs/bogie.yaml's load cases: conicity 0.05/0.15/0.3 and one yaw damper failed (factor 0.5 on
+    whatever c_yd the design gives). Reference: hunting.critical_speed on the parameters set by hand."""
+    pr = problem(bogie)
+    assert pr.case_names == ("new wheels", "nominal", "worn wheels", "one yaw damper failed")
+    theta = jnp.asarray([6e6, 300e3])  # a design away from the baseline: the factor follows it
+    p = pr.params(theta)
+    np.testing.assert_allclose(np.asarray(p["c_yd"]), [300e3, 300e3, 300e3, 150e3], rtol=1e-15)
+    np.testing.assert_allclose(np.asarray(p["conicity"]), [0.05, 0.15, 0.3, 0.15], rtol=1e-15)
+    values = np.asarray(pr.evaluate(theta)["value"])  # (cases, 2 constraints): V* where each applies
+    for i, (lam, c_yd) in enumerate([(0.05, 300e3), (0.15, 300e3), (0.3, 300e3), (0.15, 150e3)]):
+        ref = float(hunting.critical_speed(bogie, bogie.parameters({"k_px": 6e6, "c_yd": c_yd, "conicity": lam}),
+                                           1.0, 340.0))
+        assert values[i, 0 if i < 3 else 1] == pytest.approx(ref, rel=1e-7)
+    g = np.asarray(pr.evaluate(theta)["g"])
+    assert g[3, 0] == -1.0 and np.all(g[:3, 1] == -1.0)  # each constraint only in its load cases
+
+
+def test_load_case_factor_is_refused_on_a_mass_at_zero_and_with_an_override(bogie):
+    base = {k: v for k, v in bogie.design.items() if k != "load_cases"}
+    with pytest.raises(ConfigError, match=r"design.load_cases.0.factors.m_f: expected a factor >= 0 \(> 0 for a mass\)"):
+        problem(bogie, dict(base, load_cases=[{"name": "x", "factors": {"m_f": 0}}]))
+    with pytest.raises(ConfigError, match="design.load_cases.0.factors.c_yd: a parameter takes an override or a factor"):
+        problem(bogie, dict(base, load_cases=[{"name": "x", "parameters": {"c_yd": "1 kN*s/m"}, "factors": {"c_yd": 0.5}}]))
 
 
 def test_critical_speed_constraint_needs_contacts(wagon):

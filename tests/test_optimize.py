@@ -137,19 +137,19 @@ def test_wagon_result_json_has_the_documented_schema(wagon_result):
         assert (out / name).stat().st_size > 0
 
 
-def test_wagon_optimum_is_feasible_with_the_car_body_mode_above_the_band(wagon_result):
-    res, _ = wagon_result
+def test_wagon_optimum_is_feasible_and_no_ride_index_gets_worse(wagon_result):
+    res, out = wagon_result
     assert res["feasible"]
     assert all(c["satisfied"] for c in res["optimized"]["constraints"])
-    assert not all(c["satisfied"] for c in res["baseline"]["constraints"])  # starts inside the band
-    # First-harmonic band of 20 m joints at 40–120 km/h: [2π·V_min/L, 2π·V_max/L]; +5 % margin.
-    hi_hz = (120 / 3.6) / 20.0 * 1.05
-    f1 = res["optimized"]["natural_frequencies_hz_by_case"]["laden"][0]
-    assert f1 >= hi_hz * (1 - 1e-6)
-    # The resonance constraint is active: comfort pulls the mode down onto the band edge.
-    assert f1 == pytest.approx(hi_hz, rel=1e-3)
-    row = next(c for c in res["optimized"]["constraints"] if c["name"].startswith("mode 1") and "laden" in c["name"])
-    assert row["active"]
+    assert not all(c["satisfied"] for c in res["baseline"]["constraints"])  # the seed's body is 5 % damped
+    # The damping floor decides the design: the laden car-body mode ends on ζ = 0.1 (its row is active).
+    row = next(c for c in res["optimized"]["constraints"] if c["name"].startswith("damping ratio")
+               and "laden" in c["name"])
+    assert row["active"] and row["value"] == pytest.approx(0.1, rel=1e-3)
+    for c in res["optimized"]["constraints"]:
+        if c["name"].startswith(("Sperling", "Wb")):  # the max_ratio caps: value <= 1 x baseline
+            assert c["value"] <= c["limit"] * (1 + 1e-6), c
+    assert "no figure worse than the baseline by more than 5%" in (out / "report.md").read_text()
 
 
 @pytest.mark.slow

@@ -449,3 +449,32 @@ def test_cli_step_budget_is_a_one_line_config_error(monkeypatch, capsys, tmp_pat
     assert code == 2
     assert err[-1].startswith("error: --duration: the solver needed more than") and "Traceback" not in err[-1]
     assert not (tmp_path / "o").exists()
+
+
+def test_simulation_rates_the_car_body_by_en12299_mean_comfort(wagon):
+    """Reference: the EN 12299 standard method done by hand in numpy on the recorded history: the EN 12299
+    Wb weighting applied to its FFT (comfort.iso_weighting, itself checked against python-control), RMS over consecutive 5 s blocks, np.percentile's 95th, N_MV = 6·a_ZP95.
+    The bogie is recorded too but not rated (no passengers on it)."""
+    from trackopt.comfort import iso_weighting
+
+    V, dt = 33.3, 0.005
+    prof = random_profile("german_low", 3, 1200.0, 0.25, (2 * np.pi / 100.0, 2 * np.pi / 2.0))
+    t = np.arange(int(20.0 / dt) + 1) * dt
+    sim = simulate(wagon, profile=prof, t_s=t, speed_m_s=V,
+                   outputs=[("acceleration", "car"), ("acceleration", "bogie")])
+    rows = sim.ride_comfort()
+    assert [r["point"] for r in rows] == ["car"]
+    a = sim.output("acceleration car z")
+    aw = np.fft.irfft(np.fft.rfft(a) * np.asarray(iso_weighting(np.fft.rfftfreq(a.size, dt), "Wb_EN12299")), n=a.size)
+    blocks = np.sqrt(np.mean(aw[: 4 * 1000].reshape(4, 1000) ** 2, axis=1))
+    p95 = np.percentile(blocks, 95)
+    r = rows[0]
+    assert r["blocks"] == 4 and r["directions"] == "z"
+    assert r["a_p95_m_s2"]["z"] == pytest.approx(p95, rel=1e-10)
+    assert r["nmv"] == pytest.approx(6 * p95, rel=1e-10)
+    assert "the standard method asks for 60" in r["note"] and "x, y not recorded" in r["note"]
+    assert f"N_MV = {r['nmv']:.3g}" in sim.table()
+    assert sim.to_json(histories=False)["ride_comfort_en12299"] == rows
+    # shorter than one block: no rating rather than a number from nothing
+    short = simulate(wagon, profile=prof, t_s=t[:400], speed_m_s=V, outputs=[("acceleration", "car")])
+    assert short.ride_comfort() == []

@@ -159,6 +159,12 @@ class Analysis:
                 w = r["weighting"]
                 lines.append(f"    ride comfort: Sperling Wz = {_value(r['sperling_wz'], fmt='.3f')}, "
                              f"{w}-weighted RMS = {_value(r[w.lower() + '_rms_m_s2'], 'm/s^2')} (EN 12299 / ISO 2631)")
+                if "nmv_partial" in r:
+                    n = r["nmv_partial"]
+                    lines.append(f"    EN 12299 mean comfort, {n['direction']} part only: N_MV ≈ {n['nmv']:.3g} (6·a_P95, "
+                                 f"a_P95 = {n['a_p95_m_s2']:.4g} m/s^2, EN 12299 weighting, of 5 s RMS values of a "
+                                 f"stationary Gaussian response: a frequency-domain approximation; simulate computes "
+                                 f"the standard method)")
                 if "wf_rms_m_s2" in r:
                     lines.append(f"    motion sickness: Wf-weighted RMS = {_value(r['wf_rms_m_s2'], 'm/s^2')} (ISO 2631-1 "
                                  f"Annex D, 0.08–0.63 Hz; only its part inside the input band)")
@@ -354,6 +360,12 @@ def _response(model: Model, params: dict, f_hz=None) -> dict | None:
         out[f"{rep.weighting.lower()}_rms_m_s2"] = float(s.comfort_rms)
         if s.wf_rms is not None:
             out["wf_rms_m_s2"] = float(s.wf_rms)
+        if np.isfinite(float(s.comfort_rms)):  # EN 12299 N_MV, this direction's part, by the Gaussian approximation
+            from .random_response import weighted_p95_from_psd
+
+            p95 = float(weighted_p95_from_psd(jnp.asarray(np.asarray(s.psd)[:, 1]), jnp.asarray(f), v,
+                                              sc.spectrum(), "Wb_EN12299" if rep.weighting == "Wb" else rep.weighting))
+            out["nmv_partial"] = {"direction": rep.direction, "a_p95_m_s2": p95, "nmv": 6.0 * p95}
         out["_psd"] = np.asarray(s.psd)[:, 1]
     return out
 

@@ -31,6 +31,12 @@ __all__ = [
     "sperling_index",
     "weighted_rms",
     "msdv",
+    "WB_STANDARDS",
+    "weighted_time_history",
+    "block_rms",
+    "percentile95",
+    "nmv_from_time_histories",
+    "p95_block_rms_from_psd",
     "mean_comfort_nmv",
     "comfort_category",
     "sperling_category",
@@ -104,7 +110,14 @@ _ISO_PARAMS = {
     "Wb": _IsoParams(0.4, 100.0, 16.0, 16.0, 0.55, 2.5, 0.9, 4.0, 0.95, 1.024),
     # motion sickness, vertical (ISO 2631-1 Annex D): band 0.08–0.63 Hz, no a–v transition numerator
     "Wf": _IsoParams(0.08, 0.63, _INF, 0.25, 0.86, 0.0625, 0.80, 0.10, 0.80, 1.0),
+    # Wb of EN 12299:2009 (railway ride comfort), as recalled by REFERENCES §9 and the domain review: the
+    # ISO 2631-4 structure with Q4 = 0.63, Q5 = Q6 = 0.80 (K as ISO). Not checked against the standard's
+    # text here (it is not in the references); the review's own evaluation of the two sets, −8 % at 4 Hz
+    # and +8 % at 10 Hz relative to ISO 2631-4, is what tests/test_comfort.py pins.
+    "Wb_EN12299": _IsoParams(0.4, 100.0, 16.0, 16.0, 0.63, 2.5, 0.80, 4.0, 0.80, 1.024),
 }
+#: The vertical railway weighting by standard: ``{standard: weighting name}`` (``wb_rms`` takes ``standard:``).
+WB_STANDARDS = {"ISO 2631-4": "Wb", "EN 12299": "Wb_EN12299"}
 #: Names accepted by :func:`iso_weighting`.
 ISO_WEIGHTING_NAMES: tuple[str, ...] = tuple(_ISO_PARAMS)
 _Q12 = 1.0 / math.sqrt(2.0)
@@ -123,9 +136,11 @@ def iso_weighting(f_hz, name: str = "Wb"):
     ----------
     f_hz : array_like, shape (...)
         Frequency, Hz.
-    name : {"Wk", "Wd", "Wb", "Wf"}
-        Wk: vertical, seated (ISO 2631-1); Wd: horizontal; Wb: vertical, railway (ISO 2631-4 Table A.1);
-        Wf: motion sickness, vertical (ISO 2631-1 Annex D; peak ≈ 1.006 near 0.16 Hz).
+    name : {"Wk", "Wd", "Wb", "Wf", "Wb_EN12299"}
+        Wk: vertical, seated (ISO 2631-1); Wd: horizontal; Wb: vertical, railway (ISO 2631-4 Table A.1,
+        = ISO 8041); Wf: motion sickness, vertical (ISO 2631-1 Annex D; peak ≈ 1.006 near 0.16 Hz);
+        Wb_EN12299: vertical, railway, with the Q values recalled for EN 12299:2009 (see
+        :data:`WB_STANDARDS`; unverified against the standard's text).
 
     Returns
     -------
@@ -271,6 +286,117 @@ def mean_comfort_nmv(a_xp95_wd, a_yp95_wd, a_zp95_wb):
     """
     ax, ay, az = (jnp.asarray(a, dtype=float) for a in (a_xp95_wd, a_yp95_wd, a_zp95_wb))
     return 6.0 * jnp.sqrt(ax**2 + ay**2 + az**2)
+
+
+#: EN 12299 standard method: RMS values over consecutive 5 s blocks, and their 95th percentile over a
+#: 5 min run (60 blocks).
+NMV_BLOCK_S = 5.0
+NMV_BLOCKS = 60
+_Z95 = 1.6448536269514722  # standard normal 95 % quantile
+
+
+def weighted_time_history(a, dt_s: float, name: str = "Wb"):
+    """A uniformly sampled acceleration history weighted by :func:`iso_weighting` (m/s²), shape of ``a``.
+
+    The weighting is applied in the frequency domain (FFT of the whole record, times W(j2πf), inverse
+    FFT): exact for the periodic extension of the record, so a record that holds whole periods of each
+    component is weighted exactly; a non-periodic record's ends see the wrap-around (the first and last
+    ~1/f1 = 2.5 s of Wb/Wd). Time runs along the last axis.
+
+    Examples
+    --------
+    >>> t = jnp.arange(2000) * 0.005                       # 10 s, 4 Hz: 40 whole periods
+    >>> aw = weighted_time_history(jnp.sin(2 * jnp.pi * 4.0 * t), 0.005, "Wb")
+    >>> round(float(jnp.max(jnp.abs(aw))), 3), round(float(jnp.abs(iso_weighting(4.0, "Wb"))), 3)
+    (0.889, 0.889)
+    """
+    a = jnp.asarray(a, dtype=float)
+    n = a.shape[-1]
+    f = jnp.fft.rfftfreq(n, dt_s)
+    return jnp.fft.irfft(jnp.fft.rfft(a, axis=-1) * iso_weighting(f, name), n=n, axis=-1)
+
+
+def _block_samples(dt_s: float, block_s: float) -> int:
+    n = int(round(block_s / dt_s))
+    if n < 1 or abs(n * dt_s - block_s) > 1e-6 * block_s:
+        raise ValueError(f"the block of {block_s:g} s is not a whole number of samples of {dt_s:g} s")
+    return n
+
+
+def block_rms(a_w, dt_s: float, block_s: float = NMV_BLOCK_S):
+    """RMS values over consecutive blocks of ``block_s`` seconds (EN 12299: 5 s), shape (..., n_blocks).
+    A partial block at the end is left out.
+
+    Examples
+    --------
+    >>> round(float(block_rms(jnp.full(2000, 0.3), 0.005)[0]), 12)
+    0.3
+    """
+    a = jnp.asarray(a_w, dtype=float)
+    n = _block_samples(dt_s, block_s)
+    m = a.shape[-1] // n
+    if m < 1:
+        raise ValueError(f"the record ({a.shape[-1] * dt_s:g} s) is shorter than one block of {block_s:g} s")
+    x = a[..., : m * n].reshape(a.shape[:-1] + (m, n))
+    return jnp.sqrt(jnp.mean(x**2, axis=-1))
+
+
+def percentile95(values):
+    """The 95th percentile along the last axis (linear interpolation between order statistics)."""
+    return jnp.percentile(jnp.asarray(values, dtype=float), 95.0, axis=-1)
+
+
+def nmv_from_time_histories(dt_s: float, a_x=None, a_y=None, a_z=None, block_s: float = NMV_BLOCK_S,
+                            wb: str = "Wb_EN12299"):
+    """EN 12299 mean comfort N_MV (standard method) from unweighted floor accelerations at one point.
+
+    Each given history (m/s², uniform step ``dt_s``) is weighted (Wd for x and y, ``wb`` for z: the
+    EN 12299 Wb by default, ``"Wb"`` for ISO 2631-4's; :func:`weighted_time_history`), cut into consecutive 5 s blocks (:func:`block_rms`), and the 95th
+    percentile of the block RMS values enters :func:`mean_comfort_nmv`; a direction not given counts 0.
+    The standard asks for 5 min (:data:`NMV_BLOCKS` blocks); with fewer blocks the percentile is a rough
+    estimate, which the caller should say.
+
+    Returns
+    -------
+    (N_MV, {"x"|"y"|"z": a_P95}, n_blocks)
+    """
+    p95, n_blocks = {}, None
+    for d, a in (("x", a_x), ("y", a_y), ("z", a_z)):
+        if a is None:
+            continue
+        blocks = block_rms(weighted_time_history(a, dt_s, wb if d == "z" else "Wd"), dt_s, block_s)
+        p95[d] = percentile95(blocks)
+        n_blocks = blocks.shape[-1]
+    if not p95:
+        raise ValueError("give at least one of a_x, a_y, a_z")
+    return mean_comfort_nmv(p95.get("x", 0.0), p95.get("y", 0.0), p95.get("z", 0.0)), p95, n_blocks
+
+
+def p95_block_rms_from_psd(f_hz, weighted_psd, band=(0.5, 80.0), block_s: float = NMV_BLOCK_S):
+    """95th percentile of the 5 s block RMS of a stationary Gaussian response from its weighted PSD
+    (the frequency-domain approximation of EN 12299's a_P95), m/s².
+
+    The block mean square of a Gaussian process of variance σ² = ∫S df is taken as σ²·χ²_ν/ν with
+    ν = 2·B_e·T degrees of freedom, B_e = (∫S df)²/∫S² df its statistical bandwidth (Bendat & Piersol,
+    *Random Data*, §8.2), and the χ² quantile by Wilson–Hilferty:
+    χ²_ν,0.95 ≈ ν(1 − 2/(9ν) + z_0.95·√(2/(9ν)))³. This holds for a stationary run at one speed on a
+    homogeneous track, which is what the frequency domain describes; measured runs vary more (track
+    quality changes along the line), so the result is a lower estimate of a measured a_P95.
+
+    Parameters
+    ----------
+    f_hz : array_like, shape (n,)
+    weighted_psd : array_like, shape (..., n)
+        One-sided PSD of the *weighted* acceleration, (m/s²)²/Hz.
+    band : (float, float)
+        Integration band, Hz.
+    """
+    s = jnp.asarray(weighted_psd, dtype=float)
+    var = band_integral(f_hz, s, band)
+    b_e = var**2 / band_integral(f_hz, s**2, band)
+    nu = 2.0 * b_e * block_s
+    c = 2.0 / (9.0 * nu)
+    return jnp.sqrt(var * (1.0 - c + _Z95 * jnp.sqrt(c)) ** 3)
 
 
 _NMV_SCALE = ((1.0, "very comfortable"), (2.0, "comfortable"), (4.0, "medium"),

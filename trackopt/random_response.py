@@ -24,13 +24,13 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from ._numerics.quadrature import band_integral
-from .comfort import sperling_index, weighted_rms
+from .comfort import iso_weighting_magnitude, p95_block_rms_from_psd, sperling_index, weighted_rms
 from .frequency import track_frf
 from .outputs import OutputSet, outputs
 from .track import TrackSpectrum, psd_temporal, track_spectrum
 
 __all__ = ["COMFORT_LOW_HZ", "SPERLING_BAND_HZ", "input_band_hz", "response_psd", "psd_from_frf", "rms_from_psd",
-           "weighted_rms_from_psd", "sperling_from_psd", "response_rms", "ride_comfort"]
+           "weighted_rms_from_psd", "weighted_p95_from_psd", "sperling_from_psd", "response_rms", "ride_comfort"]
 
 #: Lower edge of the weighted-RMS integrals (Wb, Wd), Hz: below the weightings' own 0.4 Hz high-pass.
 COMFORT_LOW_HZ = 0.1
@@ -122,6 +122,15 @@ def weighted_rms_from_psd(psd, f_hz, speed_m_s, spectrum: TrackSpectrum, weighti
     over the input band from :data:`COMFORT_LOW_HZ` up (:func:`trackopt.comfort.weighted_rms`)."""
     band = _within(input_band_hz(speed_m_s, spectrum), (COMFORT_LOW_HZ, jnp.inf))
     return weighted_rms(f_hz, psd, weighting, band=band)
+
+
+def weighted_p95_from_psd(psd, f_hz, speed_m_s, spectrum: TrackSpectrum, weighting: str = "Wb"):
+    """The 95th percentile of 5 s RMS values of the weighted acceleration (EN 12299's a_P95, m/s²), over
+    the band of :func:`weighted_rms_from_psd`, for a stationary Gaussian response
+    (:func:`trackopt.comfort.p95_block_rms_from_psd`: the frequency-domain approximation)."""
+    band = _within(input_band_hz(speed_m_s, spectrum), (COMFORT_LOW_HZ, jnp.inf))
+    w2 = iso_weighting_magnitude(f_hz, weighting) ** 2
+    return p95_block_rms_from_psd(f_hz, w2 * jnp.asarray(psd, dtype=float), band)
 
 
 def sperling_from_psd(psd, f_hz, speed_m_s, spectrum: TrackSpectrum, direction: str = "vertical"):

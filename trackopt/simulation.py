@@ -51,6 +51,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import jax
@@ -393,6 +394,8 @@ class Simulation:
     speed_m_s : float
     profile : object
         The profile simulated.
+    comfort_bodies : tuple of str
+        Bodies rated by :meth:`ride_comfort` (:func:`simulate` names the reported car body).
     """
 
     trajectory: Trajectory
@@ -402,6 +405,8 @@ class Simulation:
     input_names: tuple
     speed_m_s: float
     profile: object
+    #: bodies whose floor accelerations :meth:`ride_comfort` rates (empty: every body recorded)
+    comfort_bodies: tuple = ()
 
     def output(self, name: str) -> np.ndarray:
         """The time history of the output called ``name``, shape (T,)."""
@@ -418,12 +423,57 @@ class Simulation:
             rows.append({"output": nm, "unit": un, "peak_abs": peak, "rms": rms, "final": float(y[-1, j])})
         return rows
 
+    def ride_comfort(self) -> list[dict]:
+        """EN 12299 mean comfort N_MV (standard method) at each point of the car body (``comfort_bodies``)
+        with translational acceleration outputs (``acceleration <body> x|y|z [@ position]``): Wd/Wb weighting of the time histories,
+        RMS over consecutive 5 s blocks, 95th percentile (:func:`trackopt.comfort.nmv_from_time_histories`).
+
+        One row per point: ``point``, ``directions`` (those recorded; the others count 0), ``a_p95_m_s2``
+        per direction, ``nmv``, ``category``, ``blocks`` and ``note`` (when the run is shorter than the
+        standard's 5 min, or a direction is missing). Empty when the record is shorter than one block or
+        has no such outputs."""
+        from .comfort import NMV_BLOCK_S, NMV_BLOCKS, comfort_category, nmv_from_time_histories
+
+        t = np.asarray(self.trajectory.t)
+        if t.size < 2:
+            return []
+        dt = float(t[1] - t[0])
+        n_block = int(round(NMV_BLOCK_S / dt))
+        if (t[-1] - t[0]) + dt < NMV_BLOCK_S * (1 - 1e-9) or abs(n_block * dt - NMV_BLOCK_S) > 1e-6 * NMV_BLOCK_S \
+                or not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
+            return []
+        points: dict[str, dict] = {}
+        for j, (nm, un) in enumerate(zip(self.output_names, self.output_units)):
+            m = re.fullmatch(r"acceleration (\S+) ([xyz])( @ .*)?", nm)
+            if m and un == "m/s^2" and (not self.comfort_bodies or m.group(1) in self.comfort_bodies):
+                points.setdefault(m.group(1) + (m.group(3) or ""), {})[m.group(2)] = j
+        y = np.asarray(self.trajectory.y)
+        rows = []
+        for point, cols in points.items():
+            if not np.all(np.isfinite(y[:, list(cols.values())])):
+                continue
+            nmv, p95, n = nmv_from_time_histories(dt, **{f"a_{d}": y[:, j] for d, j in cols.items()})
+            notes = []
+            if n < NMV_BLOCKS:
+                notes.append(f"{n} blocks of {NMV_BLOCK_S:g} s; the standard method asks for {NMV_BLOCKS} (5 min)")
+            missing = [d for d in "xyz" if d not in cols]
+            if missing:
+                notes.append(f"{', '.join(missing)} not recorded (counted 0)")
+            rows.append({"point": point, "directions": "".join(sorted(cols)),
+                         "a_p95_m_s2": {d: float(v) for d, v in p95.items()}, "nmv": float(nmv),
+                         "category": comfort_category(float(nmv)), "blocks": int(n), "note": "; ".join(notes)})
+        return rows
+
     def table(self) -> str:
         lines = [f"{'output':<44} {'unit':<7} {'peak |y|':>12} {'RMS':>12} {'final':>12}"]
         for r in self.summary():
             lines.append(f"{r['output'][:44]:<44} {r['unit']:<7} {r['peak_abs']:>12.5g} {r['rms']:>12.5g} "
                          f"{r['final']:>12.5g}")
         lines.append(f"{int(self.trajectory.steps)} solver steps, {len(self.trajectory.t)} output times")
+        for r in self.ride_comfort():
+            a = ", ".join(f"a_{d.upper()}P95 = {v:.4g}" for d, v in r["a_p95_m_s2"].items())
+            lines.append(f"EN 12299 mean comfort at {r['point']}: N_MV = {r['nmv']:.3g} ({r['category']}; {a} m/s^2)"
+                         + (f"; {r['note']}" if r["note"] else ""))
         return "\n".join(lines)
 
     def plot(self, max_panels: int = 4):
@@ -467,6 +517,7 @@ class Simulation:
                         **{k: np.asarray(v).tolist() for k, v in self.profile._asdict().items()
                            if np.asarray(v).size <= 16}},
             "summary": self.summary(),
+            "ride_comfort_en12299": self.ride_comfort(),
             "solver_steps": int(tr.steps),
             "units": dict(zip(self.output_names, self.output_units)),
         }
@@ -562,4 +613,7 @@ def simulate(model, params: Mapping | None = None, profile=None, t_s=None, *, sp
     profile = Flat() if profile is None else profile
     tr = run(params, profile, speed_m_s, t_s, x0)  # eager: the profile's kinks are known to the controller
     outs = run.outputs
-    return Simulation(tr, model.dof_names, outs.names, outs.units, model.input_names, float(speed_m_s), profile)
+    from .response import default_body
+
+    return Simulation(tr, model.dof_names, outs.names, outs.units, model.input_names, float(speed_m_s), profile,
+                      (default_body(model),))

@@ -78,6 +78,7 @@ class ObjectiveType:
     unit: Callable
     parse: Callable | None = None
     keys: tuple = ()
+    options: Callable | None = None
 
 
 #: name → :class:`ObjectiveType`.
@@ -90,7 +91,8 @@ def _default_output(model, name):
 
 def register_objective(name: str, *, needs=("frf",), spectrum: bool = False, quantities=None,
                        default_output: Callable | None = None, label: Callable | None = None,
-                       unit: Callable | None = None, parse: Callable | None = None, keys=()):
+                       unit: Callable | None = None, parse: Callable | None = None, keys=(),
+                       options: Callable | None = None):
     """Register ``evaluate(term, case) -> scalar`` as objective type ``name`` (a decorator).
 
     Parameters
@@ -109,7 +111,10 @@ def register_objective(name: str, *, needs=("frf",), spectrum: bool = False, qua
     parse : callable, optional
         ``(model, raw, path, weight) -> Term`` replacing the generic output/speed/band parser.
     keys : tuple of str, optional
-        Keys the type accepts beyond :data:`TERM_KEYS` (its ``parse`` reads them).
+        Keys the type accepts beyond :data:`TERM_KEYS` (its ``parse`` or ``options`` reads them).
+    options : callable, optional
+        ``(raw, path) -> (extra, label_suffix)`` for the generic parser: the type's own settings from its
+        ``keys`` (stored as :attr:`Term.extra`) and text appended to the label.
     """
 
     def deco(fn):
@@ -117,7 +122,7 @@ def register_objective(name: str, *, needs=("frf",), spectrum: bool = False, qua
             name, fn, frozenset(needs), spectrum, tuple(quantities) if quantities else None,
             default_output or _default_output,
             label or (lambda typ, outs: f"{typ} {outs.names[0]}"),
-            unit or (lambda typ, outs: outs.units[0]), parse, tuple(keys))
+            unit or (lambda typ, outs: outs.units[0]), parse, tuple(keys), options)
         return fn
 
     return deco
@@ -187,7 +192,9 @@ def parse_term(model, raw, path) -> Term:
     speeds = parse_speeds(model, raw.get("speed"), join(path, "speed"))
     allowed = kind.quantities or QUANTITIES
     outs = parse_output(model, raw.get("output", kind.default_output(model, typ)), join(path, "output"), allowed)
-    return Term(typ, kind.label(typ, outs), kind.unit(typ, outs), weight, outs, speeds, _band(raw, path))
+    extra, suffix = kind.options(raw, path) if kind.options is not None else ((), "")
+    return Term(typ, kind.label(typ, outs) + suffix, kind.unit(typ, outs), weight, outs, speeds, _band(raw, path),
+                extra=extra)
 
 
 # ----- the built-in types -------------------------------------------------------------------------------
@@ -224,11 +231,21 @@ def sperling(term: Term, case):
     return case.sperling(term.outs, term.speeds, direction)
 
 
-@register_objective("wb_rms", spectrum=True, quantities=("acceleration",),
+def _wb_standard(raw, path):
+    from ..comfort import WB_STANDARDS
+
+    std = raw.get("standard", "ISO 2631-4")
+    if std not in WB_STANDARDS:
+        raise ConfigError(join(path, "standard"), f"expected one of {', '.join(WB_STANDARDS)}, got {std!r}")
+    return (WB_STANDARDS[std],), ("" if std == "ISO 2631-4" else f" ({std})")
+
+
+@register_objective("wb_rms", spectrum=True, quantities=("acceleration",), keys=("standard",), options=_wb_standard,
                     label=lambda typ, outs: f"Wb-weighted RMS {outs.names[0]}", unit=lambda typ, outs: "m/s^2")
 def wb_rms(term: Term, case):
-    """Wb-weighted RMS acceleration (vertical comfort, EN 12299 / ISO 2631), m/s²."""
-    return case.weighted_rms(term.outs, term.speeds, "Wb")
+    """Wb-weighted RMS acceleration (vertical railway comfort), m/s²: ``standard: ISO 2631-4`` (default;
+    the ISO 8041 constants) or ``standard: EN 12299`` (:data:`trackopt.comfort.WB_STANDARDS`)."""
+    return case.weighted_rms(term.outs, term.speeds, term.extra[0] if term.extra else "Wb")
 
 
 @register_objective("wd_rms", spectrum=True, quantities=("acceleration",),

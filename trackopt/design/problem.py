@@ -67,6 +67,11 @@ class Problem:
         self.driver = spec.driver
         base = [model.parameters(c.overrides) for c in spec.cases]
         self._case_params = {k: jnp.asarray([p[k] for p in base], float) for k in base[0]}
+        # load-case factors, applied after the design variables (1 where a case names none)
+        named = sorted({k for c in spec.cases for k in c.factors})
+        self._case_factors = {k: np.asarray([c.factors.get(k, 1.0) for c in spec.cases], float) for k in named}
+        for k, f in self._case_factors.items():  # the baseline of every case carries its factors too
+            self._case_params[k] = self._case_params[k] * f
         needs = set()
         for t in self.terms:
             needs |= OBJECTIVES[t.type].needs
@@ -106,6 +111,11 @@ class Problem:
                                       f"(load cases: {', '.join(self.case_names)})")
                 refs.append(ref)
         self._reference_cases = tuple(dict.fromkeys(refs))
+        members = {m for v in self.variables for m in v.members + v.scaled}
+        if self._reference_cases and members & set(self._case_factors):
+            raise ConfigError("design.load_cases", "a load-case factor on a design variable "
+                              f"({', '.join(sorted(members & set(self._case_factors)))}) cannot be combined with a "
+                              "travel envelope measured from a reference load case")
         # Entries that apply in each load case (a constraint's ``load_cases``); elsewhere g = −1.
         applies = []
         for case in self.case_names:
@@ -149,9 +159,10 @@ class Problem:
         p = dict(self._case_params)
         for j, v in enumerate(self.variables):
             for m in v.members:
-                p[m] = jnp.broadcast_to(theta[j], (self.n_cases,))
+                p[m] = jnp.broadcast_to(theta[j], (self.n_cases,)) * self._case_factors.get(m, 1.0)
             for m in v.scaled:  # kept in proportion: baseline × θ / the variable's baseline
-                p[m] = self._case_params[m] * (theta[j] / self._case_params[v.members[0]])
+                p[m] = self._case_params[m] * (theta[j] * self._case_factors.get(v.members[0], 1.0)
+                                               / self._case_params[v.members[0]])
         return p
 
     def params_dict(self, theta) -> dict[str, float]:

@@ -27,6 +27,8 @@
       load_cases:                      # parameter overrides, e.g. tare and fully laden car body
         - {name: tare, parameters: {m_c: 47.8 t}}
         - {name: laden, parameters: {m_c: 54.2 t, I_c: 2.22e6}}
+        # factors act on top of the design: a failed damper whatever damping the design gives it
+        - {name: one damper failed, parameters: {m_c: 54.2 t}, factors: {c_s: 0.5}}
       frequencies: {min: 0.1 Hz, max: 40 Hz, points: 512}          # log-spaced grid for FRFs and RMS
       optimizer: {method: lbfgs, starts: 8, seed: 0, outer_iterations: 12, inner_iterations: 150}
 
@@ -69,10 +71,13 @@ Variable = ParameterRange
 
 @dataclasses.dataclass(frozen=True)
 class LoadCase:
-    """A named set of parameter overrides (SI), e.g. the laden car body."""
+    """A named set of parameter overrides (SI), e.g. the laden car body, and factors applied on top of
+    the design (``factors: {c_yd: 0.5}``: one of two yaw dampers failed, whatever damping the design
+    gives them)."""
 
     name: str
     overrides: dict
+    factors: dict = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,7 +166,7 @@ def _load_cases(model, raw, path) -> list[LoadCase]:
     cases = []
     for i, case in enumerate(raw):
         p = join(path, i)
-        check_keys(case, ("name", "parameters"), p, required=("name",))
+        check_keys(case, ("name", "parameters", "factors"), p, required=("name",))
         overrides = {}
         for name, value in (case.get("parameters") or {}).items():
             pp = join(join(p, "parameters"), name)
@@ -171,9 +176,22 @@ def _load_cases(model, raw, path) -> list[LoadCase]:
             overrides[name] = parse_quantity(value, kind, pp)
             if kind in ("mass", "inertia") and not overrides[name] > 0:
                 raise ConfigError(pp, f"expected a positive {kind}, got {value!r}")
+        factors = {}
+        raw_factors = case.get("factors") or {}
+        if not isinstance(raw_factors, dict):
+            raise ConfigError(join(p, "factors"), f"expected a mapping such as {{c_yd: 0.5}}, got {raw_factors!r}")
+        for name, value in raw_factors.items():
+            pp = join(join(p, "factors"), name)
+            if name not in model.specs:
+                raise ConfigError(pp, f"unknown parameter '{name}'{suggest(str(name), list(model.specs))}")
+            if name in overrides:
+                raise ConfigError(pp, "a parameter takes an override or a factor in one load case, not both")
+            factors[name] = number(value, pp)
+            if not 0 <= factors[name] <= 1e6 or (factors[name] == 0 and model.specs[name].kind in ("mass", "inertia")):
+                raise ConfigError(pp, f"expected a factor >= 0 (> 0 for a {model.specs[name].kind}), got {value!r}")
         if str(case["name"]) in [c.name for c in cases]:
             raise ConfigError(join(p, "name"), f"duplicate load case name '{case['name']}'")
-        cases.append(LoadCase(str(case["name"]), overrides))
+        cases.append(LoadCase(str(case["name"]), overrides, factors))
     return cases
 
 
