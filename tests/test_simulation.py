@@ -458,7 +458,7 @@ def test_simulation_rates_the_car_body_by_en12299_mean_comfort(wagon):
     from trackopt.comfort import iso_weighting
 
     V, dt = 33.3, 0.005
-    prof = random_profile("german_low", 3, 1200.0, 0.25, (2 * np.pi / 100.0, 2 * np.pi / 2.0))
+    prof = Harmonic.at_frequency(2e-3, 2 * np.pi * 1.3, V)  # 1.3 Hz: the car-body resonance's transient and the sine
     t = np.arange(int(20.0 / dt) + 1) * dt
     sim = simulate(wagon, profile=prof, t_s=t, speed_m_s=V,
                    outputs=[("acceleration", "car"), ("acceleration", "bogie")])
@@ -476,5 +476,6 @@ def test_simulation_rates_the_car_body_by_en12299_mean_comfort(wagon):
     assert f"N_MV = {r['nmv']:.3g}" in sim.table()
     assert sim.to_json(histories=False)["ride_comfort_en12299"] == rows
     # shorter than one block: no rating rather than a number from nothing
-    short = simulate(wagon, profile=prof, t_s=t[:400], speed_m_s=V, outputs=[("acceleration", "car")])
+    tr = sim.trajectory
+    short = dataclasses.replace(sim, trajectory=tr._replace(t=tr.t[:400], y=tr.y[:400]))
     assert short.ride_comfort() == []

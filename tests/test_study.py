@@ -175,7 +175,7 @@ def test_static_deflection_margin_is_one_minus_mg_over_k_dmax(wagon, wagon_eval)
     ev, x, y, _ = wagon_eval
     for case, m_w in (("laden", 40e3), ("tare", 20e3)):
         got = _col(ev, y, f"margin static deflection secondary [{case}] [-]")
-        np.testing.assert_allclose(got, 1.0 - m_w * G / x[:, 0] / 0.1, rtol=1e-12)  # max 0.1 m in the config
+        np.testing.assert_allclose(got, 1.0 - m_w * G / x[:, 0] / 0.27, rtol=1e-12)  # max 270 mm in the config
 
 
 # ----- chunked, resumable runs ----------------------------------------------------------------------------

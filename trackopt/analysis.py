@@ -31,7 +31,7 @@ from . import modal
 from .model import Model
 from .outputs import outputs as outputs_of
 
-__all__ = ["Analysis", "analyze"]
+__all__ = ["Analysis", "analyze", "air_spring_table"]
 
 
 @dataclasses.dataclass
@@ -47,6 +47,7 @@ class Analysis:
     eigenvalues: np.ndarray  # all state-space eigenvalues
     response: dict | None = None  # frequency response at nominal speed (see _response)
     hunting: dict | None = None  # critical speed of a model with wheel–rail contacts (see _hunting)
+    air_springs: list | None = None  # pressure and dynamic stiffness of each air spring (air_spring_table)
 
     # ----- machine-readable -----------------------------------------------------------------------
     def to_json(self) -> dict:
@@ -74,6 +75,8 @@ class Analysis:
             out["response"] = {k: v for k, v in self.response.items() if not k.startswith("_")}
         if self.hunting is not None:
             out["hunting"] = {k: v for k, v in self.hunting.items() if not k.startswith("_")}
+        if self.air_springs:
+            out["air_springs"] = self.air_springs
         if sc is not None:
             out["operating_band_m_s"] = [sc.speed_min_m_s, sc.speed_max_m_s]
             out["nominal_speed_m_s"] = sc.speed_nominal_m_s
@@ -103,6 +106,14 @@ class Analysis:
                 f"  {i:>2}  {ev:>24}  {m['damped_hz']:>9.4f}  {m['damped_rad_s']:>11.4f}  "
                 f"{m['damping_ratio']:>7.4f}  {m['kind']:<11}  {m['shape']}"
             )
+        if self.air_springs:
+            lines.append("")
+            lines.append("Air springs (levelled: the pressure carries the static load at the design height)")
+            for a in self.air_springs:
+                lines.append(f"  {a['name']}: {a['p_gauge_bar']:.3f} bar gauge; K(0) = {a['k_low_n_m'] / 1e3:.1f} kN/m "
+                             f"(bag + reservoir), K(∞) = {a['k_high_n_m'] / 1e3:.1f} kN/m (bag alone); "
+                             f"|K| = {a['k_at_1hz_n_m'] / 1e3:.1f} kN/m at 1 Hz; loss angle peaks at "
+                             f"{a['loss_peak_hz']:.2f} Hz ({a['loss_peak_deg']:.1f}°)")
         sc = self.model.scenario
         if sc is not None and self.resonance_speeds:
             lines.append("")
@@ -442,4 +453,25 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
         eigenvalues=np.asarray(cm.eigenvalues),
         response=response,
         hunting=_hunting(model, params),
+        air_springs=air_spring_table(model, params),
     )
+
+
+def air_spring_table(model, params) -> list | None:
+    """Per air spring: gauge pressure, K(0), K(∞), |K| at 1 Hz and the loss angle's peak (on a fine
+    log grid, 0.05–200 Hz, pipe inertance included)."""
+    from .airspring import dynamic_stiffness, stiffness_limits
+
+    rows = []
+    f = np.geomspace(0.05, 200.0, 4001)
+    for el in model.network.elements:
+        if el.kind != "air":
+            continue
+        co = el.air.coefficients(params)
+        k = np.asarray(dynamic_stiffness(co, 2 * np.pi * np.concatenate([[1.0], f])))
+        phi = np.degrees(np.arctan2(k[1:].imag, k[1:].real))
+        i = int(np.argmax(phi))
+        k0, kinf = (float(x) for x in stiffness_limits(co))
+        rows.append({"name": el.name, "p_gauge_bar": float(co.p_gauge) / 1e5, "k_low_n_m": k0, "k_high_n_m": kinf,
+                     "k_at_1hz_n_m": float(abs(k[0])), "loss_peak_hz": float(f[i]), "loss_peak_deg": float(phi[i])})
+    return rows or None

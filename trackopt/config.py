@@ -81,8 +81,12 @@ TRACK_SPECTRUM_KEYS = ("name", "wavelength_min", "wavelength_max")
 BODY_KEYS = ("dofs", "mass", "inertia", "label", "points")
 INPUT_KEYS = ("x", "direction", "label")
 POINT_KEYS = ("x", "y", "z")
-ELEMENT_KEYS = ("type", "from", "to", "direction", "k", "c", "b", "label")
-ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "series")
+#: An air spring's keys (``type: air_spring``; trackopt.airspring), with their kinds; inertance optional.
+AIR_SPRING_KEYS = {"area": "area", "area_slope": "length", "bag_volume": "volume", "reservoir_volume": "volume",
+                   "resistance": "flow_resistance", "inertance": "flow_inertance", "polytropic": "dimensionless",
+                   "load": "force"}
+ELEMENT_KEYS = ("type", "from", "to", "direction", "k", "c", "b", "label") + tuple(AIR_SPRING_KEYS)
+ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "series", "air_spring")
 
 # ----------------------------------------------------------------------------------------------------
 #: Largest config or study file read (bytes), and the largest number of nodes its aliases may expand to
@@ -421,6 +425,12 @@ def _network_vehicle(vehicle: dict):
         direction = eraw.get("direction", "z")
         if direction not in DIRECTIONS:
             raise ConfigError(f"{path}.direction", f"expected one of {', '.join(DIRECTIONS)}, got {direction!r}")
+        if etype == "air_spring":
+            elements.append(_air_spring_element(ename, eraw, path, direction, vals, end))
+            continue
+        for f in AIR_SPRING_KEYS:
+            if f in eraw:
+                raise ConfigError(f"{path}.{f}", "only a type: air_spring element takes it")
         allowed = {"spring": ("k",), "damper": ("c",), "inerter": ("b",), "series": ("k", "c")}.get(
             etype, ("k", "c", "b"))
         for f in ("k", "c", "b"):
@@ -468,6 +478,30 @@ def _network_vehicle(vehicle: dict):
             raise ConfigError(f"vehicle.elements.{e.name}.c", "a series spring-damper needs c > 0 (with c = 0 its "
                               "internal node has no equation); use a spring, or a small c")
     return net, params, specs
+
+
+def _air_spring_element(ename, eraw, path, direction, vals, end) -> Element:
+    """``type: air_spring``: the physical parameters of :class:`trackopt.network.AirSpring` (SI or with
+    units; parameter names allowed); ``inertance`` may be left out (no pipe gas mass)."""
+    from .network import air_spring
+
+    for f in ("k", "c", "b"):
+        if f in eraw:
+            raise ConfigError(f"{path}.{f}", "an air spring takes " + ", ".join(AIR_SPRING_KEYS) + " (add a damper "
+                              "as its own element)")
+    if direction in ROTATIONS:
+        raise ConfigError(f"{path}.direction", "an air spring acts along x, y or z")
+    values = {}
+    for f, kind in AIR_SPRING_KEYS.items():
+        if f not in eraw:
+            if f == "inertance":
+                continue
+            raise ConfigError(f"{path}.{f}", "missing required key")
+        values[f] = vals.value(eraw[f], kind, f"{path}.{f}", f"{ename}.{f}")
+    a, b = end(eraw["from"], f"{path}.from"), end(eraw["to"], f"{path}.to")
+    if a.kind != "body" or b.kind not in ("body", "ground"):
+        raise ConfigError(path, "an air spring connects a body (from) to a body or the ground (to)")
+    return air_spring(str(ename), a, b, direction=direction, label=str(eraw.get("label", ename)), **values)
 
 
 def _contacts(raw, vals: "_Values", bodies: dict) -> tuple:

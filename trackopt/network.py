@@ -61,6 +61,7 @@ from typing import Mapping, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .airspring import P_ATM, air_spring_coefficients
 from .flexible import free_free_beta, mode_shape
 
 __all__ = [
@@ -85,6 +86,8 @@ __all__ = [
     'Element',
     'spring_damper',
     'series_spring_damper',
+    'AirSpring',
+    'air_spring',
     'WheelRailContact',
     'wheelset_contact',
     'gravity_load',
@@ -321,7 +324,8 @@ class Element:
 
     ``kind="parallel"``: stiffness k (N/m), viscous damping c (N·s/m) and inertance b (kg) side by side
     (network operator Z(s) = k + c s + b s²); any of them may be None. ``kind="series"``: stiffness k in
-    series with damping c (a damper on rubber mounts); adds one massless internal DOF. For rotational
+    series with damping c (a damper on rubber mounts); adds one massless internal DOF. ``kind="air"``: an
+    air spring (``air``, :class:`AirSpring`); adds one internal DOF, massive when it has pipe inertance. For rotational
     directions (roll, pitch, yaw) the units are N·m/rad, N·m·s/rad and kg·m², the points do not matter
     and the element acts between the two bodies' rotations.
     """
@@ -335,11 +339,73 @@ class Element:
     c: Expr | None = None
     b_inertance: Expr | None = None
     label: str = ""
+    air: "AirSpring | None" = None
 
     @property
     def values(self) -> dict[str, Expr]:
         out = {"k": self.k, "c": self.c, "b": self.b_inertance}
         return {f: v for f, v in out.items() if v is not None}
+
+    @property
+    def massless_node(self) -> bool:
+        """Whether the element adds a massless internal node (series; air spring without pipe inertance)."""
+        return self.kind == "series" or (self.kind == "air" and self.air.inertance is None)
+
+    @property
+    def massive_node(self) -> bool:
+        """Whether the element adds an internal node with mass (an air spring's pipe gas)."""
+        return self.kind == "air" and self.air.inertance is not None
+
+
+@dataclasses.dataclass(frozen=True)
+class AirSpring:
+    """The physical parameters of an air spring (:mod:`trackopt.airspring`), each an Expr (SI).
+
+    ``area`` A_e (m²), ``area_slope`` dA_e/dz (m), ``bag_volume`` and ``reservoir_volume`` (m³),
+    ``resistance`` R of the orifice (Pa·s/m³), ``inertance`` I of the pipe (kg/m⁴, None for none),
+    ``polytropic`` n, ``load`` W (N): the static load the spring carries, which sets its pressure (with
+    levelling the volumes do not change between load cases). Between its ends: the effective-area spring
+    k_a; the bag spring k_b to an internal node; from the node the reservoir spring k_r, the orifice c
+    and the pipe gas m (an inerter) to end ``b``."""
+
+    area: Expr
+    area_slope: Expr
+    bag_volume: Expr
+    reservoir_volume: Expr
+    resistance: Expr
+    inertance: Expr | None
+    polytropic: Expr
+    load: Expr
+    p_atm: float = P_ATM
+
+    @property
+    def values(self) -> dict[str, Expr]:
+        out = {"area": self.area, "area_slope": self.area_slope, "bag_volume": self.bag_volume,
+               "reservoir_volume": self.reservoir_volume, "resistance": self.resistance,
+               "inertance": self.inertance, "polytropic": self.polytropic, "load": self.load}
+        return {f: v for f, v in out.items() if v is not None}
+
+    def coefficients(self, params):
+        """:class:`trackopt.airspring.AirSpringCoefficients` at ``params``."""
+        return air_spring_coefficients(self.area(params), self.area_slope(params), self.bag_volume(params),
+                                       self.reservoir_volume(params), self.resistance(params),
+                                       0.0 if self.inertance is None else self.inertance(params),
+                                       self.polytropic(params), self.load(params), self.p_atm)
+
+
+@dataclasses.dataclass(frozen=True)
+class _AirValue:
+    """A branch value of an air spring: one field of its coefficients, callable on ``params`` like an Expr."""
+
+    air: AirSpring
+    field: str
+
+    def __call__(self, params):
+        return getattr(self.air.coefficients(params), self.field)
+
+    @property
+    def names(self) -> tuple:
+        return tuple(n for v in self.air.values.values() for n in v.names)
 
 
 def spring_damper(name, a, b, k=None, c=None, inertance=None, direction="z", label="") -> Element:
@@ -351,6 +417,16 @@ def spring_damper(name, a, b, k=None, c=None, inertance=None, direction="z", lab
 def series_spring_damper(name, a, b, k, c, direction="z", label="") -> Element:
     """A spring k in series with a damper c (the spring at end ``a``)."""
     return Element(name, a, b, "series", direction, as_expr(k), as_expr(c), None, label)
+
+
+def air_spring(name, a, b, *, area, area_slope, bag_volume, reservoir_volume, resistance, polytropic, load,
+               inertance=None, direction="z", label="") -> Element:
+    """An air spring between ``a`` (the bag's top) and ``b``; values are numbers, parameter names or
+    Exprs (see :class:`AirSpring`)."""
+    air = AirSpring(as_expr(area), as_expr(area_slope), as_expr(bag_volume), as_expr(reservoir_volume),
+                    as_expr(resistance), None if inertance is None else as_expr(inertance), as_expr(polytropic),
+                    as_expr(load))
+    return Element(name, a, b, "air", direction, label=label, air=air)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -481,7 +557,8 @@ class Network:
     def dof_names(self) -> tuple[str, ...]:
         """Names of q: body DOFs ("car.z") in body order, then massless internal nodes ("damper.node")."""
         names = [f"{b.name}.{d}" for b in self.bodies for d in b.all_dofs]
-        names += [f"{e.name}.node" for e in self.elements if e.kind == "series"]
+        names += [f"{e.name}.node" for e in self.elements if e.massive_node]
+        names += [f"{e.name}.node" for e in self.elements if e.massless_node]
         return tuple(names)
 
     @property
@@ -490,7 +567,7 @@ class Network:
 
     @property
     def n_massless(self) -> int:
-        return sum(e.kind == "series" for e in self.elements)
+        return sum(e.massless_node for e in self.elements)
 
     @property
     def input_names(self) -> tuple[str, ...]:
@@ -527,6 +604,9 @@ class Network:
                     names.update(e.names)
             for v in el.values.values():
                 names.update(v.names)
+            if el.air is not None:
+                for v in el.air.values.values():
+                    names.update(v.names)
         for ct in self.contacts:
             for v in ct.values.values():
                 names.update(v.names)
@@ -566,6 +646,13 @@ def branches(net: Network) -> tuple[Branch, ...]:
             node = End("node", e.name)
             out.append(Branch(e.name, e.a, node, e.direction, e.k, None, None))
             out.append(Branch(e.name, node, e.b, e.direction, None, e.c, None))
+        elif e.kind == "air":  # effective area a–b, bag a–node, reservoir ∥ orifice ∥ pipe gas node–b
+            node = End("node", e.name)
+            v = lambda f: _AirValue(e.air, f)  # noqa: E731
+            out.append(Branch(e.name, e.a, e.b, e.direction, v("k_area"), None, None))
+            out.append(Branch(e.name, e.a, node, e.direction, v("k_bag"), None, None))
+            out.append(Branch(e.name, node, e.b, e.direction, v("k_reservoir"), v("c_orifice"),
+                              None if e.air.inertance is None else v("m_pipe")))
         else:
             out.append(Branch(e.name, e.a, e.b, e.direction, e.k, e.c, e.b_inertance))
     return tuple(out)

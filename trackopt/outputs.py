@@ -147,6 +147,12 @@ class OutputSet:
 
         def element_rows(name, what):
             idx = [j for j, br in enumerate(bs) if br.element == name]
+            if net.element(name).kind == "air":  # branches: effective area a–b, bag a–node, reservoir node–b
+                ja, jb = idx[0], idx[1]
+                if what == "travel":
+                    return (G[ja], zero_g, zero_g), (H[ja], zero_h, zero_h)
+                ka, kb = value(bs[ja], "k"), value(bs[jb], "k")  # the force on end a: area and bag springs
+                return (ka * G[ja] + kb * G[jb], zero_g, zero_g), (ka * H[ja] + kb * H[jb], zero_h, zero_h)
             if what == "travel":  # series: spring + damper deformations; the node cancels
                 g, h = sum(G[j] for j in idx), sum(H[j] for j in idx)
                 return (g, zero_g, zero_g), (h, zero_h, zero_h)

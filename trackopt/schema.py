@@ -31,9 +31,9 @@ __all__ = [
     "frequency_grid",
 ]
 
-POSITIVE_KINDS = ("mass", "inertia")
+POSITIVE_KINDS = ("mass", "inertia", "area", "volume")
 NON_NEGATIVE_KINDS = ("stiffness", "damping", "inertance", "rotational_stiffness", "rotational_damping",
-                      "rotational_inertance")
+                      "rotational_inertance", "flow_resistance", "flow_inertance")
 #: Speeds across the operating band for ``speed: band`` (the worst one for peaks, the mean square for RMS).
 N_BAND_SPEEDS = 5
 

@@ -31,7 +31,8 @@ import dataclasses
 from typing import Callable
 
 from .model import ParamSpec
-from .network import (GROUND, SPEED_PARAM, Bending, Body, Network, TrackInput, at, param, series_spring_damper,
+from .network import (GROUND, SPEED_PARAM, Bending, Body, Expr, Network, TrackInput, air_spring, at, param,
+                      series_spring_damper,
                       spring_damper, track, wheelset_contact)
 
 #: Vertical bending modes of the ``pitch_plane`` template's flexible car body (1st at f_bend, 2nd at 2.76 f_bend).
@@ -178,6 +179,11 @@ def _pitch_plane(options):
     ``zeta_bend``, default 2 %; DOFs ``car.bend1``, ``car.bend2``; see :class:`trackopt.network.Bending`), so
     the response at the car centre and over the bogies includes bending.
 
+    ``secondary``: ``spring`` (k_s, c_s), or ``air`` — each bogie's air springs as one plane element
+    (:func:`trackopt.network.air_spring`: effective area, bag, reservoir, orifice and pipe;
+    :data:`AIR_SPRING_SPECS`), levelled: its pressure carries half the car body in every load case, so
+    its stiffness follows the load; the dampers c_s stay beside it. Adds the DOFs ``air_spring_i.node``.
+
     ``track``: ``rigid`` — the primary suspension stands on the track input (6 DOF); ``elastic`` — the
     wheelsets on a contact spring k_H to the (rigid) track input (10 DOF); ``ballasted`` — the wheelsets on
     k_H to a lumped track under each wheelset (18 DOF): rail mass ``rail_j``, rail pads ``pad_j``, sleeper
@@ -188,6 +194,7 @@ def _pitch_plane(options):
     elastic = options["track"] in ("elastic", "ballasted")
     ballasted = options["track"] == "ballasted"
     flexible = options["body"] == "flexible"
+    air = options["secondary"] == "air"
     bending = Bending(param("L_c"), param("f_bend"), param("zeta_bend"), BODY_BENDING_MODES) if flexible else None
     car = Body("car", ("z", "pitch"), param("m_c"), (("pitch", param("I_c")),), label="car body", bending=bending)
     bodies, elements, inputs = [car], [], []
@@ -197,9 +204,18 @@ def _pitch_plane(options):
         bodies.append(Body(bogie, ("z", "pitch"), param("m_b"), (("pitch", param("I_b")),),
                            label=f"{word} bogie"))
         x_bogie = param("l_c") if sx > 0 else -param("l_c")
-        elements.append(spring_damper(f"secondary_{i}", at("car", x_bogie), at(bogie),
-                                      k=f"secondary_{i}.k", c=f"secondary_{i}.c",
-                                      label=f"{word} secondary suspension"))
+        if air:  # the air springs (levelled: their pressure carries half the car body) beside the dampers
+            elements.append(air_spring(f"air_spring_{i}", at("car", x_bogie), at(bogie), area="A_as",
+                                       area_slope="dA_as", bag_volume="V_bag", reservoir_volume="V_res",
+                                       resistance="R_orifice", inertance="I_pipe", polytropic="n_poly",
+                                       load=Expr(0.0, (("m_c", AIR_SPRING_G / 2.0),)),
+                                       label=f"{word} air springs"))
+            elements.append(spring_damper(f"secondary_{i}", at("car", x_bogie), at(bogie), c=f"secondary_{i}.c",
+                                          label=f"{word} secondary dampers"))
+        else:
+            elements.append(spring_damper(f"secondary_{i}", at("car", x_bogie), at(bogie),
+                                          k=f"secondary_{i}.k", c=f"secondary_{i}.c",
+                                          label=f"{word} secondary suspension"))
         for j, sw in ((2 * i - 1, 1.0), (2 * i, -1.0)):
             x_local = param("l_b") if sw > 0 else -param("l_b")
             x_wheel = x_bogie + x_local
@@ -238,9 +254,12 @@ def _pitch_plane(options):
         "l_b": ParamSpec("length", None, "half wheelbase (bogie centre to wheelset)"),
         "k_p": _group("primary_{}", axles, "k", "stiffness", "primary vertical stiffness per wheelset (plane)"),
         "c_p": _group("primary_{}", axles, "c", "damping", "primary vertical damping per wheelset (plane)", 0.0),
-        "k_s": _group("secondary_{}", sides, "k", "stiffness", "secondary vertical stiffness per bogie (plane)"),
         "c_s": _group("secondary_{}", sides, "c", "damping", "secondary vertical damping per bogie (plane)", 0.0),
     }
+    if air:
+        specs.update(AIR_SPRING_SPECS)
+    else:
+        specs["k_s"] = _group("secondary_{}", sides, "k", "stiffness", "secondary vertical stiffness per bogie (plane)")
     if elastic:
         specs["m_w"] = ParamSpec("mass", None, "wheelset mass")
         specs["k_H"] = _group("contact_{}", axles, "k", "stiffness",
@@ -270,6 +289,28 @@ def _pitch_plane(options):
                                 d["c_ballast"]),
         })
     return net, specs
+
+
+#: Gravity for the air springs' static load (the value of trackopt.design.case.GRAVITY), m/s².
+AIR_SPRING_G = 9.80665
+#: ``pitch_plane`` with ``secondary: air``: the two air springs of a bogie as one plane element, with
+#: levelling (each bogie's pair carries half the car body at the same height in every load case). The
+#: defaults are of a coach's air spring pair (Ø 0.56 m effective, 4.7 bar gauge under a 48 t body): the
+#: bag and reservoir give K(0) ≈ 0.77 MN/m per bogie, the bag alone K(∞) ≈ 1.5 MN/m, with the orifice's
+#: loss-angle peak near 5 Hz and the gas in a 1 m pipe of Ø 50 mm per spring.
+AIR_SPRING_SPECS = {
+    "A_as": ParamSpec("area", 0.5, "effective area of a bogie's air springs (plane: both sides)", positive=True),
+    "dA_as": ParamSpec("length", 0.0, "growth of the effective area per metre of compression (plane; 0 for a "
+                                      "bag of constant area)"),
+    "V_bag": ParamSpec("volume", 0.12, "bag volume of a bogie's air springs (plane)", positive=True),
+    "V_res": ParamSpec("volume", 0.12, "auxiliary reservoir volume of a bogie's air springs (plane)", positive=True),
+    "R_orifice": ParamSpec("flow_resistance", 2.8e5, "linearised orifice resistance between bag and reservoir "
+                                                     "(plane: the pipes in parallel)", positive=True),
+    "I_pipe": ParamSpec("flow_inertance", 1.7e3, "gas inertance ρL/A of the pipe between bag and reservoir "
+                                                "(plane: the pipes in parallel)", positive=True),
+    "n_poly": ParamSpec("dimensionless", 1.3, "polytropic index of the air (1 isothermal ... 1.4 adiabatic)",
+                        positive=True),
+}
 
 
 def _contact_specs():
@@ -408,7 +449,8 @@ TEMPLATES: dict[str, Template] = {
                  _body_bounce_pitch_roll, {}),
         Template("body_7dof", "seed fig. 7: body bounce/pitch/roll on four unsprung masses", _body_7dof, {}),
         Template("pitch_plane", "railway vehicle in the pitch plane: car body, two bogies, four wheelsets",
-                 _pitch_plane, {"track": ("elastic", "rigid", "ballasted"), "body": ("rigid", "flexible")}),
+                 _pitch_plane, {"track": ("elastic", "rigid", "ballasted"), "body": ("rigid", "flexible"),
+                                "secondary": ("spring", "air")}),
         Template("wheelset_lateral", "REFERENCES §6: one wheelset in lateral and yaw on primary springs, "
                  "linear creep (hunting)", _wheelset_lateral, {"alignment": ("no", "yes")}),
         Template("bogie_lateral", "two-axle bogie in lateral and yaw: frame and two wheelsets, linear creep",

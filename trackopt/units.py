@@ -31,6 +31,10 @@ KINDS: dict[str, tuple[str, str]] = {
     "force": ("a force", "N"),
     "dimensionless": ("a dimensionless number", ""),
     "acceleration": ("an acceleration", "m/s^2"),
+    "area": ("an area", "m^2"),
+    "volume": ("a volume", "m^3"),
+    "flow_resistance": ("a flow resistance", "Pa*s/m^3"),
+    "flow_inertance": ("a flow inertance", "kg/m^4"),
 }
 
 

@@ -82,6 +82,12 @@ def rules(model: Model) -> tuple[Rule, ...]:
         for field, expr in e.values.items():
             series_c = e.kind == "series" and field == "c"  # its internal node needs c > 0 (as the config says)
             add(f"{field} of element '{e.name}'", expr, kinds[field], True if series_c else None)
+        if e.air is not None:  # area, volumes, polytropic index and load > 0; resistance, inertance >= 0
+            from ..config import AIR_SPRING_KEYS
+
+            for field, expr in e.air.values.items():
+                strict = field in ("area", "bag_volume", "reservoir_volume", "polytropic", "load")
+                add(f"{field} of air spring '{e.name}'", expr, AIR_SPRING_KEYS[field], True if strict else None)
     for c in net.contacts:
         for field, expr in c.values.items():
             add(f"{field} of contact '{c.name}'", expr, CONTACT_KINDS.get(field, "speed"), True)
