@@ -172,3 +172,95 @@ def test_a_frequency_window_holds_the_bending_mode(tmp_path):
     assert pr.constraint_labels == ["car body 1st vertical bending f_d >= 9 Hz"]
     value = float(np.asarray(pr.evaluate(jnp.asarray(pr.baseline_theta))["value"])[0, 0])
     assert value == pytest.approx(10.0 * math.sqrt(1 - 0.02**2), rel=1e-3)
+
+
+# ----- imported modal data and the 7-DOF body ----------------------------------------------------------
+def _ice_flexible(**vehicle):
+    import yaml
+
+    from conftest import config_path
+
+    raw = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    raw.pop("design")
+    raw["vehicle"].setdefault("options", {})["body"] = "flexible"
+    raw["vehicle"].update(vehicle)
+    return raw
+
+
+def test_a_body_from_imported_modal_data_reproduces_the_beam_it_was_exported_from(tmp_path):
+    """Reference: the uniform-beam body itself. Its two modes, exported at the body's ends, pivots and
+    centre (trackopt.flexible.beam_modal_data) and read back from a YAML file, give the same matrices and
+    the same FRF at every station; a f_bend of 8 Hz scales both modes' stiffness by (8/10)²."""
+    import yaml
+
+    from trackopt import frequency
+    from trackopt.config import from_dict, load
+    from trackopt.flexible import beam_modal_data, modal_data_to_dict, read_modal_data
+    from trackopt.outputs import outputs
+
+    beam_raw = _ice_flexible()
+    beam_raw["vehicle"]["parameters"]["L_c"] = "26 m"
+    beam = from_dict(beam_raw)
+    l_c = beam.params["l_c"]
+    stations = [-13.0, -l_c, 0.0, l_c, 13.0]
+    data = beam_modal_data(26.0, 10.0, beam.params["m_c"], 2, stations)
+    (tmp_path / "modes.yaml").write_text(yaml.safe_dump(modal_data_to_dict(data)))
+    assert read_modal_data(str(tmp_path / "modes.yaml")) == data
+    cfg = _ice_flexible(modal_data="modes.yaml")
+    (tmp_path / "ice_modal.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
+    imported = load(tmp_path / "ice_modal.yaml")  # modal_data is read next to the config
+    assert imported.dof_names == beam.dof_names and "zeta_bend" not in imported.specs
+    a, b = beam.matrices(beam.params), imported.matrices(imported.params)
+    for key in ("M", "C", "K", "C_u", "K_u"):
+        x, y = np.asarray(getattr(a, key)), np.asarray(getattr(b, key))
+        np.testing.assert_allclose(y, x, rtol=1e-12, atol=1e-12 * np.abs(x).max())
+    outs = [("acceleration", "car", x) for x in stations]
+    w = 2 * np.pi * np.geomspace(0.5, 30.0, 64)
+    h_beam = np.asarray(frequency.track_frf(beam, outputs(beam, outs), beam.params, 83.3, jnp.asarray(w)))
+    h_imp = np.asarray(frequency.track_frf(imported, outputs(imported, outs), imported.params, 83.3, jnp.asarray(w)))
+    np.testing.assert_allclose(h_imp, h_beam, rtol=1e-10, atol=1e-12 * np.abs(h_beam).max())
+    soft = imported.matrices(imported.parameters({"f_bend": 8.0}))
+    for k in (1, 2):  # only the modal stiffness changes: ΔK = m ω_k² ((8/10)² − 1), ω_k = 2π·10 Hz·(β_k/β₁)²
+        n = imported.dof_names.index(f"car.bend{k}")
+        w_k = 2 * np.pi * 10.0 * (free_free_beta(k) / free_free_beta(1)) ** 2
+        dk = float(np.asarray(soft.K)[n, n] - np.asarray(a.K)[n, n])
+        assert dk == pytest.approx(beam.params["m_c"] * w_k**2 * (0.64 - 1.0), rel=1e-10)
+
+
+def test_imported_modal_data_errors_name_the_field(tmp_path):
+    from trackopt.config import from_dict
+    from trackopt.errors import ConfigError
+
+    good = {"stations": ["-13 m", "0 m", "13 m"],
+            "modes": [{"frequency": "9 Hz", "modal_mass": "40 t", "damping": 0.02, "shape": [2.0, -1.2, 2.0]}]}
+    bad_shape = {"stations": good["stations"], "modes": [dict(good["modes"][0], shape=[1.0, 2.0])]}
+    with pytest.raises(ConfigError, match=r"vehicle.modal_data.modes.0.shape: expected 3 values, one per station"):
+        from_dict(_ice_flexible(modal_data=bad_shape))
+    with pytest.raises(ConfigError, match=r"vehicle.modal_data.stations: expected ascending positions"):
+        from_dict(_ice_flexible(modal_data=dict(good, stations=["0 m", "-13 m", "13 m"])))
+    rigid = _ice_flexible(modal_data=good)
+    rigid["vehicle"]["options"]["body"] = "rigid"
+    with pytest.raises(ConfigError, match=r"vehicle.modal_data: needs a flexible body"):
+        from_dict(rigid)
+    (tmp_path / "m.yaml").write_text("modes: [\n")
+    with pytest.raises(ConfigError, match=r"vehicle.modal_data \(m.yaml\): invalid YAML"):
+        from_dict(_ice_flexible(modal_data="m.yaml"), base_dir=str(tmp_path))
+    model = from_dict(_ice_flexible(modal_data=good))
+    assert model.params["f_bend"] == 9.0 and model.params["L_c"] == 26.0  # the data's defaults
+
+
+def test_the_7dof_body_bends_at_the_beam_frequency():
+    """Reference: a free–free uniform beam on suspensions of 1 N/m: its bending frequency is f_bend and the
+    second 2.756 f_bend ((β₂/β₁)²), to the suspension's share (1e-6)."""
+    from trackopt import modal
+    from trackopt.config import from_dict
+
+    model = from_dict({"vehicle": {"template": "body_7dof", "options": {"body": "flexible"}, "parameters": {
+        "M": "40 t", "J_theta": "2e6 kg*m^2", "J_phi": "8e4 kg*m^2", "L_a": "9 m", "L_b": "9 m", "L_c": "1 m",
+        "L_d": "1 m", "m_u": "2 t", "k_s": "1 N/m", "c_s": "0 N*s/m", "k_t": "2 MN/m", "L_body": "26 m",
+        "f_bend": "9 Hz"}, "allow_rigid_modes": True}})
+    assert model.dof_names[:5] == ("car.z", "car.pitch", "car.roll", "car.bend1", "car.bend2")
+    mats = model.matrices(model.params)
+    w = np.asarray(modal.undamped_modes(mats.M, mats.K).omega_rad_s) / (2 * np.pi)
+    for f in (9.0, 9.0 * (free_free_beta(2) / free_free_beta(1)) ** 2):
+        assert np.min(np.abs(w - f)) / f < 1e-6

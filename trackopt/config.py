@@ -70,7 +70,7 @@ from .units import parse_quantity
 __all__ = ['load', 'from_dict', 'load_yaml', 'ELEMENT_TYPES', 'TOP_KEYS']
 
 TOP_KEYS = ("name", "description", "vehicle", "scenario", "design", "study")
-VEHICLE_TEMPLATE_KEYS = ("template", "options", "parameters", "allow_rigid_modes", "convention")
+VEHICLE_TEMPLATE_KEYS = ("template", "options", "parameters", "allow_rigid_modes", "convention", "modal_data")
 VEHICLE_NETWORK_KEYS = ("parameters", "bodies", "inputs", "elements", "contacts", "allow_rigid_modes", "convention")
 CONTACT_KEYS = ("body", "f11", "f22", "conicity", "r0", "b", "label")
 CONTACT_KINDS = {"f11": "force", "f22": "force", "conicity": "dimensionless", "r0": "length", "b": "length"}
@@ -184,7 +184,7 @@ def load(path: str | os.PathLike) -> Model:
         where = f"line {mark.line + 1}" if mark is not None else "YAML"
         raise ConfigError(where, f"invalid YAML: {getattr(exc, 'problem', None) or exc}", source) from None
     try:
-        model = from_dict(data, source=source)
+        model = from_dict(data, source=source, base_dir=os.path.dirname(os.path.abspath(path)))
     except ConfigError as exc:
         raise exc.with_source(source) from None
     return dataclasses.replace(model, digest=hashlib.sha256(text.encode("utf-8")).hexdigest())
@@ -200,8 +200,9 @@ def _name(raw, source: str) -> str:
     return name
 
 
-def from_dict(data: Any, source: str = "") -> Model:
-    """Build a :class:`~trackopt.model.Model` from an already-parsed config mapping."""
+def from_dict(data: Any, source: str = "", base_dir: str | None = None) -> Model:
+    """Build a :class:`~trackopt.model.Model` from an already-parsed config mapping (``base_dir``: where
+    files the config names, such as ``vehicle.modal_data``, are looked for; default the working folder)."""
     check_keys(data, TOP_KEYS, "", required=("vehicle",))
     name = _name(data.get("name"), source)
     vehicle = data["vehicle"]
@@ -209,7 +210,7 @@ def from_dict(data: Any, source: str = "") -> Model:
         raise ConfigError("vehicle", f"expected a mapping, got {shown(vehicle)}")
     check_keys(vehicle, tuple(dict.fromkeys(VEHICLE_TEMPLATE_KEYS + VEHICLE_NETWORK_KEYS)), "vehicle")
     if "template" in vehicle:
-        network, params, specs, template = _template_vehicle(vehicle)
+        network, params, specs, template = _template_vehicle(vehicle, base_dir)
     else:
         network, params, specs = _network_vehicle(vehicle)
         template = None
@@ -242,7 +243,40 @@ def from_dict(data: Any, source: str = "") -> Model:
 
 
 # ----- template vehicles -----------------------------------------------------------------------------
-def _template_vehicle(vehicle: dict):
+def _modal_bending(network, specs, raw, base_dir):
+    """``vehicle.modal_data`` (a file, or the mapping itself): the flexible body's imported modes replace
+    the uniform beam's; ``f_bend`` then scales them (default: the data's first frequency)."""
+    from .flexible import modal_data_from_dict, read_modal_data
+    from .network import MAX_BENDING_MODES
+
+    flexible = [b for b in network.bodies if b.bending is not None]
+    if not flexible:
+        raise ConfigError("vehicle.modal_data", "needs a flexible body (options: {body: flexible})")
+    if isinstance(raw, str):
+        path = raw if os.path.isabs(raw) or base_dir is None else os.path.join(base_dir, raw)
+        try:
+            data = read_modal_data(path, MAX_BENDING_MODES)
+        except ConfigError as exc:
+            where = f"vehicle.modal_data ({os.path.basename(path)})" + (f" {exc.path}" if exc.path else "")
+            raise ConfigError(where, exc.detail) from None
+    else:
+        data = modal_data_from_dict(raw, "vehicle.modal_data", MAX_BENDING_MODES)
+    bodies = tuple(dataclasses.replace(b, bending=dataclasses.replace(b.bending, data=data))
+                   if b.bending is not None else b for b in network.bodies)
+    specs = dict(specs)
+    for name, spec in list(specs.items()):
+        if spec.kind == "frequency" and name.startswith("f_bend"):
+            specs[name] = dataclasses.replace(spec, default=data.frequencies_hz[0], description=(
+                "first bending frequency (scales the imported modes; default the data's own)"))
+        if name.startswith("zeta_bend"):
+            del specs[name]  # the imported modes carry their own damping
+    for name, spec in list(specs.items()):
+        if name in ("L_c", "L_body") and spec.default is None:
+            specs[name] = dataclasses.replace(spec, default=data.stations_m[-1] - data.stations_m[0])
+    return dataclasses.replace(network, bodies=bodies), specs
+
+
+def _template_vehicle(vehicle: dict, base_dir: str | None = None):
     for key in vehicle:
         if key not in VEHICLE_TEMPLATE_KEYS:
             raise ConfigError(f"vehicle.{key}", "a template vehicle takes template, options and parameters; "
@@ -261,6 +295,8 @@ def _template_vehicle(vehicle: dict):
             raise ConfigError(f"vehicle.options.{key}",
                               f"expected one of {', '.join(map(str, allowed))}, got {value!r}")
     network, specs = expand(name, options)
+    if vehicle.get("modal_data") is not None:
+        network, specs = _modal_bending(network, specs, vehicle["modal_data"], base_dir)
     given = vehicle.get("parameters") or {}
     check_keys(given, tuple(specs), "vehicle.parameters")
     params: dict[str, float] = {}

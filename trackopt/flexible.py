@@ -20,17 +20,20 @@ Everything is pure JAX (jit-, vmap- and grad-able in x, L, EI, μ); the roots ar
 float64 by Newton's method from the asymptote (k + ½)π.
 
 What a uniform beam leaves out: a real body's mass and stiffness vary along it (doors, underframe
-equipment), which moves the nodes and raises or lowers f₁ for the same mass; imported modal data (FE)
-is the way to those.
+equipment), which moves the nodes and raises or lowers f₁ for the same mass; imported modal data (FE
+or a modal test: :class:`ModalData`, :func:`read_modal_data`) is the way to those.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax.numpy as jnp
+import numpy as np
 
-__all__ = ["MAX_MODES", "free_free_beta", "free_free_frequencies_rad_s", "mode_shape", "first_bending_ei"]
+__all__ = ["MAX_MODES", "free_free_beta", "free_free_frequencies_rad_s", "mode_shape", "first_bending_ei",
+           "ModalData", "beam_modal_data", "modal_data_from_dict", "modal_data_to_dict", "read_modal_data"]
 
 #: How many elastic free–free modes are offered (their roots are tabulated at import).
 MAX_MODES = 6
@@ -86,3 +89,114 @@ def mode_shape(k: int, x_m, length_m):
     # cosh + cos − σ(sinh + sin), written with exponentials that stay bounded for large β (σ → 1)
     return (0.5 * (1.0 - sigma) * jnp.exp(bx) + 0.5 * (1.0 + sigma) * jnp.exp(-bx)
             + jnp.cos(bx) - sigma * jnp.sin(bx))
+
+
+# ----- imported modal data ----------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class ModalData:
+    """Vertical bending modes of a free body from an FE model or a modal test.
+
+    ``frequencies_hz``, ``modal_masses_kg`` and ``damping`` (modal damping ratios) per mode;
+    ``stations_m``: ascending positions along the body (m from its centre of mass, forward) where the
+    shapes are given; ``shapes[k][i]``: mode k's vertical displacement at station i per unit modal
+    coordinate (any normalisation consistent with the modal mass). Between stations the shape is
+    interpolated linearly; attach elements and read outputs at stations for the exact values. The modes
+    are taken as orthogonal to the rigid bounce and pitch (true of a free body's modes).
+    """
+
+    frequencies_hz: tuple
+    modal_masses_kg: tuple
+    damping: tuple
+    stations_m: tuple
+    shapes: tuple
+    source: str = ""
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.frequencies_hz)
+
+    def shape(self, k: int, x_m):
+        """Mode k's (1-based) shape at x (linear interpolation between the stations)."""
+        return jnp.interp(jnp.asarray(x_m, dtype=float), jnp.asarray(self.stations_m), jnp.asarray(self.shapes[k - 1]))
+
+
+def beam_modal_data(length_m: float, f1_hz: float, mass_kg: float, n_modes: int, stations_m, zeta: float = 0.02,
+                    source: str = "free-free uniform beam") -> ModalData:
+    """The uniform free–free beam's modes as :class:`ModalData` at ``stations_m`` (what an FE export of
+    that beam would give: shapes of mean square one, modal mass = body mass)."""
+    x = np.asarray(stations_m, float)
+    f = [f1_hz * (free_free_beta(k) / free_free_beta(1)) ** 2 for k in range(1, n_modes + 1)]
+    shapes = tuple(tuple(float(v) for v in np.asarray(mode_shape(k, x, length_m))) for k in range(1, n_modes + 1))
+    return ModalData(tuple(f), (float(mass_kg),) * n_modes, (float(zeta),) * n_modes, tuple(float(v) for v in x),
+                     shapes, source)
+
+
+def modal_data_to_dict(data: ModalData) -> dict:
+    """Plain data for a YAML file that :func:`read_modal_data` reads back (SI numbers)."""
+    return {"source": data.source, "stations": list(data.stations_m),
+            "modes": [{"frequency": f, "modal_mass": m, "damping": z, "shape": list(sh)}
+                      for f, m, z, sh in zip(data.frequencies_hz, data.modal_masses_kg, data.damping, data.shapes)]}
+
+
+def modal_data_from_dict(raw, path: str = "modal_data", max_modes: int = 3) -> ModalData:
+    """Validate a modal-data mapping (units accepted: ``10 Hz``, ``48 t``, ``12.5 m``); a
+    :class:`~trackopt.errors.ConfigError` names the field that is wrong."""
+    from .errors import ConfigError
+    from .schema import check_keys
+    from .units import parse_quantity
+
+    def at(key):
+        return f"{path}.{key}" if path else key
+
+    if not isinstance(raw, dict):
+        raise ConfigError(path, "expected a mapping with stations and modes")
+    check_keys(raw, ("source", "stations", "modes"), path, required=("stations", "modes"))
+    st = raw["stations"]
+    if not isinstance(st, list) or len(st) < 2:
+        raise ConfigError(at("stations"), "expected a list of at least two positions along the body")
+    x = [parse_quantity(v, "length", at(f"stations.{i}")) for i, v in enumerate(st)]
+    if any(b <= a for a, b in zip(x, x[1:])):
+        raise ConfigError(at("stations"), "expected ascending positions")
+    modes = raw["modes"]
+    if not isinstance(modes, list) or not 1 <= len(modes) <= max_modes:
+        raise ConfigError(at("modes"), f"expected a list of 1 to {max_modes} modes")
+    f, m, z, shapes = [], [], [], []
+    for k, mode in enumerate(modes):
+        mp = at(f"modes.{k}")
+        if not isinstance(mode, dict):
+            raise ConfigError(mp, "expected a mapping with frequency, modal_mass, damping and shape")
+        check_keys(mode, ("frequency", "modal_mass", "damping", "shape"), mp,
+                   required=("frequency", "modal_mass", "shape"))
+        f.append(parse_quantity(mode["frequency"], "frequency", f"{mp}.frequency"))
+        m.append(parse_quantity(mode["modal_mass"], "mass", f"{mp}.modal_mass"))
+        z.append(parse_quantity(mode.get("damping", 0.02), "dimensionless", f"{mp}.damping"))
+        if not (f[-1] > 0 and m[-1] > 0 and z[-1] >= 0):
+            raise ConfigError(mp, "expected a positive frequency and modal mass and a damping ratio >= 0")
+        sh = mode["shape"]
+        if not isinstance(sh, list) or len(sh) != len(x):
+            raise ConfigError(f"{mp}.shape", f"expected {len(x)} values, one per station")
+        try:
+            values = tuple(float(v) for v in sh)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{mp}.shape", "expected numbers") from None
+        if not all(math.isfinite(v) for v in values):
+            raise ConfigError(f"{mp}.shape", "expected finite numbers")
+        shapes.append(values)
+    if any(b < a for a, b in zip(f, f[1:])):
+        raise ConfigError(at("modes"), "expected the modes in ascending frequency")
+    return ModalData(tuple(f), tuple(m), tuple(z), tuple(x), tuple(shapes), str(raw.get("source", "")))
+
+
+def read_modal_data(path: str, max_modes: int = 3) -> ModalData:
+    """Read a modal-data YAML file (see :func:`modal_data_to_dict` for its layout)."""
+    import yaml
+
+    from .config import load_yaml, read_text
+    from .errors import ConfigError
+
+    text = read_text(path, "modal data", "")
+    try:
+        raw = load_yaml(text)
+    except yaml.YAMLError:
+        raise ConfigError("", "invalid YAML") from None
+    return modal_data_from_dict(raw, "", max_modes)

@@ -223,7 +223,7 @@ class Body:
     @property
     def all_dofs(self) -> tuple[str, ...]:
         """The rigid DOFs, then the bending coordinates ``bend1`` … of a flexible body."""
-        extra = () if self.bending is None else tuple(f"bend{k}" for k in range(1, self.bending.modes + 1))
+        extra = () if self.bending is None else tuple(f"bend{k}" for k in range(1, self.bending.n_modes + 1))
         return self.dofs + extra
 
 
@@ -253,6 +253,39 @@ class Bending:
     frequency: Expr
     damping: Expr
     modes: int = 1
+    #: Imported modes (:class:`trackopt.flexible.ModalData`) instead of the uniform beam: then ``modes`` is
+    #: their number, their modal masses, damping and shapes are the data's, and ``frequency`` scales all
+    #: of them (f_k = f₁ · f_k,data / f₁,data: the body's stiffness as a design variable); ``length`` and
+    #: ``damping`` are not used.
+    data: "object | None" = None
+
+    @property
+    def n_modes(self) -> int:
+        return self.modes if self.data is None else self.data.n_modes
+
+    def omega(self, k: int, params):
+        """ω_k, rad/s."""
+        f1 = self.frequency(params)
+        if self.data is None:
+            return 2.0 * jnp.pi * f1 * (free_free_beta(k) / free_free_beta(1)) ** 2
+        return 2.0 * jnp.pi * f1 * (self.data.frequencies_hz[k - 1] / self.data.frequencies_hz[0])
+
+    def modal_mass(self, k: int, body_mass):
+        return body_mass if self.data is None else self.data.modal_masses_kg[k - 1]
+
+    def zeta(self, k: int, params):
+        return self.damping(params) if self.data is None else self.data.damping[k - 1]
+
+    def shape(self, k: int, x, params):
+        """φ_k at x (m from the centre)."""
+        if self.data is None:
+            return mode_shape(k, x, self.length(params))
+        return self.data.shape(k, x)
+
+    @property
+    def exprs(self) -> tuple:
+        """The Exprs the bending depends on."""
+        return (self.frequency,) if self.data is not None else (self.length, self.frequency, self.damping)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -594,7 +627,7 @@ class Network:
             for _, e in b.inertia:
                 names.update(e.names)
             if b.bending is not None:
-                for e in (b.bending.length, b.bending.frequency, b.bending.damping):
+                for e in b.bending.exprs:
                     names.update(e.names)
         for i in self.inputs:
             names.update(i.x.names)
@@ -680,9 +713,8 @@ def end_rows(net: Network, end: End, direction: str, params):
             if dof in body.dofs:
                 g = g.at[net.dof_index(f"{body.name}.{dof}")].add(coef)
         if body.bending is not None and direction == "z":  # the bending shapes at the point
-            length = body.bending.length(params)
-            for k in range(1, body.bending.modes + 1):
-                g = g.at[net.dof_index(f"{body.name}.bend{k}")].add(mode_shape(k, end.x(params), length))
+            for k in range(1, body.bending.n_modes + 1):
+                g = g.at[net.dof_index(f"{body.name}.bend{k}")].add(body.bending.shape(k, end.x(params), params))
         if end.input:
             inp = net.inputs[net.input_names.index(end.input)]
             if inp.direction == direction:
@@ -732,7 +764,7 @@ def assemble(net: Network):
     for b in net.bodies:
         for d in b.dofs:
             body_slots.append((net.dof_index(f"{b.name}.{d}"), b, d))
-        for k in range(1, (b.bending.modes if b.bending is not None else 0) + 1):
+        for k in range(1, (b.bending.n_modes if b.bending is not None else 0) + 1):
             bending_slots.append((net.dof_index(f"{b.name}.bend{k}"), b, k))
     contact_slots = []  # (contact, [index of y, index of yaw], column of its track input or None)
     for ct in net.contacts:
@@ -765,11 +797,11 @@ def assemble(net: Network):
         cross = lambda w: -(G.T * w) @ H  # noqa: E731
         C, K, C_u, K_u = gram(c), gram(k), cross(c), cross(k)
         for i, body, kk in bending_slots:  # modal mass m, stiffness m ω_k², damping 2ζ m ω_k
-            m_body, bend = body.mass(params), body.bending
-            w_k = 2.0 * jnp.pi * bend.frequency(params) * (free_free_beta(kk) / free_free_beta(1)) ** 2
-            diag = diag.at[i].set(m_body)
-            K = K.at[i, i].add(m_body * w_k**2)
-            C = C.at[i, i].add(2.0 * bend.damping(params) * m_body * w_k)
+            bend = body.bending
+            m_k, w_k = bend.modal_mass(kk, body.mass(params)), bend.omega(kk, params)
+            diag = diag.at[i].set(m_k)
+            K = K.at[i, i].add(m_k * w_k**2)
+            C = C.at[i, i].add(2.0 * bend.zeta(kk, params) * m_k * w_k)
         for ct, idx, column in contact_slots:
             C2, K2 = ct.creep_matrices(params)
             C = C.at[jnp.ix_(idx, idx)].add(C2)

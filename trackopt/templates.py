@@ -113,9 +113,19 @@ def _body_geometry_specs():
     }
 
 
-def _body(name="car"):
+def _body(name="car", bending=None):
     return Body(name, ("z", "pitch", "roll"), param("M"),
-                (("pitch", param("J_theta")), ("roll", param("J_phi"))), label="car body")
+                (("pitch", param("J_theta")), ("roll", param("J_phi"))), label="car body", bending=bending)
+
+
+def _bending_specs(length_name: str) -> dict:
+    return {
+        length_name: ParamSpec("length", None, "car body length (the bending modes are those of a free–free "
+                                               "uniform beam of this length)"),
+        "f_bend": ParamSpec("frequency", 10.0, "first vertical bending frequency of the free car body "
+                                                "(coaches: 8–12 Hz)"),
+        "zeta_bend": ParamSpec("dimensionless", 0.02, "modal damping ratio of the car body's bending modes"),
+    }
 
 
 def _body_bounce_pitch_roll(options):
@@ -144,8 +154,14 @@ def _body_bounce_pitch_roll(options):
 
 
 def _body_7dof(options):
-    """Seed fig. 7: the §4 body on four suspensions k_s, c_s to four unsprung masses m_u on k_t, c_t."""
-    bodies, elements, inputs = [_body()], [], []
+    """Seed fig. 7: the §4 body on four suspensions k_s, c_s to four unsprung masses m_u on k_t, c_t.
+
+    ``body: flexible`` adds the car body's first two vertical bending modes (a free–free uniform beam of
+    length ``L_body``, first frequency ``f_bend``, damping ``zeta_bend``; :class:`trackopt.network.Bending`),
+    or imported ones (``vehicle.modal_data``)."""
+    flexible = options["body"] == "flexible"
+    bending = Bending(param("L_body"), param("f_bend"), param("zeta_bend"), BODY_BENDING_MODES) if flexible else None
+    bodies, elements, inputs = [_body(bending=bending)], [], []
     for corner in _CORNERS:
         x, y = _corner_xy(corner)
         word = _CORNER_WORDS[corner]
@@ -166,6 +182,8 @@ def _body_7dof(options):
         "k_t": _group("contact_{}", _CORNERS, "k", "stiffness", "each contact (tyre / wheel–rail) stiffness"),
         "c_t": _group("contact_{}", _CORNERS, "c", "damping", "each contact damping", 0.0),
     })
+    if flexible:
+        specs.update(_bending_specs("L_body"))
     return net, specs
 
 
@@ -176,8 +194,9 @@ def _pitch_plane(options):
 
     ``body``: ``rigid``, or ``flexible`` — the car body also bends (its first two vertical bending modes
     as a free–free uniform beam of length ``L_c``, first frequency ``f_bend``, default 10 Hz, modal damping
-    ``zeta_bend``, default 2 %; DOFs ``car.bend1``, ``car.bend2``; see :class:`trackopt.network.Bending`), so
-    the response at the car centre and over the bogies includes bending.
+    ``zeta_bend``, default 2 %; DOFs ``car.bend1``, ``car.bend2``; see :class:`trackopt.network.Bending`; or
+    the imported modes of ``vehicle.modal_data``, :func:`trackopt.flexible.read_modal_data`), so the
+    response at the car centre and over the bogies includes bending.
 
     ``secondary``: ``spring`` (k_s, c_s), or ``air`` — each bogie's air springs as one plane element
     (:func:`trackopt.network.air_spring`: effective area, bag, reservoir, orifice and pipe;
@@ -265,13 +284,7 @@ def _pitch_plane(options):
         specs["k_H"] = _group("contact_{}", axles, "k", "stiffness",
                               "linearised wheel–rail contact stiffness per wheelset (plane)")
     if flexible:
-        specs.update({
-            "L_c": ParamSpec("length", None, "car body length (the bending modes are those of a free–free uniform "
-                                             "beam of this length)"),
-            "f_bend": ParamSpec("frequency", 10.0, "first vertical bending frequency of the free car body "
-                                                    "(coaches: 8–12 Hz)"),
-            "zeta_bend": ParamSpec("dimensionless", 0.02, "modal damping ratio of the car body's bending modes"),
-        })
+        specs.update(_bending_specs("L_c"))
     if ballasted:
         from .superstructure.lumped import lumped_track
         from .superstructure.rail import track_parameters
@@ -447,7 +460,8 @@ TEMPLATES: dict[str, Template] = {
         Template("bogie_car_2dof", "seed §5–6: car body on a bogie on the track (2 DOF)", _bogie_car_2dof, {}),
         Template("body_bounce_pitch_roll", "seed §4: car body bounce, pitch and roll on four suspensions",
                  _body_bounce_pitch_roll, {}),
-        Template("body_7dof", "seed fig. 7: body bounce/pitch/roll on four unsprung masses", _body_7dof, {}),
+        Template("body_7dof", "seed fig. 7: body bounce/pitch/roll on four unsprung masses", _body_7dof,
+                 {"body": ("rigid", "flexible")}),
         Template("pitch_plane", "railway vehicle in the pitch plane: car body, two bogies, four wheelsets",
                  _pitch_plane, {"track": ("elastic", "rigid", "ballasted"), "body": ("rigid", "flexible"),
                                 "secondary": ("spring", "air")}),
