@@ -264,3 +264,32 @@ def test_the_7dof_body_bends_at_the_beam_frequency():
     w = np.asarray(modal.undamped_modes(mats.M, mats.K).omega_rad_s) / (2 * np.pi)
     for f in (9.0, 9.0 * (free_free_beta(2) / free_free_beta(1)) ** 2):
         assert np.min(np.abs(w - f)) / f < 1e-6
+
+
+def test_lateral_bending_moves_the_lateral_point_rows_only():
+    """Reference: the free–free beam (ω₁ = 2π f_bend; φ₁ = 2 at the ends, mode_shape in between); a body
+    with lateral and vertical bending keeps them apart: a point's lateral motion sees the lbend
+    coordinates, its vertical motion the bend ones."""
+    from trackopt import modal
+    from trackopt.network import GROUND, Bending, Body, Network, assemble, at, end_rows, param, spring_damper
+
+    lat = Bending(param("L"), param("f_lat"), param("z"), 2, direction="y")
+    vert = Bending(param("L"), param("f_v"), param("z"), 1)
+    body = Body("car", ("y", "yaw", "z"), param("m"), (("yaw", param("I")),), bending=(vert, lat))
+    net = Network(bodies=(body,), elements=(
+        spring_damper("ky_f", at("car", 9.0), GROUND, k=1.0, direction="y"),
+        spring_damper("ky_r", at("car", -9.0), GROUND, k=1.0, direction="y"),
+        spring_damper("kz", at("car"), GROUND, k=1.0),))
+    assert net.dof_names == ("car.y", "car.yaw", "car.z", "car.bend1", "car.lbend1", "car.lbend2")
+    p = {"L": 26.0, "f_lat": 13.0, "f_v": 9.5, "z": 0.02, "m": 40e3, "I": 2e6}
+    mats = assemble(net)(p)
+    f = np.sort(np.asarray(modal.undamped_modes(mats.M, mats.K).omega_rad_s)) / (2 * np.pi)
+    for target in (9.5, 13.0, 13.0 * (free_free_beta(2) / free_free_beta(1)) ** 2):
+        assert np.min(np.abs(f - target)) / target < 1e-6
+    gy, _ = end_rows(net, at("car", 13.0), "y", p)
+    gz, _ = end_rows(net, at("car", 13.0), "z", p)
+    i1, i2, j = net.dof_index("car.lbend1"), net.dof_index("car.lbend2"), net.dof_index("car.bend1")
+    assert float(gy[i1]) == pytest.approx(float(mode_shape(1, 13.0, 26.0)), rel=1e-14)
+    assert float(gy[i2]) == pytest.approx(float(mode_shape(2, 13.0, 26.0)), rel=1e-14)
+    assert float(gy[j]) == 0.0 and float(gz[i1]) == 0.0 and float(gz[j]) == pytest.approx(2.0, rel=1e-12)
+    assert "1st lateral bending" in net.dof_label("car.lbend1")

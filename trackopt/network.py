@@ -113,7 +113,8 @@ DIRECTIONS = DOFS
 SPEED_PARAM = "speed"
 #: Words for each DOF, used to describe mode shapes ("car body bounce").
 DOF_WORDS = {"x": "longitudinal", "y": "lateral", "z": "bounce", "roll": "roll", "pitch": "pitch", "yaw": "yaw",
-             "bend1": "1st vertical bending", "bend2": "2nd vertical bending", "bend3": "3rd vertical bending"}
+             "bend1": "1st vertical bending", "bend2": "2nd vertical bending", "bend3": "3rd vertical bending",
+             "lbend1": "1st lateral bending", "lbend2": "2nd lateral bending", "lbend3": "3rd lateral bending"}
 #: At most this many vertical bending modes per flexible body.
 MAX_BENDING_MODES = 3
 
@@ -214,22 +215,31 @@ class Body:
     mass: Expr
     inertia: tuple[tuple[str, Expr], ...] = ()
     label: str = ""
-    #: Vertical bending modes (a flexible body), or None for a rigid one.
-    bending: "Bending | None" = None
+    #: Bending modes (a flexible body): a :class:`Bending`, a tuple of them (vertical and lateral), or None
+    #: for a rigid body.
+    bending: "Bending | tuple | None" = None
 
     def inertia_of(self, dof: str) -> Expr:
         return dict(self.inertia)[dof]
 
     @property
+    def bendings(self) -> tuple:
+        """The body's :class:`Bending` s (empty for a rigid body)."""
+        if self.bending is None:
+            return ()
+        return self.bending if isinstance(self.bending, tuple) else (self.bending,)
+
+    @property
     def all_dofs(self) -> tuple[str, ...]:
-        """The rigid DOFs, then the bending coordinates ``bend1`` … of a flexible body."""
-        extra = () if self.bending is None else tuple(f"bend{k}" for k in range(1, self.bending.n_modes + 1))
-        return self.dofs + extra
+        """The rigid DOFs, then the bending coordinates ``bend1`` … (vertical), ``lbend1`` … (lateral)."""
+        return self.dofs + tuple(name for bend in self.bendings for name in bend.dof_names)
 
 
 @dataclasses.dataclass(frozen=True)
 class Bending:
-    """Vertical bending of a body as a free–free uniform beam (:mod:`trackopt.flexible`).
+    """Bending of a body as a free–free uniform beam (:mod:`trackopt.flexible`), vertical (``direction``
+    ``"z"``, as written below) or lateral (``"y"``: the point's lateral motion y + x·yaw − z·roll gains
+    Σ φ_k(x) η_k; a lateral bending has its own frequency, e.g. 12–15 Hz for a coach).
 
     The body's point at x (m from its centre, forward) moves vertically by z − x·pitch (+ y·roll) +
     Σ φ_k(x) η_k, φ_k the free–free shapes normalised to a mean square of one over the length, so each
@@ -258,6 +268,13 @@ class Bending:
     #: of them (f_k = f₁ · f_k,data / f₁,data: the body's stiffness as a design variable); ``length`` and
     #: ``damping`` are not used.
     data: "object | None" = None
+    #: ``"z"`` (vertical bending, coordinates ``bend1`` …) or ``"y"`` (lateral, ``lbend1`` …).
+    direction: str = "z"
+
+    @property
+    def dof_names(self) -> tuple:
+        prefix = "bend" if self.direction == "z" else "lbend"
+        return tuple(f"{prefix}{k}" for k in range(1, self.n_modes + 1))
 
     @property
     def n_modes(self) -> int:
@@ -626,8 +643,8 @@ class Network:
             names.update(b.mass.names)
             for _, e in b.inertia:
                 names.update(e.names)
-            if b.bending is not None:
-                for e in b.bending.exprs:
+            for bend in b.bendings:
+                for e in bend.exprs:
                     names.update(e.names)
         for i in self.inputs:
             names.update(i.x.names)
@@ -712,9 +729,10 @@ def end_rows(net: Network, end: End, direction: str, params):
         for dof, coef in _point_coefficients(direction, end, params).items():
             if dof in body.dofs:
                 g = g.at[net.dof_index(f"{body.name}.{dof}")].add(coef)
-        if body.bending is not None and direction == "z":  # the bending shapes at the point
-            for k in range(1, body.bending.n_modes + 1):
-                g = g.at[net.dof_index(f"{body.name}.bend{k}")].add(body.bending.shape(k, end.x(params), params))
+        for bend in body.bendings:  # the bending shapes at the point, along the bending's direction
+            if bend.direction == direction:
+                for k, dof in enumerate(bend.dof_names, 1):
+                    g = g.at[net.dof_index(f"{body.name}.{dof}")].add(bend.shape(k, end.x(params), params))
         if end.input:
             inp = net.inputs[net.input_names.index(end.input)]
             if inp.direction == direction:
@@ -760,12 +778,13 @@ def assemble(net: Network):
     """
     n = net.n_dof
     body_slots = []  # (index, body, dof)
-    bending_slots = []  # (index, body, mode number k)
+    bending_slots = []  # (index, body, its Bending, mode number k)
     for b in net.bodies:
         for d in b.dofs:
             body_slots.append((net.dof_index(f"{b.name}.{d}"), b, d))
-        for k in range(1, (b.bending.n_modes if b.bending is not None else 0) + 1):
-            bending_slots.append((net.dof_index(f"{b.name}.bend{k}"), b, k))
+        for bend in b.bendings:
+            for k, dof in enumerate(bend.dof_names, 1):
+                bending_slots.append((net.dof_index(f"{b.name}.{dof}"), b, bend, k))
     contact_slots = []  # (contact, [index of y, index of yaw], column of its track input or None)
     for ct in net.contacts:
         if ct.body not in net.body_names:
@@ -796,8 +815,7 @@ def assemble(net: Network):
         gram = lambda w: (G.T * w) @ G  # noqa: E731  Σ w_j g_j g_jᵀ
         cross = lambda w: -(G.T * w) @ H  # noqa: E731
         C, K, C_u, K_u = gram(c), gram(k), cross(c), cross(k)
-        for i, body, kk in bending_slots:  # modal mass m, stiffness m ω_k², damping 2ζ m ω_k
-            bend = body.bending
+        for i, body, bend, kk in bending_slots:  # modal mass m, stiffness m ω_k², damping 2ζ m ω_k
             m_k, w_k = bend.modal_mass(kk, body.mass(params)), bend.omega(kk, params)
             diag = diag.at[i].set(m_k)
             K = K.at[i, i].add(m_k * w_k**2)
