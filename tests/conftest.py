@@ -103,3 +103,19 @@ def assemble_beam(Ke, Me, n_elements):
         K[i, i] += Ke
         M[i, i] += Me
     return K, M
+
+
+def energy_mode_hz(M, C, K, dofs):
+    """Reference mode identification by numpy: the damped frequency (Hz) of the oscillating root of the
+    state matrix with the largest kinetic-energy share |φ_d|² M_dd in each DOF of ``dofs`` (as a designer
+    reads a mode table). M, C, K: (n, n) arrays with a non-singular M."""
+    import numpy as np
+
+    M, C, K = (np.asarray(a) for a in (M, C, K))
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam, vec = np.linalg.eig(A)
+    share = np.abs(vec[:n]) ** 2 * np.diag(M)[:, None]
+    share = share / share.sum(axis=0)
+    osc = lam.imag > 1e-9
+    return [lam[np.argmax(np.where(osc, share[d], -1.0))].imag / (2 * np.pi) for d in dofs]

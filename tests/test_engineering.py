@@ -85,6 +85,8 @@ def test_frequency_window_names_an_unknown_mode():
 
 def test_frequency_window_follows_the_car_body_mode_of_the_ice(ice):
     """The ICE's car-body bounce is identified by its energy, not its index: against numpy's eig."""
+    from conftest import energy_mode_hz
+
     pr = problem(ice, dict(ice.design, constraints=[
         {"type": "frequency_window", "mode": ["car body bounce", "car body pitch"], "min": "0.1 Hz"}]))
     ev = pr.evaluate(jnp.asarray(pr.baseline_theta))
@@ -92,18 +94,7 @@ def test_frequency_window_follows_the_car_body_mode_of_the_ice(ice):
         p = ice.parameters(**{k: float(v[c]) for k, v in pr.params(jnp.asarray(pr.baseline_theta)).items()
                               if k in ("m_c", "I_c")})
         mats = ice.matrices(p)
-        Mm, Cm, Km = (np.asarray(x) for x in (mats.M, mats.C, mats.K))
-        n = Mm.shape[0]
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(Mm, Km), -np.linalg.solve(Mm, Cm)]])
-        lam, vec = np.linalg.eig(A)
-        phi = vec[:n]
-        share = np.abs(phi) ** 2 * np.diag(Mm)[:, None]
-        share = share / share.sum(axis=0)
-        expect = []
-        for d in (0, 1):  # car.z, car.pitch
-            osc = lam.imag > 1e-9
-            k = np.argmax(np.where(osc, share[d], -1.0))
-            expect.append(lam[k].imag / (2 * math.pi))
+        expect = energy_mode_hz(mats.M, mats.C, mats.K, (0, 1))  # car.z, car.pitch
         np.testing.assert_allclose(np.asarray(ev["value"])[c], expect, rtol=1e-9)
 
 
@@ -253,7 +244,7 @@ def test_shipped_ice_optimum_passes_the_design_review(ice):
     import hashlib
     import json
 
-    from conftest import ROOT, config_path
+    from conftest import ROOT, config_path, energy_mode_hz
     from trackopt.track import psd_temporal
     from trackopt.units import parse_quantity
 
@@ -272,14 +263,7 @@ def test_shipped_ice_optimum_passes_the_design_review(ice):
         for which in ("baseline", "optimized"):
             p = ice.parameters(dict(res[which]["params"], **over))
             mats = ice.matrices(p)
-            M, C, K = (np.asarray(a) for a in (mats.M, mats.C, mats.K))
-            n = M.shape[0]
-            A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-            lam, vec = np.linalg.eig(A)
-            share = np.abs(vec[:n]) ** 2 * np.diag(M)[:, None]
-            share = share / share.sum(axis=0)
-            osc = lam.imag > 1e-9
-            f_body = [lam[np.argmax(np.where(osc, share[d], -1))].imag / (2 * np.pi) for d in (0, 1)]
+            f_body = energy_mode_hz(mats.M, mats.C, mats.K, (0, 1))
             # primary static deflection of a symmetric coach: each plane primary carries (m_c/4 + m_b/2)·g
             delta_p = (p["m_c"] / 4 + p["m_b"] / 2) * 9.80665 / p["primary_1.k"]
             z0, a0 = _numpy_car_response(ice, p, V, f, 0.0)

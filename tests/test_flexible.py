@@ -293,3 +293,34 @@ def test_lateral_bending_moves_the_lateral_point_rows_only():
     assert float(gy[i2]) == pytest.approx(float(mode_shape(2, 13.0, 26.0)), rel=1e-14)
     assert float(gy[j]) == 0.0 and float(gz[i1]) == 0.0 and float(gz[j]) == pytest.approx(2.0, rel=1e-12)
     assert "1st lateral bending" in net.dof_label("car.lbend1")
+
+
+def test_frequency_ratio_separates_the_bending_mode_from_the_bogie_modes(tmp_path):
+    """Reference: numpy's eig of the state matrix, each mode picked by its kinetic-energy share (as a
+    designer reads a mode table), g = 1 − f_bend/(1.2 f_bogie); the derivative in f_bend by central
+    differences."""
+    from trackopt.config import from_dict
+    from trackopt.design import problem
+
+    raw = _ice_flexible()
+    raw["vehicle"]["parameters"]["L_c"] = "26 m"
+    model = from_dict(raw)
+    design = {"variables": {"f_bend": {"min": "6 Hz", "max": "14 Hz"}},
+              "objective": [{"type": "parameter", "parameter": "f_bend"}],
+              "constraints": [{"type": "frequency_ratio", "mode": "car body 1st vertical bending",
+                               "above": ["front bogie bounce", "front bogie pitch"], "min": 1.2}]}
+    pr = problem(model, design)
+    assert pr.constraint_labels == ["car body 1st vertical bending f_d >= 1.2 x front bogie bounce f_d",
+                                    "car body 1st vertical bending f_d >= 1.2 x front bogie pitch f_d"]
+    theta = jnp.asarray([9.0])
+    ev = pr.evaluate(theta)
+    from conftest import energy_mode_hz
+
+    mats = model.matrices(model.parameters({"f_bend": 9.0}))
+    f_b, *ref = energy_mode_hz(mats.M, mats.C, mats.K, [model.dof_names.index(d) for d in
+                                                         ("car.bend1", "bogie_1.z", "bogie_1.pitch")])
+    ref = np.asarray(ref)
+    np.testing.assert_allclose(np.asarray(ev["g"])[0], 1 - f_b / (1.2 * ref), rtol=1e-9)
+    fun = lambda t: pr.evaluate(t)["g"][0]  # noqa: E731
+    fd = (np.asarray(fun(theta + 1e-5)) - np.asarray(fun(theta - 1e-5))) / 2e-5
+    np.testing.assert_allclose(np.asarray(jax.jacfwd(fun)(theta))[:, 0], fd, rtol=1e-6)

@@ -290,3 +290,44 @@ def test_expand_lists_dofs():
     net, specs = expand("pitch_plane", {"track": "rigid"})
     assert net.dof_names == ("car.z", "car.pitch", "bogie_1.z", "bogie_1.pitch", "bogie_2.z", "bogie_2.pitch")
     assert specs["k_p"].members == ("primary_1.k", "primary_2.k", "primary_3.k", "primary_4.k")
+
+
+def test_pitch_plane_series_dampers_tend_to_the_viscous_ones_on_stiff_bushes():
+    """Reference: the viscous pitch_plane model; dampers on bushes of 1e13 N/m answer like it to 1e-5
+    (the bush's relative compliance ωc/k is at most 2.5e-6 up to 100 Hz), and soft primary bushes
+    (0.5 MN/m, corner k/c = 25 rad/s) take the damping out of the bogie modes at 6-11 Hz (the Maxwell
+    element's loss factor falls above k/c)."""
+    import yaml
+
+    from conftest import config_path
+    from trackopt import frequency, modal
+    from trackopt.config import from_dict
+    from trackopt.outputs import outputs
+
+    raw = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    raw.pop("design")
+    viscous = from_dict(raw)
+    raw["vehicle"]["options"] = dict(raw["vehicle"].get("options") or {}, dampers="series")
+    series = from_dict(raw)
+    assert series.params["primary_damper_1.k"] == 5e6 and series.params["secondary_damper_2.k"] == 10e6
+    assert series.n_massless == 6 and series.params["primary_damper_3.c"] == viscous.params["primary_3.c"]
+    w = jnp.asarray(2 * np.pi * np.geomspace(0.3, 100.0, 80))
+    outs = [("acceleration", "car", 0.0), ("acceleration", "bogie_1", 0.0)]
+    h_v = np.asarray(frequency.track_frf(viscous, outputs(viscous, outs), viscous.params, 83.3, w))
+    stiff = series.parameters({"k_pd": 1e13, "k_sd": 1e13})
+    h_s = np.asarray(frequency.track_frf(series, outputs(series, outs), stiff, 83.3, w))
+    np.testing.assert_allclose(h_s, h_v, rtol=1e-5, atol=1e-9 * np.abs(h_v).max())
+
+    def bogie_zeta(model, p):  # the least damping ratio of the bogie modes (4-15 Hz)
+        mats = model.matrices(p)
+        lam = np.asarray(modal.complex_eigenvalues(mats.M, mats.C, mats.K, model.n_massless))
+        f = lam.imag / (2 * np.pi)
+        lam = lam[(f > 4.0) & (f < 15.0)]
+        return np.min(-lam.real / np.abs(lam))
+
+    assert bogie_zeta(series, series.parameters({"k_pd": 0.5e6})) < 0.2 * bogie_zeta(viscous, viscous.params)
+    from trackopt.errors import ConfigError
+
+    raw["vehicle"]["options"]["track"] = "rigid"
+    with pytest.raises(ConfigError, match="vehicle.options.dampers: series dampers need the wheelsets"):
+        from_dict(raw)

@@ -198,6 +198,10 @@ def _pitch_plane(options):
     the imported modes of ``vehicle.modal_data``, :func:`trackopt.flexible.read_modal_data`), so the
     response at the car centre and over the bogies includes bending.
 
+    ``dampers``: ``viscous``, or ``series`` — every vertical damper on its end bushes: c_p in series with
+    k_pd (default 5 MN/m per wheelset) and c_s with k_sd (default 10 MN/m per bogie), adding massless
+    nodes ``primary_damper_j.node``, ``secondary_damper_i.node`` (needs the wheelsets).
+
     ``secondary``: ``spring`` (k_s, c_s), or ``air`` — each bogie's air springs as one plane element
     (:func:`trackopt.network.air_spring`: effective area, bag, reservoir, orifice and pipe;
     :data:`AIR_SPRING_SPECS`), levelled: its pressure carries half the car body in every load case, so
@@ -214,6 +218,11 @@ def _pitch_plane(options):
     ballasted = options["track"] == "ballasted"
     flexible = options["body"] == "flexible"
     air = options["secondary"] == "air"
+    series = options["dampers"] == "series"
+    if series and not elastic:
+        from .errors import ConfigError
+
+        raise ConfigError("vehicle.options.dampers", "series dampers need the wheelsets (track: elastic or ballasted)")
     bending = Bending(param("L_c"), param("f_bend"), param("zeta_bend"), BODY_BENDING_MODES) if flexible else None
     car = Body("car", ("z", "pitch"), param("m_c"), (("pitch", param("I_c")),), label="car body", bending=bending)
     bodies, elements, inputs = [car], [], []
@@ -229,6 +238,14 @@ def _pitch_plane(options):
                                        resistance="R_orifice", inertance="I_pipe", polytropic="n_poly",
                                        load=Expr(0.0, (("m_c", AIR_SPRING_G / 2.0),)),
                                        label=f"{word} air springs"))
+        if series:  # the dampers on their end bushes: k_sd in series with c_s
+            if not air:
+                elements.append(spring_damper(f"secondary_{i}", at("car", x_bogie), at(bogie), k=f"secondary_{i}.k",
+                                              label=f"{word} secondary springs"))
+            elements.append(series_spring_damper(f"secondary_damper_{i}", at("car", x_bogie), at(bogie),
+                                                 k=f"secondary_damper_{i}.k", c=f"secondary_damper_{i}.c",
+                                                 label=f"{word} secondary dampers with end bushes"))
+        elif air:
             elements.append(spring_damper(f"secondary_{i}", at("car", x_bogie), at(bogie), c=f"secondary_{i}.c",
                                           label=f"{word} secondary dampers"))
         else:
@@ -242,9 +259,16 @@ def _pitch_plane(options):
             if elastic:
                 ws = f"wheelset_{j}"
                 bodies.append(Body(ws, ("z",), param("m_w"), label=f"wheelset {j}"))
-                elements.append(spring_damper(f"primary_{j}", at(bogie, x_local), at(ws),
-                                              k=f"primary_{j}.k", c=f"primary_{j}.c",
-                                              label=f"primary suspension {j}"))
+                if series:
+                    elements.append(spring_damper(f"primary_{j}", at(bogie, x_local), at(ws), k=f"primary_{j}.k",
+                                                  label=f"primary springs {j}"))
+                    elements.append(series_spring_damper(f"primary_damper_{j}", at(bogie, x_local), at(ws),
+                                                         k=f"primary_damper_{j}.k", c=f"primary_damper_{j}.c",
+                                                         label=f"primary dampers {j} with end bushes"))
+                else:
+                    elements.append(spring_damper(f"primary_{j}", at(bogie, x_local), at(ws),
+                                                  k=f"primary_{j}.k", c=f"primary_{j}.c",
+                                                  label=f"primary suspension {j}"))
                 if ballasted:
                     rail, sleeper = f"rail_{j}", f"sleeper_{j}"
                     bodies.append(Body(rail, ("z",), param("m_rail"), label=f"rail under wheelset {j}"))
@@ -272,9 +296,16 @@ def _pitch_plane(options):
         "l_c": ParamSpec("length", None, "half bogie spacing (car body centre to bogie centre)"),
         "l_b": ParamSpec("length", None, "half wheelbase (bogie centre to wheelset)"),
         "k_p": _group("primary_{}", axles, "k", "stiffness", "primary vertical stiffness per wheelset (plane)"),
-        "c_p": _group("primary_{}", axles, "c", "damping", "primary vertical damping per wheelset (plane)", 0.0),
-        "c_s": _group("secondary_{}", sides, "c", "damping", "secondary vertical damping per bogie (plane)", 0.0),
+        "c_p": _group("primary_damper_{}" if series else "primary_{}", axles, "c", "damping",
+                      "primary vertical damping per wheelset (plane)", 0.0),
+        "c_s": _group("secondary_damper_{}" if series else "secondary_{}", sides, "c", "damping",
+                      "secondary vertical damping per bogie (plane)", 0.0),
     }
+    if series:  # damper end bushes (rubber mounts) and oil column, documented defaults
+        specs["k_pd"] = _group("primary_damper_{}", axles, "k", "stiffness", "series stiffness of a wheelset's "
+                               "primary dampers' end bushes (plane; typical 2-10 MN/m)", 5e6)
+        specs["k_sd"] = _group("secondary_damper_{}", sides, "k", "stiffness", "series stiffness of a bogie's "
+                               "secondary vertical dampers' end bushes (plane; typical 5-20 MN/m)", 10e6)
     if air:
         specs.update(AIR_SPRING_SPECS)
     else:
@@ -464,7 +495,7 @@ TEMPLATES: dict[str, Template] = {
                  {"body": ("rigid", "flexible")}),
         Template("pitch_plane", "railway vehicle in the pitch plane: car body, two bogies, four wheelsets",
                  _pitch_plane, {"track": ("elastic", "rigid", "ballasted"), "body": ("rigid", "flexible"),
-                                "secondary": ("spring", "air")}),
+                                "secondary": ("spring", "air"), "dampers": ("viscous", "series")}),
         Template("wheelset_lateral", "REFERENCES §6: one wheelset in lateral and yaw on primary springs, "
                  "linear creep (hunting)", _wheelset_lateral, {"alignment": ("no", "yes")}),
         Template("bogie_lateral", "two-axle bogie in lateral and yaw: frame and two wheelsets, linear creep",

@@ -182,6 +182,29 @@ def mode_root(modes, M, dof: int, n_massive: int):
     return best, share[best] >= OSCILLATION_SHARE * real_best
 
 
+def damped_mode_hz(case, dof: int, n_massive: int):
+    """The damped frequency (Hz) of the mode DOF ``dof`` dominates (:func:`mode_root`), 0 when it does not
+    oscillate."""
+    k, oscillates = mode_root(case.modes, case.matrices.M, dof, n_massive)
+    return jnp.where(oscillates, case.modes.damped_frequencies[k], 0.0) / (2 * jnp.pi)
+
+
+def _mode_dofs(model, raw, key, path) -> tuple:
+    """The DOF indices of ``raw[key]`` (a DOF name or label, or a list of them), massive DOFs only, of a
+    model without creep (whose roots depend on speed)."""
+    if model.network.has_contacts:
+        raise ConfigError(join(path, "type"), f"{raw.get('type')} on a model with wheel-rail creep: use "
+                          "min_damping_ratio and critical_speed (its roots depend on speed)")
+    names = _required(raw, key, path)
+    names = names if isinstance(names, list) else [names]
+    if not names or not all(isinstance(n, str) for n in names):
+        raise ConfigError(join(path, key), f"expected a DOF name or label, or a list of them, got {raw[key]!r}")
+    dofs = tuple(_dof_index(model, n, join(path, key)) for n in names)
+    if max(dofs) >= model.n_dof - model.n_massless:
+        raise ConfigError(join(path, key), "a massless node has no mode")
+    return dofs
+
+
 @register_constraint
 @dataclasses.dataclass(frozen=True)
 class FrequencyWindow:
@@ -206,16 +229,7 @@ class FrequencyWindow:
 
     @classmethod
     def from_config(cls, model, raw, path):
-        if model.network.has_contacts:
-            raise ConfigError(join(path, "type"), "frequency_window on a model with wheel-rail creep: use "
-                              "min_damping_ratio and critical_speed (its roots depend on speed)")
-        names = _required(raw, "mode", path)
-        names = names if isinstance(names, list) else [names]
-        if not names or not all(isinstance(n, str) for n in names):
-            raise ConfigError(join(path, "mode"), f"expected a DOF name or label, or a list of them, got {raw['mode']!r}")
-        dofs = tuple(_dof_index(model, n, join(path, "mode")) for n in names)
-        if dofs and max(dofs) >= model.n_dof - model.n_massless:
-            raise ConfigError(join(path, "mode"), "a massless node has no mode")
+        dofs = _mode_dofs(model, raw, "mode", path)
         if "min" not in raw and "max" not in raw:
             raise ConfigError(path, "give min, max or both")
         lo = parse_quantity(raw["min"], "frequency", join(path, "min")) if "min" in raw else 0.0
@@ -223,8 +237,8 @@ class FrequencyWindow:
         if not (lo >= 0 and hi > lo):
             raise ConfigError(path, f"expected 0 <= min < max, got min {raw.get('min')!r}, max {raw.get('max')!r}")
         labels = []
-        for n in names:
-            label = model.network.dof_label(model.dof_names[_dof_index(model, n, path)])
+        for d in dofs:
+            label = model.network.dof_label(model.dof_names[d])
             if lo > 0:
                 labels.append(f"{label} f_d >= {lo:g} Hz")
             if math.isfinite(hi):
@@ -234,8 +248,7 @@ class FrequencyWindow:
     def evaluate(self, case):
         g, value, limit = [], [], []
         for d in self.dofs:
-            k, oscillates = mode_root(case.modes, case.matrices.M, d, self.n_massive)
-            f = jnp.where(oscillates, case.modes.damped_frequencies[k], 0.0) / (2 * jnp.pi)
+            f = damped_mode_hz(case, d, self.n_massive)
             if self.lo_hz > 0:
                 g.append(1.0 - f / self.lo_hz)
                 value.append(f)
@@ -245,6 +258,44 @@ class FrequencyWindow:
                 value.append(f)
                 limit.append(self.hi_hz)
         return jnp.stack(g), jnp.stack(value), jnp.asarray(limit)
+
+
+@register_constraint
+@dataclasses.dataclass(frozen=True)
+class FrequencyRatio:
+    """A named mode at least ``min`` times the damped frequency of each of the ``above`` modes (mode
+    separation, e.g. the car body's first bending ≥ 1.2 × every bogie bounce and pitch mode, so the body
+    does not amplify them): ``g = 1 − f_d / (min · f_d,j)``. The modes are identified as in
+    :class:`FrequencyWindow` (energy share, found again at every design); an overdamped ``mode`` counts
+    0 Hz (violated) and an overdamped ``above`` mode 0 Hz (nothing to separate from)."""
+
+    type: ClassVar[str] = "frequency_ratio"
+    keys: ClassVar[tuple] = ("type", "mode", "above", "min")
+    needs: ClassVar[frozenset] = frozenset({"modes"})
+    unit: ClassVar[str] = "-"
+    labels: tuple
+    dof: int
+    others: tuple
+    ratio: float
+    n_massive: int
+
+    @classmethod
+    def from_config(cls, model, raw, path):
+        if not isinstance(_required(raw, "mode", path), str):
+            raise ConfigError(join(path, "mode"), f"expected a DOF name or label, got {raw['mode']!r}")
+        (dof,) = _mode_dofs(model, raw, "mode", path)
+        others = _mode_dofs(model, raw, "above", path)
+        ratio = number(_required(raw, "min", path), join(path, "min"), positive=True)
+        label = model.network.dof_label(model.dof_names[dof])
+        labels = tuple(f"{label} f_d >= {ratio:g} x {model.network.dof_label(model.dof_names[o])} f_d" for o in others)
+        return cls(labels, dof, others, float(ratio), model.n_dof - model.n_massless)
+
+    def evaluate(self, case):
+        f = damped_mode_hz(case, self.dof, self.n_massive)
+        ref = jnp.stack([damped_mode_hz(case, o, self.n_massive) for o in self.others])
+        limit = self.ratio * ref
+        g = jnp.where(limit > 0, 1.0 - f / jnp.where(limit > 0, limit, 1.0), -1.0)
+        return g, jnp.broadcast_to(f, ref.shape), limit
 
 
 def rigid_roots(lam):
