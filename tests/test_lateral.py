@@ -421,3 +421,23 @@ def test_critical_speed_derivative_in_the_yaw_damper_series_stiffness_matches_fi
     assert float(jax.grad(v_star)(10e6)) == pytest.approx(fd, rel=1e-5)
     # soft bushes (5 MN/m, the lower end of 5–20 MN/m) lower V* below the rigidly mounted damper's
     assert float(v_star(5e6)) < float(v_star(1e10))
+
+
+def test_series_lateral_damper_on_stiff_bushes_is_the_viscous_one():
+    """Reference: configs/bogie_comfort.yaml with the viscous lateral damper; on bushes of 1e13 N/m
+    (relative compliance ωc/k ≤ 2.5e-7 below 20 Hz) the car body's lateral FRF is the same to 1e-6."""
+    import yaml
+
+    from trackopt import frequency
+
+    raw = yaml.safe_load(open(config_path("bogie_comfort.yaml"), encoding="utf-8"))
+    raw.pop("design")
+    viscous = from_dict(raw)
+    raw["vehicle"]["options"]["lateral_dampers"] = "series"
+    series = from_dict(raw)
+    assert series.params["k_sly"] == 5e6 and "lateral_damper.node" in series.dof_names
+    outs = [("acceleration", "car", 0.0, 0.0, 0.0, "y")]
+    w = jnp.asarray(2 * np.pi * np.geomspace(0.2, 20.0, 60))
+    h_v = np.asarray(frequency.track_frf(viscous, outputs(viscous, outs), viscous.params, 69.4, w))
+    h_s = np.asarray(frequency.track_frf(series, outputs(series, outs), series.parameters({"k_sly": 1e13}), 69.4, w))
+    np.testing.assert_allclose(h_s, h_v, rtol=1e-6, atol=1e-9 * np.abs(h_v).max())

@@ -413,7 +413,8 @@ def _bogie_lateral(options):
     k_sy and damper c_sy and longitudinal springs k_sx per side at y = ±b2 (yaw stiffness 2 k_sx b2²);
     ``yaw_dampers: yes`` adds a longitudinal yaw damper c_yd per side at ±b2 (yaw damping 2 c_yd b2²);
     ``yaw_dampers: series`` the same damper on its end bushes, a series spring k_yd (default 10 MN/m per
-    side, the bushes and the oil column together), which makes the yaw damping frequency-dependent.
+    side, the bushes and the oil column together), which makes the yaw damping frequency-dependent;
+    ``lateral_dampers: series`` likewise the lateral damper c_sy on bushes k_sly (default 5 MN/m).
     ``secondary: car`` puts the car body's share over this bogie (mass m_c, lateral DOF only: its yaw and
     roll are left out) on the secondary suspension instead, so lateral ride comfort can be computed; the
     longitudinal springs and yaw dampers then act between the frame and the car body, whose longitudinal
@@ -455,8 +456,14 @@ def _bogie_lateral(options):
             bodies.append(Body("car", ("y",), param("m_c"), label="car body"))
             specs["m_c"] = ParamSpec("mass", None, "car body mass carried by this bogie (half the car)")
         top = (lambda y=0.0: at("car", 0.0, y)) if options["secondary"] == "car" else (lambda y=0.0: GROUND)
-        elements.append(spring_damper("secondary_lateral", at("frame"), top(), k="k_sy", c="c_sy", direction="y",
-                                      label="secondary lateral suspension"))
+        if options["lateral_dampers"] == "series":  # the lateral damper on its end bushes: k_sly in series
+            elements.append(spring_damper("secondary_lateral", at("frame"), top(), k="k_sy", direction="y",
+                                          label="secondary lateral spring"))
+            elements.append(series_spring_damper("lateral_damper", at("frame"), top(), k="k_sly", c="c_sy",
+                                                 direction="y", label="secondary lateral damper with end bushes"))
+        else:
+            elements.append(spring_damper("secondary_lateral", at("frame"), top(), k="k_sy", c="c_sy", direction="y",
+                                          label="secondary lateral suspension"))
         for side, sy, sword in _SIDES:
             y = param("b2") if sy > 0 else -param("b2")
             elements.append(spring_damper(f"secondary_x_{side}", at("frame", 0.0, y), top(y), k="k_sx",
@@ -479,6 +486,9 @@ def _bogie_lateral(options):
         if options["yaw_dampers"] == "series":
             specs["k_yd"] = ParamSpec("stiffness", 10e6, "series stiffness of a yaw damper's end bushes and "
                                                         "its oil column, per side (typical 5–20 MN/m)")
+        if options["lateral_dampers"] == "series":
+            specs["k_sly"] = ParamSpec("stiffness", 5e6, "series stiffness of the secondary lateral damper's end "
+                                                         "bushes (typical 2-10 MN/m)")
     specs.update(_contact_specs())
     return Network(bodies=tuple(bodies), inputs=tuple(inputs), elements=tuple(elements),
                    contacts=tuple(contacts)), specs
@@ -500,6 +510,7 @@ TEMPLATES: dict[str, Template] = {
                  "linear creep (hunting)", _wheelset_lateral, {"alignment": ("no", "yes")}),
         Template("bogie_lateral", "two-axle bogie in lateral and yaw: frame and two wheelsets, linear creep",
                  _bogie_lateral, {"secondary": ("ground", "car", "none"), "yaw_dampers": ("yes", "no", "series"),
+                                  "lateral_dampers": ("viscous", "series"),
                                   "alignment": ("no", "yes")}),
     )
 }
