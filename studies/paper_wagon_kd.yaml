@@ -3,7 +3,7 @@
 # Figures: python studies/paper_wagon_kd_map.py
 study:
   name: paper wagon K_w-D_w map
-  config: ../configs/paper_wagon.yaml
+  config: paper_wagon_resonance.yaml
   design:
     type: grid
     parameters:

@@ -3,7 +3,7 @@
 # Run: python -m trackopt.study studies/paper_wagon_kk.yaml --out out/paper_wagon_kk
 study:
   name: paper wagon K_w-K_b map
-  config: ../configs/paper_wagon.yaml
+  config: paper_wagon_resonance.yaml
   design:
     type: grid
     parameters:
