@@ -119,3 +119,15 @@ def energy_mode_hz(M, C, K, dofs):
     share = share / share.sum(axis=0)
     osc = lam.imag > 1e-9
     return [lam[np.argmax(np.where(osc, share[d], -1.0))].imag / (2 * np.pi) for d in dofs]
+
+
+def config_variant(name, drop=("design",), **options):
+    """A shipped config as a mapping, with ``vehicle.options`` updated by ``options`` and the top-level
+    sections in ``drop`` removed (the design section, by default), for ``from_dict``."""
+    import yaml
+
+    raw = yaml.safe_load(open(config_path(name), encoding="utf-8"))
+    for key in drop:
+        raw.pop(key, None)
+    raw["vehicle"]["options"] = dict(raw["vehicle"].get("options") or {}, **options)
+    return raw

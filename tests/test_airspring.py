@@ -15,7 +15,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-import yaml
 
 import trackopt  # noqa: F401  (float64)
 from trackopt import airspring, modal
@@ -101,10 +100,10 @@ def test_loss_angle_peaks_at_the_orifice_corner():
 
 
 def _ice_air():
-    raw = yaml.safe_load(open("configs/ice.yaml", encoding="utf-8"))
-    raw["vehicle"].setdefault("options", {})["secondary"] = "air"
+    from conftest import config_variant
+
+    raw = config_variant("ice.yaml", secondary="air")
     raw["vehicle"]["parameters"].pop("k_s")
-    raw.pop("design")
     return raw
 
 

@@ -176,13 +176,9 @@ def test_a_frequency_window_holds_the_bending_mode(tmp_path):
 
 # ----- imported modal data and the 7-DOF body ----------------------------------------------------------
 def _ice_flexible(**vehicle):
-    import yaml
+    from conftest import config_variant
 
-    from conftest import config_path
-
-    raw = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
-    raw.pop("design")
-    raw["vehicle"].setdefault("options", {})["body"] = "flexible"
+    raw = config_variant("ice.yaml", body="flexible")
     raw["vehicle"].update(vehicle)
     return raw
 

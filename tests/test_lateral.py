@@ -426,15 +426,11 @@ def test_critical_speed_derivative_in_the_yaw_damper_series_stiffness_matches_fi
 def test_series_lateral_damper_on_stiff_bushes_is_the_viscous_one():
     """Reference: configs/bogie_comfort.yaml with the viscous lateral damper; on bushes of 1e13 N/m
     (relative compliance ωc/k ≤ 2.5e-7 below 20 Hz) the car body's lateral FRF is the same to 1e-6."""
-    import yaml
-
+    from conftest import config_variant
     from trackopt import frequency
 
-    raw = yaml.safe_load(open(config_path("bogie_comfort.yaml"), encoding="utf-8"))
-    raw.pop("design")
-    viscous = from_dict(raw)
-    raw["vehicle"]["options"]["lateral_dampers"] = "series"
-    series = from_dict(raw)
+    viscous = from_dict(config_variant("bogie_comfort.yaml"))
+    series = from_dict(config_variant("bogie_comfort.yaml", lateral_dampers="series"))
     assert series.params["k_sly"] == 5e6 and "lateral_damper.node" in series.dof_names
     outs = [("acceleration", "car", 0.0, 0.0, 0.0, "y")]
     w = jnp.asarray(2 * np.pi * np.geomspace(0.2, 20.0, 60))

@@ -297,17 +297,13 @@ def test_pitch_plane_series_dampers_tend_to_the_viscous_ones_on_stiff_bushes():
     (the bush's relative compliance ωc/k is at most 2.5e-6 up to 100 Hz), and soft primary bushes
     (0.5 MN/m, corner k/c = 25 rad/s) take the damping out of the bogie modes at 6-11 Hz (the Maxwell
     element's loss factor falls above k/c)."""
-    import yaml
-
-    from conftest import config_path
+    from conftest import config_variant
     from trackopt import frequency, modal
     from trackopt.config import from_dict
     from trackopt.outputs import outputs
 
-    raw = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
-    raw.pop("design")
-    viscous = from_dict(raw)
-    raw["vehicle"]["options"] = dict(raw["vehicle"].get("options") or {}, dampers="series")
+    viscous = from_dict(config_variant("ice.yaml"))
+    raw = config_variant("ice.yaml", dampers="series")
     series = from_dict(raw)
     assert series.params["primary_damper_1.k"] == 5e6 and series.params["secondary_damper_2.k"] == 10e6
     assert series.n_massless == 6 and series.params["primary_damper_3.c"] == viscous.params["primary_3.c"]

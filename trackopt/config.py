@@ -263,16 +263,13 @@ def _modal_bending(network, specs, raw, base_dir):
         data = modal_data_from_dict(raw, "vehicle.modal_data", MAX_BENDING_MODES)
     bodies = tuple(dataclasses.replace(b, bending=dataclasses.replace(b.bending, data=data))
                    if b.bending is not None else b for b in network.bodies)
-    specs = dict(specs)
-    for name, spec in list(specs.items()):
-        if spec.kind == "frequency" and name.startswith("f_bend"):
-            specs[name] = dataclasses.replace(spec, default=data.frequencies_hz[0], description=(
-                "first bending frequency (scales the imported modes; default the data's own)"))
-        if name.startswith("zeta_bend"):
-            del specs[name]  # the imported modes carry their own damping
-    for name, spec in list(specs.items()):
-        if name in ("L_c", "L_body") and spec.default is None:
-            specs[name] = dataclasses.replace(spec, default=data.stations_m[-1] - data.stations_m[0])
+    # the template's bending parameters (templates._bending_specs): f_bend scales the imported modes, the
+    # length defaults to the stations' span, and zeta_bend goes (the imported modes carry their own damping)
+    specs = {k: v for k, v in specs.items() if k != "zeta_bend"}
+    specs["f_bend"] = dataclasses.replace(specs["f_bend"], default=data.frequencies_hz[0], description=(
+        "first bending frequency (scales the imported modes; default the data's own)"))
+    length = flexible[0].bending.length.names[0]
+    specs[length] = dataclasses.replace(specs[length], default=data.stations_m[-1] - data.stations_m[0])
     return dataclasses.replace(network, bodies=bodies), specs
 
 

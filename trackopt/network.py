@@ -453,10 +453,6 @@ class _AirValue:
     def __call__(self, params):
         return getattr(self.air.coefficients(params), self.field)
 
-    @property
-    def names(self) -> tuple:
-        return tuple(n for v in self.air.values.values() for n in v.names)
-
 
 def spring_damper(name, a, b, k=None, c=None, inertance=None, direction="z", label="") -> Element:
     """A parallel spring–damper(–inerter) element; values are numbers, parameter names or Exprs."""

@@ -49,6 +49,7 @@ Functions
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import re
@@ -424,6 +425,11 @@ class Simulation:
         return rows
 
     def ride_comfort(self) -> list[dict]:
+        """See :meth:`_ride_comfort` (the rows; computed once, for the table and the JSON alike)."""
+        return self._ride_comfort
+
+    @functools.cached_property
+    def _ride_comfort(self) -> list[dict]:
         """EN 12299 mean comfort N_MV (standard method) at each point of the car body (``comfort_bodies``)
         with translational acceleration outputs (``acceleration <body> x|y|z [@ position]``): Wd/Wb weighting of the time histories,
         RMS over consecutive 5 s blocks, 95th percentile (:func:`trackopt.comfort.nmv_from_time_histories`).
