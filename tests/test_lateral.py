@@ -437,3 +437,28 @@ def test_series_lateral_damper_on_stiff_bushes_is_the_viscous_one():
     h_v = np.asarray(frequency.track_frf(viscous, outputs(viscous, outs), viscous.params, 69.4, w))
     h_s = np.asarray(frequency.track_frf(series, outputs(series, outs), series.parameters({"k_sly": 1e13}), 69.4, w))
     np.testing.assert_allclose(h_s, h_v, rtol=1e-6, atol=1e-9 * np.abs(h_v).max())
+
+
+def test_frf_derivatives_of_a_creep_model_match_finite_differences_forward_and_reverse(bogie_comfort):
+    """The FRF's derivative rule (dX = Z⁻¹(dF − dZ X) with the sparse factors; reverse mode through the
+    transposed solve Z⁻ᵀ) on the bogie with its car body on track alignment, whose creep stiffness makes
+    K non-symmetric, so Z⁻ᵀ ≠ Z⁻¹.
+    Reference: central finite differences of the undifferentiated FRF (the plain sparse elimination)."""
+    from trackopt import frequency
+
+    outs = outputs(bogie_comfort, [("displacement", name, 0.0, 0.0, 0.0, "y") for name in bogie_comfort.network.body_names][:2])
+    w = jnp.asarray(2 * np.pi * np.array([0.7, 2.0, 5.0, 11.0]))
+    names = ("primary_x_1l.k", "c_yd", "conicity")
+
+    def response(x):
+        p = dict(bogie_comfort.params, **{n: bogie_comfort.params[n] * x[i] for i, n in enumerate(names)})
+        return jnp.sum(jnp.abs(frequency.track_frf(bogie_comfort, outs, p, 60.0, w)) ** 2)
+
+    x0 = jnp.ones(len(names))
+    reverse = np.asarray(jax.grad(response)(x0))
+    forward = np.asarray(jax.jacfwd(response)(x0))
+    h = 1e-6
+    fd = np.array([(float(response(x0.at[i].add(h))) - float(response(x0.at[i].add(-h)))) / (2 * h)
+                   for i in range(len(names))])
+    np.testing.assert_allclose(reverse, fd, rtol=1e-6)
+    np.testing.assert_allclose(forward, reverse, rtol=1e-12)

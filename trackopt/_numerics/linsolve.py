@@ -4,7 +4,8 @@
   frequency, which XLA fuses into one loop), with the derivative rule ``dX = Z⁻¹ (dF − dZ X)``
   reusing the factors.
 * :func:`sparse_plan` / :func:`sparse_solve` — Gaussian elimination over the structurally non-zero
-  entries of a network's matrices, in a greedy minimum-degree order, without pivoting.
+  entries of a network's matrices, in a greedy minimum-degree order, without pivoting; differentiated
+  as a ``lax.custom_linear_solve`` that reuses the factors.
 """
 
 from __future__ import annotations
@@ -158,19 +159,32 @@ def sparse_plan(M, C, K, M_u, C_u, K_u) -> SparsePlan:
 
 
 def _sparse_entries(plan: SparsePlan, M, C, K, w):
-    """The structurally non-zero entries of Z(ω) = K − ω²M + iωC, each an array over ω (dict (i, j) → (nw,))."""
-    w2, iw = w**2, 1j * w
-    A = {}
-    for ij in plan.m_pattern | plan.c_pattern | plan.k_pattern:
-        z = 0.0
-        if ij in plan.k_pattern:
-            z = z + K[ij]
-        if ij in plan.m_pattern:
-            z = z - w2 * M[ij]
-        if ij in plan.c_pattern:
-            z = z + iw * C[ij]
-        A[ij] = jnp.broadcast_to(jnp.asarray(z) + 0j, w.shape)
-    return A
+    """The structurally non-zero entries of Z(ω) = K − ω²M + iωC, each an array over ω (dict (i, j) → (nw,)).
+
+    Gathered in one operation per matrix and combined as one (nnz, nw) array, then sliced: a handful of
+    operations whatever the number of entries (one expression per entry made this the largest part of
+    an FRF program: ~15 operations per entry)."""
+    entries = sorted(plan.m_pattern | plan.c_pattern | plan.k_pattern)
+    rows = np.array([i for i, _ in entries], int)
+    cols = np.array([j for _, j in entries], int)
+    w = jnp.asarray(w, dtype=float)
+
+    def values(a, pattern):
+        mask = np.array([ij in pattern for ij in entries], bool)
+        if not mask.any():
+            return None
+        v = jnp.asarray(a, dtype=float)[rows, cols]
+        return v if mask.all() else jnp.where(mask, v, 0.0)
+
+    k, m, c = values(K, plan.k_pattern), values(M, plan.m_pattern), values(C, plan.c_pattern)
+    z = jnp.zeros((len(entries),) + w.shape, complex)
+    if k is not None:
+        z = z + k[:, None]
+    if m is not None:
+        z = z - m[:, None] * w**2
+    if c is not None:
+        z = z + 1j * (c[:, None] * w)
+    return {ij: z[q] for q, ij in enumerate(entries)}
 
 
 def _sparse_factor(plan: SparsePlan, A):
@@ -225,6 +239,32 @@ def _stack(plan: SparsePlan, x):
     return jnp.stack([zero if x[i] is None else x[i] for i in range(plan.n)])
 
 
+
+def _sparse_substitute_transposed(plan: SparsePlan, factors, F):
+    """Solve ``Zᵀ x = F`` with the factors of ``Z = L U`` (:func:`_sparse_factor`): ``Uᵀ y = F`` forward,
+    then ``Lᵀ x = y`` backward, in the plan's order. F: dict row → (nw, r); returns dict DOF → array or None."""
+    inv_pivot, mults, u_rows = factors
+    b = dict(F)
+    y = {}
+    for k in plan.order:
+        s = b.get(k)
+        y[k] = None if s is None else s * inv_pivot[k][:, None]
+        if y[k] is None:
+            continue
+        for j, u in u_rows[k]:
+            upd = u[:, None] * y[k]
+            b[j] = b[j] - upd if j in b else -upd
+    x = {}
+    for k in reversed(plan.order):
+        s = y[k]
+        for i, m in mults[k]:
+            if x[i] is not None:
+                t = m[:, None] * x[i]
+                s = -t if s is None else s - t
+        x[k] = s
+    return x
+
+
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
 def sparse_solve(plan: SparsePlan, M, C, K, w, F):
     """X = Z(ω)⁻¹ F for ``Z = K − ω²M + iωC`` with the static structure of ``plan``.
@@ -233,8 +273,10 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
     entries only (each an array over frequency), so that XLA fuses it. F: dict row -> (nw, r) array for
     the structurally non-zero rows. Returns (n, nw, r).
 
-    Differentiated through the dense pivoted LU (:func:`_dense_jvp`), ``dX = Z⁻¹ (dF − dZ X)``: the elimination
-    itself is never differentiated, so a gradient program stays small.
+    Differentiated by ``dX = Z⁻¹ (dF − dZ X)`` with the same sparse factors (:func:`_sparse_tangent_solve`):
+    the elimination itself is never differentiated, and a gradient costs a few sparse substitutions (the
+    former dense-LU rule cost O(n³) per frequency in an unrolled program that grew with n: ICE design
+    value and gradient for 8 starts 110 → 40 ms, a 25-body chain 37 → 21 ms on this machine).
 
     Without pivoting the pivots are Schur complements of Z. For a passive network Z is complex symmetric
     with Im Z = ωC ⪰ 0, and every body DOF of a railway model carries damping, so the pivots stay away
@@ -248,16 +290,31 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
 
 @sparse_solve.defjvp
 def _sparse_solve_jvp(plan, primals, tangents):
-    # Differentiated programs solve with the dense pivoted LU (see _dense_jvp); the plan's sparsity only
-    # speeds up the undifferentiated evaluation.
     M, C, K, w, F = primals
     dM, dC, dK, dw, dF = tangents
-    Z = dynamic_stiffness_nnw(M, C, K, w)
+    X = sparse_solve(plan, M, C, K, w, F)
     # dZ = dK − ω² dM + iω dC + dω (i C − 2ω M)
     dZ = dynamic_stiffness_nnw(dM, dC, dK, w) + (1j * jnp.asarray(C)[..., None] - 2.0 * jnp.asarray(M)[..., None] * w) * dw
     shape = next(iter(F.values())).shape  # (nw, r)
-    dense = lambda d: jnp.stack([d[i] + 0j if i in d else jnp.zeros(shape, complex) for i in range(plan.n)])  # noqa: E731
-    return _dense_jvp(Z, dZ, dense(F), dense(dF))
+    dF = jnp.stack([dF[i] + 0j if i in dF else jnp.zeros(shape, complex) for i in range(plan.n)])
+    return X, _sparse_tangent_solve(plan, M, C, K, w, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
+
+
+def _sparse_tangent_solve(plan: SparsePlan, M, C, K, w, b):
+    """Z⁻¹ b for a dense right-hand side b (n, nw, r) that is linear in the tangents, as a
+    ``lax.custom_linear_solve`` so that reverse mode can transpose it: the transposed solve ``Z⁻ᵀ`` reuses
+    the factors of Z = L U (forward substitution with Uᵀ, back substitution with Lᵀ)."""
+    factors = _sparse_factor(plan, _sparse_entries(plan, M, C, K, w))  # the primal's, merged by XLA's CSE
+    rows = lambda rhs: {i: rhs[i] for i in range(plan.n)}  # noqa: E731
+
+    def matvec(x):
+        return jnp.einsum("ijw,jwr->iwr", dynamic_stiffness_nnw(M, C, K, w), x)
+
+    x = jax.lax.custom_linear_solve(
+        matvec, b,
+        solve=lambda _, rhs: _stack(plan, _sparse_substitute(plan, factors, rows(rhs))),
+        transpose_solve=lambda _, rhs: _stack(plan, _sparse_substitute_transposed(plan, factors, rows(rhs))))
+    return _batch_first(x)
 
 
 def dynamic_stiffness_nnw(M, C, K, w):

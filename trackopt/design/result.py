@@ -522,17 +522,26 @@ def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6) -> list[dic
     Derivatives are taken in the physical design variables at ``theta`` (default: the baseline), with a
     step ``h_j = rel_step · |θ_j|``. Returns rows ``{function, variable, analytic, fd, rel_error}``.
     """
-    theta = jnp.asarray(pr.baseline_theta if theta is None else theta, float)
-    fun = jax.jit(lambda t: jnp.concatenate([pr.objective(t)[None], pr.constraints(t)]))
-    jac = np.asarray(jax.jit(jax.jacrev(lambda t: jnp.concatenate([pr.objective(t)[None], pr.constraints(t)])))(theta))
+    theta = np.asarray(pr.baseline_theta if theta is None else theta, float)
+
+    def values(t):
+        objective, constraints = pr.objective_and_constraints(t)
+        return jnp.concatenate([objective[None], constraints])
+
+    # One compiled program gives both the values and a directional derivative (forward mode): the
+    # analytic column j is its tangent along e_j, the finite differences are its values at θ ± h_j e_j.
+    jvp = jax.jit(lambda t, e: jax.jvp(values, (t,), (e,)))
+    zero = np.zeros_like(theta)
     names = ["objective"] + pr.constraint_labels
     rows = []
     for j, v in enumerate(pr.variables):
         h = rel_step * max(abs(float(theta[j])), 1e-12)
-        e = jnp.zeros_like(theta).at[j].set(h)
-        fd = (np.asarray(fun(theta + e)) - np.asarray(fun(theta - e))) / (2 * h)
+        e = zero.copy()
+        e[j] = 1.0
+        analytic = np.asarray(jvp(theta, e)[1])
+        fd = (np.asarray(jvp(theta + h * e, zero)[0]) - np.asarray(jvp(theta - h * e, zero)[0])) / (2 * h)
         for i, name in enumerate(names):
-            a, b = float(jac[i, j]), float(fd[i])
+            a, b = float(analytic[i]), float(fd[i])
             scale = max(abs(a), abs(b))
             rows.append({"function": name, "variable": v.name, "analytic": a, "fd": b,
                          "rel_error": 0.0 if scale == 0 else abs(a - b) / scale})
