@@ -89,3 +89,34 @@ def test_every_abuse_case_ends_cleanly_fast_and_small(tmp_path):
         assert "\x1b" not in r["last"] and len(r["last"]) <= 400, case["name"]
         assert r["seconds"] < 60, (case["name"], r["seconds"])
     assert max(r["rss_mib"] for r in got.values()) < 2048
+
+
+def test_optimize_refuses_a_job_that_cannot_fit_before_compiling(tmp_path):
+    """A 200-body chain with 4096 starts: refused with its estimate and the options that lower it, exit 2,
+    one line, nothing compiled or written (the estimate is arithmetic on the problem's sizes)."""
+    import sys
+    import subprocess
+
+    import yaml
+
+    n = 200
+    bodies = {f"b{i}": {"dofs": ["z"], "mass": "5 t"} for i in range(n)}
+    elements = {"primary": {"from": "b0", "to": "track", "k": "k", "c": "c"}}
+    elements.update({f"l{i}": {"from": f"b{i}", "to": f"b{i - 1}", "k": "k", "c": "c"} for i in range(1, n)})
+    cfg = {"name": "chain", "vehicle": {"parameters": {"k": "2 MN/m", "c": "20 kN*s/m"}, "bodies": bodies,
+                                        "inputs": {"track": {"x": 0}}, "elements": elements},
+           "scenario": {"speed": {"nominal": "120 km/h", "min": "40 km/h", "max": "120 km/h"},
+                        "track_spectrum": "fra4"},
+           "design": {"variables": {"k": {"min": "0.5 MN/m", "max": "8 MN/m"}},
+                      "objective": [{"type": "rms", "output": {"acceleration": f"b{n - 1}"}}],
+                      "optimizer": {"starts": 4096}}}
+    path = tmp_path / "chain.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "trackopt.optimize", str(path), "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert "design.optimizer.starts" in lines[0] and "--starts" in lines[0] and "GB" in lines[0]
+    assert not out.exists() or not any(out.iterdir())

@@ -14,7 +14,7 @@ import sys
 from .cli import run
 from .io import check_out_dir, enable_compilation_cache
 
-__all__ = ['build_parser', 'main']
+__all__ = ['build_parser', 'check_memory', 'main']
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,6 +30,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _say(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
+
+
+def check_memory(pr, n_starts: int, limit=None) -> int:
+    """A conservative estimate (bytes) of one value-and-gradient evaluation of every start, refused with a
+    one-line ConfigError when it exceeds the machine's memory (``limit``: bytes, default the physical memory).
+
+    Per start and load case: the dynamic stiffness and its input columns, ``n² + n·m`` complex (16-byte)
+    numbers, at every frequency point (:attr:`Problem.frequency_points`), held for the value, its tangent
+    and the reverse pass (× 3, × 2 for a solution beside its matrix), as the study limits count a chunk."""
+    from .errors import ConfigError
+    from .study.limits import memory_limit
+
+    model = pr.model
+    n, m = model.n_dof, max(len(model.network.inputs), 1)
+    need = int(n_starts) * pr.n_cases * 3 * 2 * 16 * (n * n + n * m) * pr.frequency_points
+    if limit is None:
+        known = memory_limit()
+        limit = known[0] if known else None
+    if limit is not None and need > limit:
+        exc = ConfigError("design.optimizer.starts", f"{n_starts} starts of this {n}-DOF model over "
+                          f"{pr.n_cases} load case(s) and {pr.frequency_points} frequency points need about "
+                          f"{need / 1e9:.1f} GB, more than the {limit / 1e9:.1f} GB of memory here: use fewer starts (--starts) "
+                          "or fewer design.frequencies points")
+        raise exc.with_source(model.source) if model.source else exc
+    return need
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,6 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.config))[0])
     check_out_dir(out)  # before the work: an optimum is never lost to an unwritable --out
     n_starts = args.starts or pr.starts
+    check_memory(pr, n_starts)  # before compiling: a job that cannot fit is refused with its numbers
+    if model.n_dof > 40:
+        _say(f"note: a {model.n_dof}-DOF model compiles for minutes on first use (a 50-body chain: ~5 min on "
+             "2 cores, benchmarks/bench_chain.py); the compilation cache makes reruns faster")
     _say(f"optimising {len(pr.variables)} variables, {len(pr.constraint_labels)} constraint entries, "
          f"{pr.n_cases} load case(s), {n_starts} starts (compiling on first use) ...")
 

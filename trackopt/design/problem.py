@@ -147,6 +147,14 @@ class Problem:
         return len(self.case_names)
 
     @property
+    def frequency_points(self) -> int:
+        """Frequency points one load case solves at: the grid at every speed its terms ask for, the points
+        of terms that bring their own (a periodic feature over a speed band), and 64 for the eigenvalue and
+        peak-refinement work."""
+        return (len(self.f_hz) * max(1, len(self._frf_speeds)) + sum(len(t.points[0]) for t in self._point_terms)
+                + 64)
+
+    @property
     def starts(self) -> int:
         return self.driver.starts
 
