@@ -72,12 +72,11 @@ def _lu_solve(factors, b):
 def _dense_jvp(Z, dZ, F, dF):
     """(X, dX) for X = Z⁻¹ F, dX = Z⁻¹ (dF − dZ X), reusing one pivoted LU (:func:`_lu_factor`).
 
-    Layout (n, n, nw) for Z, dZ and (n, nw, r) for F, dF, X. This is what differentiated programs run:
-    the dense LU is ~10 array operations per elimination step, where the sparse elimination is one
-    operation per structural entry, whose reverse-mode adjoint took most of a design problem's compile
-    time (ICE objective and constraints: value and gradient 23 s → 7 s, at the same run time). Not a
-    LAPACK call: batched LAPACK calls inside the optimiser's vmapped loops hang jaxlib 0.10 (see
-    :mod:`trackopt._xla`)."""
+    Layout (n, n, nw) for Z, dZ and (n, nw, r) for F, dF, X. The derivative rule of the matrix-level
+    :func:`solve` (receptance, base response). Model FRFs differentiate :func:`sparse_solve` with its own
+    sparse factors instead (an elimination that is never differentiated itself: differentiating through
+    it made reverse-mode programs compile for minutes). Not a LAPACK call: batched LAPACK calls inside the
+    optimiser's vmapped loops hang jaxlib 0.10 (see :mod:`trackopt._xla`)."""
     factors = _lu_factor(Z)
     X = _lu_solve(factors, F)
     dX = _lu_solve(factors, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
