@@ -272,7 +272,7 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
     entries only (each an array over frequency), so that XLA fuses it. F: dict row -> (nw, r) array for
     the structurally non-zero rows. Returns (n, nw, r).
 
-    Differentiated by ``dX = Z⁻¹ (dF − dZ X)`` with the same sparse factors (:func:`_sparse_tangent_solve`):
+    Differentiated by ``dX = Z⁻¹ (dF − dZ X)`` with the same sparse factors (:func:`_factored_tangent_solve`):
     the elimination itself is never differentiated, and a gradient costs a few sparse substitutions (the
     former dense-LU rule cost O(n³) per frequency in an unrolled program that grew with n: ICE design
     value and gradient for 8 starts 110 → 40 ms, a 25-body chain 37 → 21 ms on this machine).
@@ -291,19 +291,19 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
 def _sparse_solve_jvp(plan, primals, tangents):
     M, C, K, w, F = primals
     dM, dC, dK, dw, dF = tangents
-    X = sparse_solve(plan, M, C, K, w, F)
+    factors = _sparse_factor(plan, _sparse_entries(plan, M, C, K, w))  # one factorisation for X and dX
+    X = _batch_first(_stack(plan, _sparse_substitute(plan, factors, F)))
     # dZ = dK − ω² dM + iω dC + dω (i C − 2ω M)
     dZ = dynamic_stiffness_nnw(dM, dC, dK, w) + (1j * jnp.asarray(C)[..., None] - 2.0 * jnp.asarray(M)[..., None] * w) * dw
     shape = next(iter(F.values())).shape  # (nw, r)
     dF = jnp.stack([dF[i] + 0j if i in dF else jnp.zeros(shape, complex) for i in range(plan.n)])
-    return X, _sparse_tangent_solve(plan, M, C, K, w, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
+    return X, _factored_tangent_solve(plan, factors, M, C, K, w, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
 
 
-def _sparse_tangent_solve(plan: SparsePlan, M, C, K, w, b):
-    """Z⁻¹ b for a dense right-hand side b (n, nw, r) that is linear in the tangents, as a
-    ``lax.custom_linear_solve`` so that reverse mode can transpose it: the transposed solve ``Z⁻ᵀ`` reuses
-    the factors of Z = L U (forward substitution with Uᵀ, back substitution with Lᵀ)."""
-    factors = _sparse_factor(plan, _sparse_entries(plan, M, C, K, w))  # the primal's, merged by XLA's CSE
+def _factored_tangent_solve(plan: SparsePlan, factors, M, C, K, w, b):
+    """Z⁻¹ b with Z's sparse ``factors``, for a dense right-hand side b (n, nw, r) that is linear in the
+    tangents, as a ``lax.custom_linear_solve`` so that reverse mode can transpose it: the transposed solve
+    ``Z⁻ᵀ`` reuses the factors of Z = L U (forward substitution with Uᵀ, back substitution with Lᵀ)."""
     rows = lambda rhs: {i: rhs[i] for i in range(plan.n)}  # noqa: E731
 
     def matvec(x):
