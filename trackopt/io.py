@@ -29,7 +29,9 @@ def enable_compilation_cache() -> None:
     try:
         os.makedirs(path, exist_ok=True)
         jax.config.update("jax_compilation_cache_dir", path)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
+        # every program, however small: an op run eagerly outside jit is compiled on its own (~50 ms each on
+        # a 2-core machine; an analysis runs some 300 of them), which a later process then loads instead
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     except (OSError, AttributeError):  # read-only home or an old JAX: run without the cache
         pass
 

@@ -55,6 +55,7 @@ y → y_t, ψ → y_t′.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 from typing import Mapping, NamedTuple
 
@@ -704,16 +705,21 @@ def branches(net: Network) -> tuple[Branch, ...]:
     return tuple(out)
 
 
+def _point_exprs(direction: str, end: End) -> dict[str, Expr]:
+    """Coefficients of the body DOFs in the displacement of ``end`` along ``direction``, as Exprs."""
+    one = Expr(1.0)
+    if direction == "x":
+        return {"x": one, "pitch": end.z, "yaw": -end.y}
+    if direction == "y":
+        return {"y": one, "roll": -end.z, "yaw": end.x}
+    if direction == "z":
+        return {"z": one, "roll": end.y, "pitch": -end.x}
+    return {direction: one}  # rotational element: the body's rotation itself
+
+
 def _point_coefficients(direction: str, end: End, params) -> dict[str, object]:
     """Coefficients of the body DOFs in the displacement of ``end`` along ``direction``."""
-    x, y, h = end.x(params), end.y(params), end.z(params)
-    if direction == "x":
-        return {"x": 1.0, "pitch": h, "yaw": -y}
-    if direction == "y":
-        return {"y": 1.0, "roll": -h, "yaw": x}
-    if direction == "z":
-        return {"z": 1.0, "roll": y, "pitch": -x}
-    return {direction: 1.0}  # rotational element: the body's rotation itself
+    return {dof: e(params) for dof, e in _point_exprs(direction, end).items()}
 
 
 def end_rows(net: Network, end: End, direction: str, params):
@@ -742,23 +748,89 @@ def end_rows(net: Network, end: End, direction: str, params):
     return g, h
 
 
-def kinematics(net: Network, params):
-    """Branch kinematic matrices: δ = G q + H u. Returns (G (n_b, n), H (n_b, m), branches)."""
+class _AffinePlan(NamedTuple):
+    """Static plan of many affine values at once: ``out = base`` with ``coef_t · p[param_t]`` added at
+    ``target_t`` for every term t, p the parameters ``names`` in that order (one gather, one scatter)."""
+
+    names: tuple
+    base: np.ndarray
+    target: np.ndarray
+    param: np.ndarray
+    coef: np.ndarray
+
+    def __call__(self, params):
+        out = jnp.asarray(self.base)
+        if not self.names:
+            return out
+        p = jnp.stack([jnp.asarray(params[n], dtype=out.dtype) for n in self.names])
+        return out.at[self.target].add(self.coef * p[self.param])
+
+
+def _affine_plan(size: int, entries) -> _AffinePlan:
+    """An :class:`_AffinePlan` of ``size`` values from ``entries``: (index, sign, Expr), summed per index."""
+    base = np.zeros(size)
+    names: dict[str, int] = {}
+    target, param, coef = [], [], []
+    for index, sign, e in entries:
+        base[index] += sign * e.const
+        for name, c in e.terms:
+            target.append(index)
+            param.append(names.setdefault(name, len(names)))
+            coef.append(sign * c)
+    return _AffinePlan(tuple(names), base, np.asarray(target, int), np.asarray(param, int), np.asarray(coef, float))
+
+
+class _KinematicsPlan(NamedTuple):
+    """Static form of :func:`kinematics`: G (flattened) from an affine plan plus the bending shapes at the
+    branch ends (not affine in the parameters), H a constant."""
+
+    branches: tuple
+    g: _AffinePlan
+    bending: tuple  # (flat index of G, sign, Bending, mode k, x of the end)
+    H: np.ndarray
+
+
+@functools.lru_cache(maxsize=128)
+def _kinematics_plan(net: Network) -> _KinematicsPlan:
     bs = branches(net)
-    rows_g, rows_h = [], []
-    for br in bs:
-        ga, ha = end_rows(net, br.a, br.direction, params)
-        gb, hb = end_rows(net, br.b, br.direction, params)
-        rows_g.append(ga - gb)
-        rows_h.append(ha - hb)
-    G = jnp.stack(rows_g) if rows_g else jnp.zeros((0, net.n_dof))
-    H = jnp.stack(rows_h) if rows_h else jnp.zeros((0, len(net.inputs)))
-    return G, H, bs
+    n, m = net.n_dof, len(net.inputs)
+    entries, bending = [], []
+    H = np.zeros((len(bs), m))
+    for j, br in enumerate(bs):
+        for end, sign in ((br.a, 1.0), (br.b, -1.0)):
+            if end.kind == "body":
+                body = net.body(end.name)
+                for dof, e in _point_exprs(br.direction, end).items():
+                    if dof in body.dofs:
+                        entries.append((j * n + net.dof_index(f"{body.name}.{dof}"), sign, e))
+                for bend in body.bendings:
+                    if bend.direction == br.direction:
+                        for k, dof in enumerate(bend.dof_names, 1):
+                            bending.append((j * n + net.dof_index(f"{body.name}.{dof}"), sign, bend, k, end.x))
+                name = end.input
+            elif end.kind == "node":
+                entries.append((j * n + net.dof_index(f"{end.name}.node"), sign, Expr(1.0)))
+                name = ""
+            else:
+                name = end.name if end.kind == "input" else ""
+            if name and net.inputs[net.input_names.index(name)].direction == br.direction:
+                H[j, net.input_names.index(name)] += sign
+    return _KinematicsPlan(bs, _affine_plan(len(bs) * n, entries), tuple(bending), H)
 
 
-def _branch_values(bs, field, params, like):
-    vals = [getattr(br, field)(params) if getattr(br, field) is not None else 0.0 for br in bs]
-    return jnp.asarray(jnp.stack([jnp.asarray(v, dtype=like.dtype) for v in vals])) if vals else jnp.zeros(0)
+def kinematics(net: Network, params):
+    """Branch kinematic matrices: δ = G q + H u. Returns (G (n_b, n), H (n_b, m), branches).
+
+    Every lever arm is an :class:`Expr`, so G is affine in the parameters and is built in one gather and
+    one scatter (the bending shapes at the ends are added after); H is a constant.
+    """
+    plan = _kinematics_plan(net)
+    g = plan.g(params)
+    if plan.bending:
+        values = [sign * bend.shape(k, x(params), params) for _, sign, bend, k, x in plan.bending]
+        g = g.at[np.array([b[0] for b in plan.bending])].add(jnp.stack(values))
+    n_b = len(plan.branches)
+    return g.reshape(n_b, net.n_dof), jnp.asarray(plan.H), plan.branches
 
 
 def assemble(net: Network):
@@ -799,21 +871,40 @@ def assemble(net: Network):
         contact_slots.append((ct, np.array([net.dof_index(f"{ct.body}.y"), net.dof_index(f"{ct.body}.yaw")]),
                               column))
 
+    # k, c and inertance of every branch, then the diagonal of M (body masses and inertias, the modal masses
+    # of bending modes), as one affine plan; the air springs' branch values are not affine and are set after
+    bs = branches(net)
+    n_b = len(bs)
+    entries, air_slots = [], []  # air: (index into the values, the branch's _AirValue)
+    for j, br in enumerate(bs):
+        for f, field in enumerate(("k", "c", "inertance")):
+            v = getattr(br, field)
+            if isinstance(v, Expr):
+                entries.append((f * n_b + j, 1.0, v))
+            elif v is not None:
+                air_slots.append((f * n_b + j, v))
+    for i, body, d in body_slots:
+        entries.append((3 * n_b + i, 1.0, body.mass if d in TRANSLATIONS else body.inertia_of(d)))
+    for i, body, bend, kk in bending_slots:
+        if bend.data is None:  # the uniform beam's modal mass is the body's mass; imported data give their own
+            entries.append((3 * n_b + i, 1.0, body.mass))
+        else:
+            entries.append((3 * n_b + i, 1.0, Expr(float(bend.modal_mass(kk, None)))))
+    values_plan = _affine_plan(3 * n_b + n, entries)
+    air_index = np.array([i for i, _ in air_slots], int)
+
     def matrices(params) -> Matrices:
-        G, H, bs = kinematics(net, params)
-        k = _branch_values(bs, "k", params, G)
-        c = _branch_values(bs, "c", params, G)
-        b = _branch_values(bs, "inertance", params, G)
-        diag = jnp.zeros(n, dtype=G.dtype)
-        for i, body, d in body_slots:
-            value = body.mass(params) if d in TRANSLATIONS else body.inertia_of(d)(params)
-            diag = diag.at[i].set(value)
+        G, H, _ = kinematics(net, params)
+        values = values_plan(params)
+        if air_slots:
+            values = values.at[air_index].set(jnp.stack([jnp.asarray(v(params), dtype=values.dtype)
+                                                          for _, v in air_slots]))
+        k, c, b, diag = values[:n_b], values[n_b: 2 * n_b], values[2 * n_b: 3 * n_b], values[3 * n_b:]
         gram = lambda w: (G.T * w) @ G  # noqa: E731  Σ w_j g_j g_jᵀ
         cross = lambda w: -(G.T * w) @ H  # noqa: E731
         C, K, C_u, K_u = gram(c), gram(k), cross(c), cross(k)
-        for i, body, bend, kk in bending_slots:  # modal mass m, stiffness m ω_k², damping 2ζ m ω_k
-            m_k, w_k = bend.modal_mass(kk, body.mass(params)), bend.omega(kk, params)
-            diag = diag.at[i].set(m_k)
+        for i, body, bend, kk in bending_slots:  # modal mass m (in diag), stiffness m ω_k², damping 2ζ m ω_k
+            m_k, w_k = diag[i], bend.omega(kk, params)
             K = K.at[i, i].add(m_k * w_k**2)
             C = C.at[i, i].add(2.0 * bend.zeta(kk, params) * m_k * w_k)
         for ct, idx, column in contact_slots:

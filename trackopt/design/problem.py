@@ -256,11 +256,21 @@ class Problem:
 
     def raw_evaluate(self, theta) -> dict:
         """:meth:`evaluate` before relative constraints are normalised by their baseline values."""
-        return jax.vmap(self._case_values)(self.params(theta))
+        return self._jitted[0](theta)
 
     def evaluate(self, theta) -> dict:
-        """Every load case at θ: ``terms`` (n_cases, n_terms), ``g``, ``value``, ``limit`` (n_cases, n_entries)."""
-        return self._normalise(self.raw_evaluate(theta))
+        """Every load case at θ: ``terms`` (n_cases, n_terms), ``g``, ``value``, ``limit`` (n_cases, n_entries).
+
+        A jitted function: called on a concrete θ it runs one compiled program (compiled on first use), not
+        op by op, and so does a ``jax.jacfwd`` or ``jax.grad`` of it; inside a caller's trace it is
+        staged as one call."""
+        return self._jitted[1](theta)
+
+    @functools.cached_property
+    def _jitted(self):
+        """(raw_evaluate, evaluate) as jitted functions of θ (built once per problem)."""
+        raw = lambda theta: jax.vmap(self._case_values)(self.params(theta))  # noqa: E731
+        return jax.jit(raw), jax.jit(lambda theta: self._normalise(raw(theta)))
 
     def _normalise(self, ev) -> dict:
         """:meth:`raw_evaluate`'s values with the entries that do not apply set to −1 and the relative
