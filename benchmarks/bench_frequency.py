@@ -7,7 +7,9 @@ stiffness and damping. The quantity is the peak over the frequency grid of |H| f
 (all wheels, with their delays) to the car-body acceleration above the front bogie.
 
 * trackopt: ``frequency.peak_response`` under ``jax.jit`` + ``frequency.batch_map`` (chunks of vmap),
-  warm (compiled before timing), ``block_until_ready``; also the full H (N, 512) for N ≤ 10 000.
+  warm (compiled before timing), ``block_until_ready``; also the full H (N, 512) for N ≤ 10 000, and
+  the peak with a plain ``jax.vmap`` over all N designs at once (N ≤ 10 000: it holds N × 512 × n² complex
+  entries at once) against ``batch_map``'s chunks.
 * numpy: the same FRF by ``np.linalg.solve`` on stacked (N, 512, n, n) matrices, in chunks; timed on at
   most ``--numpy-max`` designs and extrapolated linearly (printed as such).
 * python-control: ``control.ss`` + ``frequency_response`` per design in a Python loop over
@@ -149,6 +151,7 @@ def main(argv=None):
 
         peak = jax.jit(lambda ks, cs: fr.batch_map(one, ks, cs, chunk_size=args.chunk))
         full = jax.jit(lambda ks, cs: fr.batch_map(one_full, ks, cs, chunk_size=args.chunk))
+        plain = jax.jit(jax.vmap(one))
         print(f"\n== {label}: n = {n} DOF, {len(w)} frequencies, peak |H| of '{outs.names[0]}' ==")
         # reference designs for the cross-check and the python-control loop
         ks_c, cs_c = designs(args.control_designs, k0, c0, seed=1)
@@ -165,21 +168,24 @@ def main(argv=None):
         print(f"numpy solve: {per_np * 1e6:.1f} us/design (timed {n_np} designs, solve + output only); "
               f"max rel. difference to trackopt {np.max(np.abs(p_tr - p_np) / p_np):.1e}")
         print(f"{'N':>8} {'trackopt peak s':>16} {'full H s':>9} {'numpy s':>10} {'control s':>10} "
-              f"{'x numpy':>8} {'x control':>10} {'GFLOP/s':>8} {'% matmul':>8}")
+              f"{'x numpy':>8} {'x control':>10} {'GFLOP/s':>8} {'% matmul':>8} {'plain vmap / batch_map':>23}")
         for N in args.designs:
             ks, cs = designs(N, k0, c0)
             peak(ks, cs).block_until_ready()  # compile / warm
             t_tr = min(_timed(lambda: peak(ks, cs).block_until_ready()) for _ in range(2))
-            t_full = float("nan")
+            t_full = t_plain = float("nan")
             if N <= 10000:
                 full(ks, cs).block_until_ready()
                 t_full = _timed(lambda: full(ks, cs).block_until_ready())
+                plain(ks, cs).block_until_ready()
+                t_plain = min(_timed(lambda: plain(ks, cs).block_until_ready()) for _ in range(2))
             t_np_n = per_np * N
             t_ctrl_n = per_ctrl * N
             rate = flop_per_freq * len(w) * N / t_tr / 1e9
             np_mark = "" if N <= n_np else "*"
             print(f"{N:>8} {t_tr:>16.3f} {t_full:>9.3f} {t_np_n:>9.2f}{np_mark or ' '} {t_ctrl_n:>9.1f}* "
-                  f"{t_np_n / t_tr:>8.1f} {t_ctrl_n / t_tr:>10.0f} {rate:>8.2f} {100 * rate / gflops:>7.1f}%")
+                  f"{t_np_n / t_tr:>8.1f} {t_ctrl_n / t_tr:>10.0f} {rate:>8.2f} {100 * rate / gflops:>7.1f}% "
+                  f"{t_plain / t_tr:>22.2f}x")
         print("* extrapolated linearly from the timed subset; GFLOP/s = dense-equivalent flops "
               f"({flop_per_freq:.0f} per frequency) / trackopt peak time")
 

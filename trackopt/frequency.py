@@ -278,6 +278,14 @@ def peak_response(model, outs: OutputSet, params, speed_m_s, w, temperature=None
     (p,) array
         Unit of the output per m of profile. Reduced per design: under ``vmap`` only (N, p) is kept.
 
+    Notes
+    -----
+    Over many designs, map this with :func:`batch_map` (chunks of 128–256 designs), not one plain
+    ``jax.vmap`` over all of them: a plain vmap holds designs × frequencies × n² complex entries at once
+    and becomes memory-bound. Measured on a 2-core CPU (``python benchmarks/bench_frequency.py``): the
+    10-DOF ICE over 10⁴ designs × 512 frequencies is 2.9× slower with a plain vmap (2.1× at 10³); for
+    the 2-DOF wagon the two are equal.
+
     Examples
     --------
     >>> import jax.numpy as jnp, trackopt

@@ -157,12 +157,15 @@ def sparse_plan(M, C, K, M_u, C_u, K_u) -> SparsePlan:
     return SparsePlan(n, m_p, c_p, k_p, frozenset(int(i) for i in np.flatnonzero(rhs)), tuple(order))
 
 
-def _sparse_entries(plan: SparsePlan, M, C, K, w):
+def _sparse_entries(plan: SparsePlan, M, C, K, w, stacked: bool = False):
     """The structurally non-zero entries of Z(ω) = K − ω²M + iωC, each an array over ω (dict (i, j) → (nw,)).
 
-    Gathered in one operation per matrix and combined as one (nnz, nw) array, then sliced: a handful of
-    operations whatever the number of entries (one expression per entry made this the largest part of
-    an FRF program: ~15 operations per entry)."""
+    The values of K, M and C are gathered in one operation per matrix. ``stacked=False`` then builds
+    each entry as its own expression, which XLA fuses into the elimination that reads it: the
+    undifferentiated FRF of 10⁴ ICE designs × 512 frequencies in 3.4 s, where one (nnz, nw) array sliced
+    per entry took 8.4 s. ``stacked=True`` builds that array (a handful of operations, whatever the number
+    of entries): the derivative rule uses it, whose program it keeps smaller for the same run time.
+    """
     entries = sorted(plan.m_pattern | plan.c_pattern | plan.k_pattern)
     rows = np.array([i for i, _ in entries], int)
     cols = np.array([j for _, j in entries], int)
@@ -176,14 +179,27 @@ def _sparse_entries(plan: SparsePlan, M, C, K, w):
         return v if mask.all() else jnp.where(mask, v, 0.0)
 
     k, m, c = values(K, plan.k_pattern), values(M, plan.m_pattern), values(C, plan.c_pattern)
-    z = jnp.zeros((len(entries),) + w.shape, complex)
-    if k is not None:
-        z = z + k[:, None]
-    if m is not None:
-        z = z - m[:, None] * w**2
-    if c is not None:
-        z = z + 1j * (c[:, None] * w)
-    return {ij: z[q] for q, ij in enumerate(entries)}
+    if stacked:
+        z = jnp.zeros((len(entries),) + w.shape, complex)
+        if k is not None:
+            z = z + k[:, None]
+        if m is not None:
+            z = z - m[:, None] * w**2
+        if c is not None:
+            z = z + 1j * (c[:, None] * w)
+        return {ij: z[q] for q, ij in enumerate(entries)}
+    w2 = w**2
+    out = {}
+    for q, ij in enumerate(entries):
+        z = jnp.zeros(w.shape, complex)
+        if k is not None:
+            z = z + k[q]
+        if m is not None:
+            z = z - m[q] * w2
+        if c is not None:
+            z = z + 1j * (c[q] * w)
+        out[ij] = z
+    return out
 
 
 def _sparse_factor(plan: SparsePlan, A):
@@ -291,7 +307,7 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
 def _sparse_solve_jvp(plan, primals, tangents):
     M, C, K, w, F = primals
     dM, dC, dK, dw, dF = tangents
-    factors = _sparse_factor(plan, _sparse_entries(plan, M, C, K, w))  # one factorisation for X and dX
+    factors = _sparse_factor(plan, _sparse_entries(plan, M, C, K, w, stacked=True))  # one for X and dX
     X = _batch_first(_stack(plan, _sparse_substitute(plan, factors, F)))
     # dZ = dK − ω² dM + iω dC + dω (i C − 2ω M)
     dZ = dynamic_stiffness_nnw(dM, dC, dK, w) + (1j * jnp.asarray(C)[..., None] - 2.0 * jnp.asarray(M)[..., None] * w) * dw
