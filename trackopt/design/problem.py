@@ -269,8 +269,9 @@ class Problem:
     @functools.cached_property
     def _jitted(self):
         """(raw_evaluate, evaluate) as jitted functions of θ (built once per problem)."""
-        raw = lambda theta: jax.vmap(self._case_values)(self.params(theta))  # noqa: E731
-        return jax.jit(raw), jax.jit(lambda theta: self._normalise(raw(theta)))
+        raw = jax.jit(lambda theta: jax.vmap(self._case_values)(self.params(theta)))
+        # evaluate calls the jitted raw evaluation, so both share one trace of the load cases
+        return raw, jax.jit(lambda theta: self._normalise(raw(theta)))
 
     def _normalise(self, ev) -> dict:
         """:meth:`raw_evaluate`'s values with the entries that do not apply set to −1 and the relative
