@@ -361,3 +361,42 @@ def test_track_frf_is_differentiable_in_speed(rigid):
     v = 50.0
     fd = (float(f(v * (1 + 1e-5))) - float(f(v * (1 - 1e-5)))) / (2e-5 * v)
     assert float(jax.jit(jax.grad(f))(v)) == pytest.approx(fd, rel=1e-6)
+
+
+
+def test_track_frf_matches_a_dense_solve_with_its_forward_and_reverse_derivatives(ice):
+    """The FRF's fused solve (``linsolve.sparse_solve_rows``: elimination, substitution and output rows in
+    one loop) against numpy: Y = W Z⁻¹ F per frequency by ``np.linalg.solve``, two outputs at once; its
+    JVP in k_s and the gradient of Σ|Y|² against central differences of that numpy value."""
+    outs = outputs(ice, [("acceleration", "car", 0.0), ("displacement", "car", 8.0)])
+    w = jnp.linspace(0.5, 2 * np.pi * 40, 24)
+    speed = 50.0
+    x = np.asarray(ice.wheel_positions())
+
+    def frf(k_s):
+        return fr.track_frf(ice, outs, ice.parameters(k_s=k_s), speed, w)
+
+    def dense(k_s):
+        p = ice.parameters(k_s=k_s)
+        m, om = ice.matrices(p), outs.matrices(p)
+        M, C, K, Cu, Ku = (np.asarray(a) for a in (m.M, m.C, m.K, m.C_u, m.K_u))
+        Cq, Cv, Ca, Dq, Dv = (np.asarray(a) for a in (om.Cq, om.Cv, om.Ca, om.Dq, om.Dv))
+        wn = np.asarray(w)[:, None, None]
+        U = np.exp(1j * x[None, :] * np.asarray(w)[:, None] / speed)  # (nw, m)
+        Z = K[None] - wn**2 * M[None] + 1j * wn * C[None]
+        Q = np.linalg.solve(Z, (Ku[None] + 1j * wn * Cu[None]) @ U[..., None])[..., 0]  # (nw, n)
+        rows = Cq[None] + 1j * wn * Cv[None] - wn**2 * Ca[None]  # (nw, p, n)
+        return np.einsum("wpn,wn->wp", rows, Q) + np.einsum("wpm,wm->wp", Dq[None] + 1j * wn * Dv[None], U)
+
+    k0 = float(ice.value("k_s"))
+    ref = dense(k0)
+    scale = np.abs(ref).max(axis=0)  # per output: an acceleration and a displacement
+    np.testing.assert_allclose(np.asarray(frf(k0)) / scale, ref / scale, rtol=1e-10, atol=1e-12)
+    h = 1e-4 * k0
+    fd = (dense(k0 + h) - dense(k0 - h)) / (2 * h)
+    _, tangent = jax.jvp(frf, (k0,), (1.0,))
+    fd_scale = np.abs(fd).max(axis=0)
+    np.testing.assert_allclose(np.asarray(tangent) / fd_scale, fd / fd_scale, rtol=1e-6, atol=1e-7)
+    grad = jax.grad(lambda k: jnp.sum(jnp.abs(frf(k)) ** 2))(k0)
+    fd_grad = (np.sum(np.abs(dense(k0 + h)) ** 2) - np.sum(np.abs(dense(k0 - h)) ** 2)) / (2 * h)
+    assert float(grad) == pytest.approx(fd_grad, rel=1e-6)

@@ -39,10 +39,11 @@ import numpy as np
 
 from ._numerics.batching import batch_map
 from ._numerics.staging import evaluate_now
-from ._numerics.linsolve import dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan, sparse_solve
+from ._numerics.linsolve import (contract, dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan,
+                                 sparse_solve_rows)
 from .aggregates import band_distance, soft_max
 from .network import assemble, matrices_of, network_of, wheel_positions, with_speed
-from .outputs import OutputSet, apply_outputs
+from .outputs import OutputSet, output_coefficients
 
 __all__ = [
     "dynamic_stiffness",
@@ -198,10 +199,9 @@ def output_frf(model, outs: OutputSet, params, w):
 @functools.partial(jax.jit, static_argnums=0)
 def _output_frf(plan, mats, om, w):
     B = jnp.swapaxes(input_matrix_nmw(mats.M_u, mats.C_u, mats.K_u, w), 1, 2)  # (n, nw, m)
-    Q = sparse_solve(plan, mats.M, mats.C, mats.K, w, {i: B[i] for i in plan.rhs_rows})
     m = B.shape[-1]
     U = jnp.broadcast_to(jnp.eye(m, dtype=complex)[:, None, :], (m, w.shape[0], m))
-    return jnp.moveaxis(apply_outputs(om, Q, U, w), 1, 0)
+    return jnp.moveaxis(_outputs(plan, mats, om, w, {i: B[i] for i in plan.rhs_rows}, U), 1, 0)
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -212,8 +212,14 @@ def _frf_with_phases(plan, mats, om, w, phase):
     for j in plan.rhs_rows:
         B_j = input_matrix_nmw(mats.M_u[j], mats.C_u[j], mats.K_u[j], w)  # (m, nw)
         F[j] = jnp.sum(B_j * U, axis=0)[:, None]
-    Q = sparse_solve(plan, mats.M, mats.C, mats.K, w, F)
-    return apply_outputs(om, Q, U[..., None], w)[..., 0].T
+    return _outputs(plan, mats, om, w, F, U[..., None])[..., 0].T
+
+
+def _outputs(plan, mats, om, w, F, U):
+    """Y (p, nw, r) of the outputs ``om`` for the solution of Z Q = F and the inputs U (m, nw, r)
+    (:func:`trackopt.outputs.apply_outputs`, with the solve and the Q rows in one fused loop)."""
+    return (sparse_solve_rows(plan, mats.M, mats.C, mats.K, w, F, output_coefficients(om.Cq, om.Cv, om.Ca, w))
+            + contract(output_coefficients(om.Dq, om.Dv, om.Da, w), U))
 
 
 def track_frf(model, outs: OutputSet, params, speed_m_s, w):
@@ -281,10 +287,10 @@ def peak_response(model, outs: OutputSet, params, speed_m_s, w, temperature=None
     Notes
     -----
     Over many designs, map this with :func:`batch_map` (chunks of 128–256 designs), not one plain
-    ``jax.vmap`` over all of them: a plain vmap holds designs × frequencies × n² complex entries at once
-    and becomes memory-bound. Measured on a 2-core CPU (``python benchmarks/bench_frequency.py``): the
-    10-DOF ICE over 10⁴ designs × 512 frequencies is 2.9× slower with a plain vmap (2.1× at 10³); for
-    the 2-DOF wagon the two are equal.
+    ``jax.vmap`` over all of them: the elimination's pivots and multipliers are materialised, each
+    designs × frequencies complex, and a plain vmap makes them too large for the cache. Measured on a
+    2-core CPU (``python benchmarks/bench_frequency.py``): the 10-DOF ICE over 10⁴ designs × 512
+    frequencies is 4.4× slower with a plain vmap; for the 2-DOF wagon the two are equal.
 
     Examples
     --------

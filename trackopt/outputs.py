@@ -18,10 +18,12 @@ from typing import Mapping, NamedTuple, Sequence
 import jax
 import jax.numpy as jnp
 
+from ._numerics.linsolve import contract
 from .errors import suggest
 from .network import ROTATIONS, TRANSLATIONS, at, end_rows, kinematics, network_of
 
-__all__ = ["POINT_QUANTITIES", "QUANTITIES", "Output", "OutputMatrices", "OutputSet", "outputs", "apply_outputs"]
+__all__ = ["POINT_QUANTITIES", "QUANTITIES", "Output", "OutputMatrices", "OutputSet", "outputs", "apply_outputs",
+           "output_coefficients"]
 
 
 #: Point quantities and the power of iω that turns a displacement into each.
@@ -231,12 +233,13 @@ def outputs(model, specs: Sequence) -> OutputSet:
     return OutputSet(net, outs)
 
 
+def output_coefficients(Cq, Cv, Ca, w):
+    """Output rows over frequency, ``Cq + iωCv − ω²Ca`` laid out (p, n, nw) (or (p, m, nw) for the D rows)."""
+    w2 = w**2
+    return (Cq[:, :, None] - w2 * Ca[:, :, None]) + 1j * (w * Cv[:, :, None])
+
+
 def apply_outputs(om: OutputMatrices, Q, U, w):
     """Y (p, nw, r) from Q (n, nw, r) and U (m, nw, r), elementwise (fuses with the solve)."""
-    w2 = w**2
-
-    def rows(Cq, Cv, Ca, X):
-        coef = (Cq[:, :, None] - w2 * Ca[:, :, None]) + 1j * (w * Cv[:, :, None])  # (p, n, nw)
-        return jnp.sum(coef[..., None] * X[None], axis=1)
-
-    return rows(om.Cq, om.Cv, om.Ca, Q) + rows(om.Dq, om.Dv, om.Da, U)
+    return (contract(output_coefficients(om.Cq, om.Cv, om.Ca, w), Q)
+            + contract(output_coefficients(om.Dq, om.Dv, om.Da, w), U))

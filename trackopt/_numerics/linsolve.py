@@ -17,7 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["solve", "SparsePlan", "sparse_plan", "sparse_solve", "dynamic_stiffness_nnw", "input_matrix_nmw"]
+__all__ = ["solve", "SparsePlan", "sparse_plan", "sparse_solve", "sparse_solve_rows", "contract", "dynamic_stiffness_nnw",
+           "input_matrix_nmw"]
 
 
 def _abs1(z):
@@ -314,6 +315,40 @@ def _sparse_solve_jvp(plan, primals, tangents):
     shape = next(iter(F.values())).shape  # (nw, r)
     dF = jnp.stack([dF[i] + 0j if i in dF else jnp.zeros(shape, complex) for i in range(plan.n)])
     return X, _factored_tangent_solve(plan, factors, M, C, K, w, dF - jnp.einsum("ijw,jwr->iwr", dZ, X))
+
+
+def contract(W, X):
+    """``Σ_i W[:, i] X[i]``: (p, nw, r) from output rows W (p, n, nw) and X (n, nw, r)."""
+    return jnp.sum(W[..., None] * X[None], axis=1)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def sparse_solve_rows(plan: SparsePlan, M, C, K, w, F, W):
+    """``contract(W, sparse_solve(plan, M, C, K, w, F))``: output rows W (p, n, nw) applied to the solution,
+    (p, nw, r), without stacking the solution first.
+
+    Each output is a sum over the DOFs of the substitution's entries, so XLA fuses the elimination, the
+    substitution and the outputs into one loop. Stacked first, the solution is a concatenation that XLA
+    splits into one fusion per DOF, each recomputing the elimination it needs: the ICE's compiled FRF had
+    1623 multiplications where this has 477, and its peak |H| over 10⁴ designs × 512 frequencies took
+    2.75 s where this takes 1.13 s (``python benchmarks/bench_frequency.py``, 2-core CPU).
+
+    Differentiated as the composition it equals (its JVP is that of ``contract`` ∘ :func:`sparse_solve`),
+    so derivative programs and values are those of the stacked form.
+    """
+    x = _sparse_substitute(plan, _sparse_factor(plan, _sparse_entries(plan, M, C, K, w)), F)
+    y = None
+    for i in range(plan.n):
+        if x[i] is not None:
+            t = W[:, i, :, None] * x[i][None]
+            y = t if y is None else y + t
+    return _batch_first(y)
+
+
+@sparse_solve_rows.defjvp
+def _sparse_solve_rows_jvp(plan, primals, tangents):
+    y, dy = jax.jvp(lambda M, C, K, w, F, W: contract(W, sparse_solve(plan, M, C, K, w, F)), primals, tangents)
+    return _batch_first(y), dy
 
 
 def _factored_tangent_solve(plan: SparsePlan, factors, M, C, K, w, b):
