@@ -352,6 +352,30 @@ def test_jit_batch_map_equals_python_loop(wagon, wagon_outs, grid):
     np.testing.assert_allclose(np.asarray(batched), loop, rtol=1e-13)
 
 
+
+def test_plain_vmap_over_more_designs_than_a_chunk_equals_one_design_at_a_time(wagon, wagon_outs, grid):
+    """A plain jax.vmap of peak_response and of track_frf over 2 chunks + a remainder (the FRF maps itself
+    in chunks of FRF_CHUNK under vmap) = each design alone; so do the gradients of a vmapped sum (their
+    rule is the unchunked kernel's JVP) and a forward-mode Jacobian."""
+    n = 2 * fr.FRF_CHUNK + 5
+    ks = jnp.linspace(0.8e6, 2.0e6, n)
+
+    def peak(k):
+        return fr.peak_response(wagon, wagon_outs, wagon.parameters(K_w=k), 30.0, grid)[0]
+
+    def frf(k):
+        return fr.track_frf(wagon, wagon_outs, wagon.parameters(K_w=k), 30.0, grid)[:, 0]
+
+    picks = [0, 1, fr.FRF_CHUNK, n - 1]
+    np.testing.assert_allclose(np.asarray(jax.jit(jax.vmap(peak))(ks))[picks],
+                               [float(peak(ks[i])) for i in picks], rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(jax.jit(jax.vmap(frf))(ks))[picks],
+                               np.stack([np.asarray(frf(ks[i])) for i in picks]), rtol=1e-13, atol=1e-15)
+    grads = jax.jit(jax.grad(lambda k: jnp.sum(jax.vmap(peak)(k))))(ks)
+    np.testing.assert_allclose(np.asarray(grads)[picks], [float(jax.grad(peak)(ks[i])) for i in picks], rtol=1e-10)
+    jac = jax.jit(jax.jacfwd(lambda k: jax.vmap(peak)(k)))(ks[:3])
+    np.testing.assert_allclose(np.diag(np.asarray(jac)), [float(jax.grad(peak)(k)) for k in ks[:3]], rtol=1e-10)
+
 @pytest.mark.slow
 def test_track_frf_is_differentiable_in_speed(rigid):
     """d|H|/dV of the rigid pitch-plane car vs central differences (speed is a traced scalar)."""

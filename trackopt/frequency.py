@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics.batching import batch_map
+from ._numerics.batching import batch_map, chunked_under_vmap
 from ._numerics.staging import evaluate_now
 from ._numerics.linsolve import (contract, dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan,
                                  sparse_solve_rows)
@@ -61,6 +61,7 @@ __all__ = [
     "periodic_series",
     "track_frf_points",
     "batch_map",
+    "FRF_CHUNK",
 ]
 
 
@@ -198,21 +199,52 @@ def output_frf(model, outs: OutputSet, params, w):
 
 @functools.partial(jax.jit, static_argnums=0)
 def _output_frf(plan, mats, om, w):
+    return _chunked(plan, "inputs")(mats, om, w)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _frf_with_phases(plan, mats, om, w, phase):
+    """Y (nw, p) for U_i = exp(i phase_i(ω)); phase (m, nw), rad."""
+    return _chunked(plan, "phases")(mats, om, w, phase)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _peak_with_phases(plan, mats, om, w, phase):
+    """max over ω of |Y| (p,), in chunks under vmap, so that a plain vmap never holds all designs' Y."""
+    return _chunked(plan, "peak")(mats, om, w, phase)
+
+
+#: Designs per chunk when an FRF is vmapped over designs (:func:`_chunked`).
+FRF_CHUNK = 128
+
+
+@functools.lru_cache(maxsize=256)
+def _chunked(plan, kind):
+    """The FRF kernel ``kind`` of a plan, mapped in chunks of :data:`FRF_CHUNK` under ``jax.vmap``
+    (:func:`trackopt._numerics.batching.chunked_under_vmap`): a plain vmap over 10⁴ ICE designs × 512
+    frequencies vectorised over all of them was 4.4× slower than chunks (its pivots left the cache)."""
+    kernel = {"inputs": _output_frf_kernel, "phases": _frf_with_phases_kernel, "peak": _peak_kernel}[kind]
+    return chunked_under_vmap(functools.partial(kernel, plan), FRF_CHUNK)
+
+
+def _output_frf_kernel(plan, mats, om, w):
     B = jnp.swapaxes(input_matrix_nmw(mats.M_u, mats.C_u, mats.K_u, w), 1, 2)  # (n, nw, m)
     m = B.shape[-1]
     U = jnp.broadcast_to(jnp.eye(m, dtype=complex)[:, None, :], (m, w.shape[0], m))
     return jnp.moveaxis(_outputs(plan, mats, om, w, {i: B[i] for i in plan.rhs_rows}, U), 1, 0)
 
 
-@functools.partial(jax.jit, static_argnums=0)
-def _frf_with_phases(plan, mats, om, w, phase):
-    """Y (nw, p) for U_i = exp(i phase_i(ω)); phase (m, nw), rad."""
+def _frf_with_phases_kernel(plan, mats, om, w, phase):
     U = jnp.exp(1j * phase)  # (m, nw)
     F = {}
     for j in plan.rhs_rows:
         B_j = input_matrix_nmw(mats.M_u[j], mats.C_u[j], mats.K_u[j], w)  # (m, nw)
         F[j] = jnp.sum(B_j * U, axis=0)[:, None]
     return _outputs(plan, mats, om, w, F, U[..., None])[..., 0].T
+
+
+def _peak_kernel(plan, mats, om, w, phase):
+    return jnp.max(jnp.abs(_frf_with_phases_kernel(plan, mats, om, w, phase)), axis=0)
 
 
 def _outputs(plan, mats, om, w, F, U):
@@ -255,17 +287,16 @@ def track_frf(model, outs: OutputSet, params, speed_m_s, w):
     >>> f(model.params, 80.0).shape                                          # doctest: +SKIP
     (512, 1)
     """
+    return _frf_with_phases(*_at_speed(model, outs, params, speed_m_s, w))
+
+
+def _at_speed(model, outs, params, speed_m_s, w):
+    """(plan, matrices, output matrices, ω, wheel-delay phases (m, nw)) of a passage at ``speed_m_s``."""
     params = with_speed(network_of(model), params, speed_m_s)  # creep forces at the speed of passage
-    mats = matrices_of(model, params)
-    om = outs.matrices(params)
     w = jnp.asarray(w, dtype=float)
     x = wheel_positions(network_of(model), params)
-    phase = x[:, None] * (w[None, :] / speed_m_s)
-    return _frf_with_phases(_plan(network_of(model)), mats, om, w, phase)
-
-
-def _soft_or_hard_max(a, temperature, axis):
-    return jnp.max(a, axis=axis) if temperature is None else soft_max(a, temperature, axis=axis)
+    return (_plan(network_of(model)), matrices_of(model, params), outs.matrices(params), w,
+            x[:, None] * (w[None, :] / speed_m_s))
 
 
 def peak_response(model, outs: OutputSet, params, speed_m_s, w, temperature=None):
@@ -286,11 +317,12 @@ def peak_response(model, outs: OutputSet, params, speed_m_s, w, temperature=None
 
     Notes
     -----
-    Over many designs, map this with :func:`batch_map` (chunks of 128–256 designs), not one plain
-    ``jax.vmap`` over all of them: the elimination's pivots and multipliers are materialised, each
-    designs × frequencies complex, and a plain vmap makes them too large for the cache. Measured on a
-    2-core CPU (``python benchmarks/bench_frequency.py``): the 10-DOF ICE over 10⁴ designs × 512
-    frequencies is 4.4× slower with a plain vmap; for the 2-DOF wagon the two are equal.
+    Under a plain ``jax.vmap`` over designs the FRF maps itself in chunks of :data:`FRF_CHUNK` designs
+    (it holds each chunk's pivots, designs × frequencies complex, not all of them; the exact peak is taken
+    per chunk too). :func:`batch_map` over the designs remains the way to bound the memory of the caller's
+    own intermediates. Measured on a 2-core CPU (``python benchmarks/bench_frequency.py``): a plain vmap
+    over 10⁴ designs × 512 frequencies takes 1.0–1.4× the time of ``batch_map`` (4.4× for the ICE before
+    the FRF chunked itself).
 
     Examples
     --------
@@ -302,8 +334,9 @@ def peak_response(model, outs: OutputSet, params, speed_m_s, w, temperature=None
     >>> round(float(peak[0]), 2)   # car body displacement per m of track at its resonance
     10.7
     """
-    h = jnp.abs(track_frf(model, outs, params, speed_m_s, w))
-    return _soft_or_hard_max(h, temperature, axis=0)
+    if temperature is not None:
+        return soft_max(jnp.abs(track_frf(model, outs, params, speed_m_s, w)), temperature, axis=0)
+    return _peak_with_phases(*_at_speed(model, outs, params, speed_m_s, w))
 
 
 # ---------------------------------------------------------------------------------------------------
