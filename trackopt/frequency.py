@@ -321,8 +321,8 @@ def peak_response(model, outs: OutputSet, params, speed_m_s, w, temperature=None
     (it holds each chunk's pivots, designs × frequencies complex, not all of them; the exact peak is taken
     per chunk too). :func:`batch_map` over the designs remains the way to bound the memory of the caller's
     own intermediates. Measured on a 2-core CPU (``python benchmarks/bench_frequency.py``): a plain vmap
-    over 10⁴ designs × 512 frequencies takes 1.0–1.4× the time of ``batch_map`` (4.4× for the ICE before
-    the FRF chunked itself).
+    over 10³–10⁴ designs × 512 frequencies takes 0.7–1.1× the time of ``batch_map`` (4.4× for the ICE
+    before the FRF chunked itself).
 
     Examples
     --------

@@ -55,7 +55,9 @@ def chunked_under_vmap(fn: Callable, chunk_size: int = 128) -> Callable:
             it = iter(rows)
             return fn(*jax.tree_util.tree_unflatten(tree, [next(it) if b else x for x, b in zip(leaves, flags)]))
 
-        return batch_map(one, *batched, chunk_size=min(int(chunk_size), axis_size)), True
+        if axis_size <= chunk_size:  # one chunk: a plain vmap, without a loop around it
+            return jax.vmap(one)(*batched), True
+        return batch_map(one, *batched, chunk_size=int(chunk_size)), True
 
     @jax.custom_jvp
     def wrapped(*args):
