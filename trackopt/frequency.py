@@ -248,8 +248,8 @@ def _peak_kernel(plan, mats, om, w, phase):
 
 
 def _outputs(plan, mats, om, w, F, U):
-    """Y (p, nw, r) of the outputs ``om`` for the solution of Z Q = F and the inputs U (m, nw, r)
-    (:func:`trackopt.outputs.apply_outputs`, with the solve and the Q rows in one fused loop)."""
+    """Y (p, nw, r) of the outputs ``om``, ``(Cq + iωCv − ω²Ca) Q + (Dq + iωDv − ω²Da) U``, for the solution
+    of Z Q = F and the inputs U (m, nw, r); the solve and the Q rows in one fused loop."""
     return (sparse_solve_rows(plan, mats.M, mats.C, mats.K, w, F, output_coefficients(om.Cq, om.Cv, om.Ca, w))
             + contract(output_coefficients(om.Dq, om.Dv, om.Da, w), U))
 

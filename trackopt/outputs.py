@@ -18,12 +18,10 @@ from typing import Mapping, NamedTuple, Sequence
 import jax
 import jax.numpy as jnp
 
-from ._numerics.linsolve import contract
 from .errors import suggest
 from .network import ROTATIONS, TRANSLATIONS, at, end_rows, kinematics, network_of
 
-__all__ = ["POINT_QUANTITIES", "QUANTITIES", "Output", "OutputMatrices", "OutputSet", "outputs", "apply_outputs",
-           "output_coefficients"]
+__all__ = ["POINT_QUANTITIES", "QUANTITIES", "Output", "OutputMatrices", "OutputSet", "outputs", "output_coefficients"]
 
 
 #: Point quantities and the power of iω that turns a displacement into each.
@@ -238,8 +236,3 @@ def output_coefficients(Cq, Cv, Ca, w):
     w2 = w**2
     return (Cq[:, :, None] - w2 * Ca[:, :, None]) + 1j * (w * Cv[:, :, None])
 
-
-def apply_outputs(om: OutputMatrices, Q, U, w):
-    """Y (p, nw, r) from Q (n, nw, r) and U (m, nw, r), elementwise (fuses with the solve)."""
-    return (contract(output_coefficients(om.Cq, om.Cv, om.Ca, w), Q)
-            + contract(output_coefficients(om.Dq, om.Dv, om.Da, w), U))
