@@ -184,6 +184,8 @@ def response_summary(model, params, speed_m_s, f_hz, *, rep: ReportedResponse | 
     elif isinstance(spectrum, str):
         spectrum = track_spectrum(spectrum)
     f = jnp.asarray(np.asarray(f_hz, float))
+    h = track_frf(model, outs, params, speed_m_s, 2.0 * jnp.pi * f)
+    mag = jnp.abs(h)
 
     # The roots at V: refine the peak at each resonance, and know whether a steady state exists at all.
     net = network_of(model)
@@ -199,10 +201,7 @@ def response_summary(model, params, speed_m_s, f_hz, *, rep: ReportedResponse | 
     # a maximum over ω the point's own derivative contributes nothing to first order).
     w_pts = jax.lax.stop_gradient(
         jnp.where(osc[:, None], lam.imag[:, None] * (1.0 + zeta[:, None] * t[None, :]), 2.0 * jnp.pi * f[0]))
-    # one solve at the grid and the refinement points together (one FRF program to compile, not two)
-    h_all = track_frf(model, outs, params, speed_m_s, jnp.concatenate([2.0 * jnp.pi * f, w_pts.reshape(-1)]))
-    h, h_pts = h_all[: f.shape[0]], h_all[f.shape[0]:]
-    mag = jnp.abs(h)
+    h_pts = track_frf(model, outs, params, speed_m_s, w_pts.reshape(-1))
     mag_pts = jnp.abs(h_pts).reshape(w_pts.shape + (h.shape[1],))  # (N, nt, p)
     mag_pts = jnp.where(jnp.isfinite(mag_pts), mag_pts, jnp.inf)
     grid_max = jnp.max(mag, axis=0)  # (p,)
