@@ -73,3 +73,70 @@ def test_an_unusable_out_is_refused_before_any_work(tmp_path, capsys, make, mess
     assert "--out" in err and message in err and len(err.strip().splitlines()) == 1
     assert "optimising" not in err  # refused before the work started
     assert (tmp_path / "file.txt").read_text() == "a user's file"
+
+
+# ------------------------------------------------------------------------------ traced-program cache
+def _scaled(c):
+    """x ↦ Σ c·x² + 1, with c a constant inside a nested jitted function (where jaxpr text does not show it)."""
+    import jax
+    import jax.numpy as jnp
+
+    inner = jax.jit(lambda x: jnp.sum(jnp.asarray(c) * x**2))
+    return lambda x: inner(x) + 1.0
+
+
+def test_cached_program_is_traced_once_per_machine_and_gives_jit_values_bit_for_bit(tmp_path, monkeypatch):
+    # Reference: jax.jit of the same function. The second cached_program (as a later process would build it)
+    # loads the kept program instead of tracing the function: the Python body does not run again.
+    import jax
+    import numpy as np
+
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: str(tmp_path))
+    f = _scaled(np.array([1.0, 2.0, 3.0]))
+    traces = []
+
+    def value_and_grad(x):
+        traces.append(1)
+        return jax.value_and_grad(f)(x)
+
+    x = np.array([0.5, -1.0, 2.0])
+    identity = jax.make_jaxpr(f)(x)
+    first = tio.cached_program(value_and_grad, (x,), identity)(x)
+    assert len(traces) == 1 and len(list(tmp_path.glob("*.jax"))) == 1
+    second = tio.cached_program(value_and_grad, (x,), identity)(x)
+    assert len(traces) == 1  # loaded, not traced
+    expected = jax.jit(jax.value_and_grad(f))(x)
+    for a, b in ((first, expected), (second, expected)):
+        np.testing.assert_array_equal(np.asarray(a[0]), np.asarray(b[0]))
+        np.testing.assert_array_equal(np.asarray(a[1]), np.asarray(b[1]))
+    assert float(expected[0]) == 0.25 + 2.0 + 12.0 + 1.0  # Σ c x² + 1 by hand
+
+
+def test_cached_program_keys_on_the_constants_of_nested_jaxprs_and_the_shapes(tmp_path, monkeypatch):
+    # Same jaxpr text, other constant (or other argument shape): another program, never the kept one.
+    import jax
+    import numpy as np
+
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: str(tmp_path))
+    x = np.array([0.5, -1.0, 2.0])
+    f1, f2 = _scaled(np.array([1.0, 2.0, 3.0])), _scaled(np.array([1.0, 2.0, 4.0]))
+    j1, j2 = jax.make_jaxpr(f1)(x), jax.make_jaxpr(f2)(x)
+    assert str(j1) == str(j2)
+    assert float(tio.cached_program(f1, (x,), j1)(x)) == 15.25
+    assert float(tio.cached_program(f2, (x,), j2)(x)) == 0.25 + 2.0 + 16.0 + 1.0
+    def h(x):
+        return (x**2).sum()
+
+    assert float(tio.cached_program(h, (np.ones(2),), "same identity")(np.ones(2))) == 2.0
+    assert float(tio.cached_program(h, (np.ones(3),), "same identity")(np.ones(3))) == 3.0
+    assert len(list(tmp_path.glob("*.jax"))) == 4
+
+
+def test_cached_program_without_a_compilation_cache_is_plain_jit(monkeypatch):
+    import jax
+    import numpy as np
+
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: None)
+    x = np.array([1.0, 2.0])
+    f = _scaled(np.array([1.0, 1.0]))
+    assert float(tio.cached_program(f, (x,), jax.make_jaxpr(f)(x))(x)) == 6.0

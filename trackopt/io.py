@@ -8,13 +8,17 @@ nothing half-written; they get the mode of any new file (``0o666 & ~umask``), no
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import json
 import math
 import os
+import re
+import sys
 import tempfile
 from typing import Callable
 
-__all__ = ["enable_compilation_cache", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure",
+__all__ = ["enable_compilation_cache", "cached_program", "program_cache_dir", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure",
            "locked", "remove_temporaries", "write_set", "TEMP_PREFIX"]
 
 #: Prefix of the temporary files the atomic writers create next to their target.
@@ -34,6 +38,105 @@ def enable_compilation_cache() -> None:
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     except (OSError, AttributeError):  # read-only home or an old JAX: run without the cache
         pass
+
+
+def program_cache_dir() -> str | None:
+    """Where :func:`cached_program` keeps traced programs: ``programs/`` beside the persistent compilation
+    cache (``~/.cache/trackopt/programs``), or None when that cache is not enabled."""
+    import jax
+
+    path = jax.config.jax_compilation_cache_dir
+    return os.path.join(os.path.dirname(os.path.abspath(path)), "programs") if path else None
+
+
+@functools.lru_cache(maxsize=1)
+def _source_fingerprint() -> str:
+    """SHA-256 of every source file of the trackopt package and of the versions that trace its programs."""
+    import jax
+    import jaxlib
+    import numpy as np
+
+    h = hashlib.sha256(f"{jax.__version__} {jaxlib.__version__} {np.__version__} {sys.version}".encode())
+    root = os.path.dirname(os.path.abspath(__file__))
+    for folder, dirs, files in sorted(os.walk(root)):
+        dirs.sort()
+        for name in sorted(f for f in files if f.endswith(".py")):
+            path = os.path.join(folder, name)
+            h.update(os.path.relpath(path, root).encode())
+            with open(path, "rb") as fh:
+                h.update(fh.read())
+    return h.hexdigest()
+
+
+def _jaxpr_fingerprint(closed) -> str:
+    """SHA-256 of a closed jaxpr: its text (memory addresses removed) and the bytes of every constant, the
+    nested jaxprs' included (the text names constants but does not show them)."""
+    import numpy as np
+    from jax.extend.core import ClosedJaxpr, Jaxpr
+
+    h = hashlib.sha256(re.sub(r" at 0x[0-9a-fA-F]+", "", str(closed.jaxpr)).encode())
+
+    def walk(j):
+        if isinstance(j, ClosedJaxpr):
+            for c in j.consts:
+                a = np.asarray(c)
+                h.update(f"{a.dtype} {a.shape}".encode())
+                h.update(np.ascontiguousarray(a).tobytes())
+            j = j.jaxpr
+        for eqn in j.eqns:
+            for value in eqn.params.values():
+                for sub in value if isinstance(value, (tuple, list)) else (value,):
+                    if isinstance(sub, (ClosedJaxpr, Jaxpr)):
+                        walk(sub)
+
+    walk(closed)
+    return h.hexdigest()
+
+
+def cached_program(fn, args, identity):
+    """``jax.jit(fn)`` for arguments shaped like ``args``, traced and lowered once per machine.
+
+    The lowered program (a :mod:`jax.export` artifact) is kept in :func:`program_cache_dir` under a key made
+    of ``identity`` (a closed jaxpr, e.g. ``jax.make_jaxpr`` of the function ``fn`` differentiates, or a
+    string naming everything the program depends on), the argument shapes, the trackopt sources and the
+    JAX, jaxlib, NumPy and Python versions. A later process deserialises it instead of tracing,
+    differentiating and lowering ``fn`` again (the ICE design problem's value and gradient: ~10 s), and the
+    persistent compilation cache then supplies the executable. Without that cache, or where the program
+    cannot be exported, it is ``jax.jit(fn)``. ``identity`` must determine ``fn`` (given the trackopt
+    sources): a jaxpr does, when every custom derivative rule in it is trackopt's or JAX's.
+    """
+    import jax
+    import numpy as np
+
+    directory = program_cache_dir()
+    if directory is None:
+        return jax.jit(fn)
+    shapes = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(np.shape(a), a.dtype if hasattr(a, 'dtype') else np.result_type(a)), args)
+    ident = identity if isinstance(identity, str) else _jaxpr_fingerprint(identity)
+    key = hashlib.sha256(f"{ident} {jax.tree_util.tree_structure(shapes)} {jax.tree_util.tree_leaves(shapes)} "
+                         f"{jax.config.jax_enable_x64} {_source_fingerprint()}".encode()).hexdigest()
+    path = os.path.join(directory, key + ".jax")
+    try:
+        from jax import export
+
+        try:
+            with open(path, "rb") as fh:
+                exported = export.deserialize(bytearray(fh.read()))
+        except Exception:  # not there yet, or unreadable: trace, lower and keep it
+            exported = export.export(jax.jit(fn))(*shapes)
+            data = exported.serialize()
+
+            def write(tmp):
+                with open(tmp, "wb") as fh:
+                    fh.write(data)
+
+            try:
+                _atomic(path, write)
+            except OSError:  # a read-only cache: use the program this once
+                pass
+        return jax.jit(exported.call)
+    except Exception:  # an unexportable program (a custom call JAX does not serialise), no flatbuffers, ...
+        return jax.jit(fn)
 
 
 def _new_file_mode() -> int:

@@ -248,7 +248,14 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
     solv = solver_named(solver)
     adj = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
 
-    def solve(params, profile, V, t_s, x0, jumps) -> Trajectory:
+    def run(params: Mapping, profile=None, speed_m_s=None, t_s=None, x0=None) -> Trajectory:
+        profile = Flat() if profile is None else profile
+        t_s = jnp.asarray(t_s, float)
+        if speed_m_s is None:  # a lateral model's own speed parameter, else standing still
+            speed_m_s = params.get(SPEED_PARAM, 0.0) if net.has_contacts else 0.0
+        V = jnp.asarray(speed_m_s, float)
+        if net.has_contacts and is_concrete(V) and not float(V) > 0:
+            raise ValueError(f"simulate: a model with wheel-rail creep needs a positive speed, got {float(V)} m/s")
         params = with_speed(net, params, V)  # creep forces of lateral models at the simulated speed
         mats = model.matrices(params)
         A, B, D = _system(mats, n_massless)
@@ -271,9 +278,6 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
             x_start = jnp.concatenate([q0[:n_massive], v0, q0[n_massive:]])
         z0 = x_start - D @ u0
 
-        def rhs(t, z, args):
-            u, _ = inputs(t)
-            return A @ z + B @ u
 
         # ‖A‖∞ bounds the fastest eigenvalue; the controller adapts from there
         first = 0.1 / jax.lax.stop_gradient(jnp.max(jnp.sum(jnp.abs(A), axis=1))) if dt0 is None else dt0
@@ -282,10 +286,14 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
         feature = getattr(profile, "feature_m", lambda: jnp.inf)()
         dtmax = jnp.where(V > 0, 0.5 * feature / jnp.where(V > 0, V, 1.0), jnp.inf)
         controller = diffrax.PIDController(rtol=rtol, atol=atol, dtmax=dtmax)
+        jumps = _jump_times(profile, xw, V, t0, t1)
         if jumps is not None:
             controller = diffrax.ClipStepSizeController(controller, jump_ts=jumps)
+        # The vector field is one module-level function and its data are diffrax's args, so diffrax's
+        # compiled solve serves every later run (and simulator) with the same solver, settings and shapes;
+        # a closure made per run had it compile anew each call (~3.5 s for the 2-DOF wagon).
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(rhs), solv, t0, t1, first, z0,
+            _term(), solv, t0, t1, first, z0, args=(A, B, profile, V, xw),
             saveat=diffrax.SaveAt(ts=t_s), stepsize_controller=controller, adjoint=adj,
             max_steps=max_steps, throw=throw,
         )
@@ -304,27 +312,21 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
             y = jnp.zeros((t_s.shape[0], 0))
         return Trajectory(t_s, q, v, a, u, du, y, sol.stats["num_accepted_steps"], sol.result)
 
-    # One program per simulator (and argument shapes): a second run, of another design, profile or speed,
-    # reuses it; run op by op around diffrax's own jit, every call compiled the solve anew (~3.5 s, wagon).
-    solve = jax.jit(solve)
-
-    def run(params: Mapping, profile=None, speed_m_s=None, t_s=None, x0=None) -> Trajectory:
-        profile = Flat() if profile is None else profile
-        t_s = jnp.asarray(t_s, float)
-        if speed_m_s is None:  # a lateral model's own speed parameter, else standing still
-            speed_m_s = params.get(SPEED_PARAM, 0.0) if net.has_contacts else 0.0
-        V = jnp.asarray(speed_m_s, float)
-        if net.has_contacts and is_concrete(V) and not float(V) > 0:
-            raise ValueError(f"simulate: a model with wheel-rail creep needs a positive speed, got {float(V)} m/s")
-        # the profile's kinks, where the wheels pass them at concrete numbers (None inside a caller's trace)
-        jumps = None
-        if is_concrete((params, V, t_s)):
-            xw = model.wheel_positions(with_speed(net, params, V))
-            jumps = _jump_times(profile, xw, V, t_s[0], t_s[-1])
-        return solve(params, profile, V, t_s, x0, jumps)
-
     run.outputs = outs
     return run
+
+
+def _vector_field(t, z, args):
+    """z' = A z + B u(t), u the profile under each wheel: ``args = (A, B, profile, V, xw)``."""
+    A, B, profile, V, xw = args
+    u, _ = profile.height(V * t + xw)
+    return A @ z + B @ u
+
+
+def _term():
+    import diffrax
+
+    return diffrax.ODETerm(_vector_field)
 
 
 def _jump_times(profile, xw, V, t0, t1):

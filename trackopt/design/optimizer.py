@@ -14,7 +14,8 @@ Method
   unconstrained z maps inside the box.
 * **Constraints** by an augmented Lagrangian (Powell–Hestenes–Rockafellar for inequalities):
   L(z; λ, ρ) = f + (1/2ρ) Σ [max(0, λ_i + ρ g_i)² − λ_i²]; each outer iteration minimises L over z with
-  L-BFGS (weak Wolfe line search; the default) or optax Adam, then updates λ ← max(0, λ + ρ g)
+  L-BFGS (weak Wolfe line search; the default; its curvature pairs carry over from one outer iteration
+  to the next) or optax Adam, then updates λ ← max(0, λ + ρ g)
   and raises ρ where the violation did not fall enough. The returned design is checked against the exact constraints; a start
   that ends infeasible is never reported as the answer.
 * **Multi-start**: all starts run in one ``jax.vmap``-ed computation; the best feasible start wins.
@@ -23,7 +24,8 @@ The outer loop runs in Python (a handful of iterations), so callers see progress
 design found so far if interrupted. L-BFGS runs its iterations in Python too, on (starts, variables)
 NumPy arrays, around one compiled program that evaluates L and ∇L of every start: compiling that one
 evaluation is most of a design run's start-up, and a loop compiled into XLA would hold several copies
-of it (the line search's and the iteration's). Adam's fixed-length loop is one jitted call.
+of it (the line search's and the iteration's). Adam's fixed-length loop is one jitted call. With
+``program_cache`` that program is traced once per machine (:func:`trackopt.io.cached_program`).
 """
 
 from __future__ import annotations
@@ -166,20 +168,26 @@ def _two_loop(g, S_hist, Y_hist, n_hist, newest):
     return -q
 
 
-def _inner_lbfgs(vg, z0, settings: Settings):
+def _inner_lbfgs(vg, z0, settings: Settings, memory=None):
     """Minimise L(z) for every start at once: L-BFGS with a backtracking (Armijo) line search.
 
-    ``vg(z)`` evaluates every start together: (L (S,), ∇L (S, d)) as NumPy arrays. The loop itself runs
+    ``vg(z)`` evaluates every start together: (L (S,), ∇L (S, d), aux) as NumPy arrays, ``aux`` a tuple of
+    (S, ...) arrays that are carried along with the accepted points (the objective and constraints). The loop itself runs
     in Python on (S, d) arrays (a few variables): the compiled program is the one batched evaluation, not
     a loop that holds several copies of it (the optimiser's former in-XLA L-BFGS with a zoom line search
-    took ~60 s to compile for the ICE problem). Returns (z, inner iterations per start, evaluations)."""
+    took ~60 s to compile for the ICE problem). ``memory``: the curvature pairs a previous call returned
+    (the start of a warm start), else None. Returns (z, aux at z, inner iterations per start, evaluations,
+    memory)."""
     S, d = z0.shape
     m = settings.memory_size
     z = np.clip(np.asarray(z0, float), -_Z_MAX, _Z_MAX)
-    Lz, g = vg(z)
+    Lz, g, aux = vg(z)
     evals = S
-    S_hist, Y_hist = np.zeros((S, m, d)), np.zeros((S, m, d))
-    n_hist, newest = np.zeros(S, int), np.full(S, m - 1)
+    if memory is None:
+        S_hist, Y_hist = np.zeros((S, m, d)), np.zeros((S, m, d))
+        n_hist, newest = np.zeros(S, int), np.full(S, m - 1)
+    else:
+        S_hist, Y_hist, n_hist, newest = (np.array(x) for x in memory)
     it = np.zeros(S, int)
     active = np.isfinite(Lz) & np.all(np.isfinite(g), axis=1) & (np.linalg.norm(g, axis=1) > settings.gradient_tol)
     c1, c2 = 1e-4, 0.9
@@ -196,20 +204,22 @@ def _inner_lbfgs(vg, z0, settings: Settings):
         gnorm = np.linalg.norm(g, axis=1)
         alpha = np.where(n_hist > 0, 1.0, np.minimum(1.0, 1.0 / np.maximum(gnorm, 1e-300)))
         pending = active.copy()
-        z_new, L_new, g_new = z.copy(), Lz.copy(), g.copy()
+        z_new, L_new, g_new, aux_new = z.copy(), Lz.copy(), g.copy(), tuple(a.copy() for a in aux)
         # Weak Wolfe line search by bracketing (Lewis and Overton, Math. Program. 141, 2013): sound for
         # the kinks a design objective has (a max over load cases), and it keeps sᵀy > 0 for the update.
         lo, hi = np.zeros(S), np.full(S, np.inf)
         armijo_found = np.zeros(S, bool)
         for _ in range(settings.max_linesearch_steps):
             trial = np.where(pending[:, None], np.clip(z + alpha[:, None] * direction, -_Z_MAX, _Z_MAX), z)
-            Lt, gt = vg(trial)
+            Lt, gt, aux_t = vg(trial)
             evals += int(pending.sum())
             finite = np.isfinite(Lt) & np.all(np.isfinite(gt), axis=1)
             armijo = pending & finite & (Lt <= Lz + c1 * alpha * slope)
             curvature = np.sum(gt * direction, axis=1) >= c2 * slope
             # remember the latest point with sufficient decrease: the fallback if the bracket runs out
             z_new[armijo], L_new[armijo], g_new[armijo] = trial[armijo], Lt[armijo], gt[armijo]
+            for a_new, a_t in zip(aux_new, aux_t):
+                a_new[armijo] = a_t[armijo]
             armijo_found |= armijo
             done = armijo & curvature
             pending &= ~done
@@ -237,12 +247,12 @@ def _inner_lbfgs(vg, z0, settings: Settings):
         n_hist = np.where(keep, np.minimum(n_hist + 1, m), n_hist)
         df = Lz - L_new
         it += active & ~pending
-        z, Lz, g = z_new, L_new, g_new
+        z, Lz, g, aux = z_new, L_new, g_new, aux_new
         # Stop on a small gradient or when an iteration no longer lowers L (relative 'ftol', as L-BFGS-B
         # does): a variable pressed against its bound has a vanishing logit gradient.
         small_step = (it > 5) & ~pending & (df <= settings.ftol * (1.0 + np.abs(Lz)))
         active &= ~stuck & (np.linalg.norm(g, axis=1) > settings.gradient_tol) & ~small_step
-    return z, it, evals
+    return z, aux, it, evals, (S_hist, Y_hist, n_hist, newest)
 
 
 def _inner_adam(L, z0, settings: Settings):
@@ -264,6 +274,7 @@ def minimize(
     starts: np.ndarray,
     settings: Settings = Settings(),
     progress: Callable[[dict], None] | None = None,
+    program_cache: bool = False,
 ) -> Result:
     """Minimise ``f(θ)`` subject to ``g(θ) <= 0`` inside ``box``, from every start at once.
 
@@ -281,6 +292,10 @@ def minimize(
     progress : callable, optional
         Called after each outer iteration with a dict (``outer``, ``elapsed_s``, ``objective``,
         ``max_violation``, ``feasible_starts``, ``inner_iterations``) for the best start so far.
+    program_cache : bool
+        Keep L-BFGS's compiled evaluation for later processes (:func:`trackopt.io.cached_program`, when the
+        persistent compilation cache is on), keyed by the jaxpr of ``fun``: only for a ``fun`` whose custom
+        derivative rules are all trackopt's or JAX's, as the design problems' are.
 
     Returns
     -------
@@ -306,21 +321,39 @@ def minimize(
         f, g = fun(box.to_physical(z))
         return f, jnp.atleast_1d(g)
 
+    z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
+    n_starts = z.shape[0]
+    forward = jax.make_jaxpr(fg)(z[0])  # traced once: the constraint count, and the program's identity
+    n_con = forward.out_avals[1].shape[0]
+    lam = jnp.zeros((n_starts, n_con))
+    rho = jnp.full((n_starts,), settings.rho_initial)
     if settings.method == "lbfgs":
         # One compiled program: L, ∇L, f and g of every start, with (λ, ρ) as arguments, so that every
         # outer iteration reuses it.
-        value_and_grad = jax.jit(jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg),
-                                                              has_aux=True)))
+        evaluation = jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg), has_aux=True))
+        if program_cache:
+            from ..io import cached_program
+
+            value_and_grad = cached_program(evaluation, (z, lam, rho), forward)
+        else:
+            value_and_grad = jax.jit(evaluation)
+
+        # L-BFGS's curvature pairs carry over from one outer iteration to the next: the augmented
+        # Lagrangian changes with (λ, ρ) only in its constraint terms, so the first step of the next inner
+        # solve is a quasi-Newton step rather than a short steepest-descent one (ICE: 1547 -> 1346
+        # evaluations, same optimum and active set)
+        memory = [None]
 
         def step(z, lam, rho):
             lam_np, rho_np = np.asarray(lam), np.asarray(rho)
 
             def vg(zz):
-                (value, _), grad = value_and_grad(jnp.asarray(zz), lam_np, rho_np)
-                return np.asarray(value), np.asarray(grad)
+                (value, (f, gi)), grad = value_and_grad(jnp.asarray(zz), lam_np, rho_np)
+                return np.asarray(value), np.asarray(grad), (np.asarray(f), np.asarray(gi))
 
-            z, it, evals = _inner_lbfgs(vg, np.asarray(z), settings)
-            (_, (fz, gi)), _ = value_and_grad(jnp.asarray(z), lam_np, rho_np)
+            # f and g at the end point come with its evaluation: no extra one
+            z, (fz, gi), it, evals, memory[0] = _inner_lbfgs(vg, np.asarray(z), settings, memory[0])
+            fz, gi = jnp.asarray(fz), jnp.asarray(gi)
             return (jnp.asarray(z), jnp.maximum(0.0, lam + rho[:, None] * gi), fz, gi, jnp.asarray(it),
                     jnp.asarray(evals))
     else:
@@ -331,11 +364,6 @@ def minimize(
 
         step = jax.jit(jax.vmap(outer_step))
 
-    z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
-    n_starts = z.shape[0]
-    n_con = jax.eval_shape(fg, z[0])[1].shape[0]  # from shapes alone: no compilation
-    lam = jnp.zeros((n_starts, n_con))
-    rho = jnp.full((n_starts,), settings.rho_initial)
     prev_violation = jnp.full((n_starts,), jnp.inf)
     total_it = np.zeros(n_starts, int)
     total_evals = 0

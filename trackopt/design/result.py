@@ -502,7 +502,7 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     settings = settings_of(pr.driver) if settings is None else settings
     box = Box(*pr.bounds)
     x0 = sample_starts(box, n_starts, seed, first=pr.start_theta)
-    res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress)
+    res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True)
     baseline = pr.report(pr.baseline_theta, settings.feasibility_tol)
     optimized = pr.report(res.theta, settings.feasibility_tol)
     # Active: the augmented-Lagrangian multiplier of the entry is positive (the constraint pushes back).
