@@ -140,3 +140,28 @@ def test_cached_program_without_a_compilation_cache_is_plain_jit(monkeypatch):
     x = np.array([1.0, 2.0])
     f = _scaled(np.array([1.0, 1.0]))
     assert float(tio.cached_program(f, (x,), jax.make_jaxpr(f)(x))(x)) == 6.0
+
+
+def test_minimize_with_its_program_kept_gives_the_plain_run_bit_for_bit(tmp_path, monkeypatch):
+    # Reference: the same minimisation without the cache (jax.jit of the same evaluation), and the closed
+    # form of the problem: min (t − 2)² subject to t <= 1.5 is t = 1.5.
+    import jax.numpy as jnp
+    import numpy as np
+
+    from trackopt.design.optimizer import Box, minimize
+
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: str(tmp_path))
+    box = Box(np.array([0.1, 0.1]), np.array([10.0, 10.0]), np.array([True, False]))
+
+    def fun(t):
+        return (t[0] - 2.0) ** 2 + (t[1] - 3.0) ** 2, jnp.array([t[0] - 1.5, t[1] - 2.5])
+
+    starts = np.array([[5.0, 1.0], [0.5, 8.0]])
+    plain = minimize(fun, box, starts)
+    first = minimize(fun, box, starts, program_cache=True)  # traces, keeps the program
+    assert len(list(tmp_path.glob("*.jax"))) == 1
+    second = minimize(fun, box, starts, program_cache=True)  # loads it
+    for r in (first, second):
+        np.testing.assert_array_equal(r.thetas, plain.thetas)
+        assert r.evaluations == plain.evaluations
+    np.testing.assert_allclose(plain.theta, [1.5, 2.5], rtol=1e-6)

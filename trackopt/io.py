@@ -41,12 +41,13 @@ def enable_compilation_cache() -> None:
 
 
 def program_cache_dir() -> str | None:
-    """Where :func:`cached_program` keeps traced programs: ``programs/`` beside the persistent compilation
-    cache (``~/.cache/trackopt/programs``), or None when that cache is not enabled."""
+    """Where :func:`cached_program` keeps traced programs: ``trackopt-programs/`` inside the persistent
+    compilation cache (``~/.cache/trackopt/jax/trackopt-programs``, so deleting the cache deletes them too),
+    or None when that cache is not enabled."""
     import jax
 
     path = jax.config.jax_compilation_cache_dir
-    return os.path.join(os.path.dirname(os.path.abspath(path)), "programs") if path else None
+    return os.path.join(path, "trackopt-programs") if path else None
 
 
 @functools.lru_cache(maxsize=1)
