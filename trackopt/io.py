@@ -107,12 +107,13 @@ def cached_program(fn, args, identity):
     sources): a jaxpr does, when every custom derivative rule in it is trackopt's or JAX's.
     """
     import jax
-    import numpy as np
+
+    from ._numerics.staging import shape_structs
 
     directory = program_cache_dir()
     if directory is None:
         return jax.jit(fn)
-    shapes = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(np.shape(a), a.dtype if hasattr(a, 'dtype') else np.result_type(a)), args)
+    shapes = shape_structs(args)
     ident = identity if isinstance(identity, str) else _jaxpr_fingerprint(identity)
     key = hashlib.sha256(f"{ident} {jax.tree_util.tree_structure(shapes)} {jax.tree_util.tree_leaves(shapes)} "
                          f"{jax.config.jax_enable_x64} {_source_fingerprint()}".encode()).hexdigest()

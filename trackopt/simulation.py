@@ -262,8 +262,7 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
         xw = model.wheel_positions(params)
 
         def inputs(t):
-            z, dz = profile.height(V * t + xw)
-            return z, V * dz
+            return _wheel_inputs(t, profile, V, xw)
 
         t0, t1 = t_s[0], t_s[-1]
         u0, _ = inputs(t0)
@@ -277,7 +276,6 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
             q0, v0 = jnp.asarray(q0, float), jnp.asarray(v0, float)
             x_start = jnp.concatenate([q0[:n_massive], v0, q0[n_massive:]])
         z0 = x_start - D @ u0
-
 
         # ‖A‖∞ bounds the fastest eigenvalue; the controller adapts from there
         first = 0.1 / jax.lax.stop_gradient(jnp.max(jnp.sum(jnp.abs(A), axis=1))) if dt0 is None else dt0
@@ -293,7 +291,7 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
         # compiled solve serves every later run (and simulator) with the same solver, settings and shapes;
         # a closure made per run had it compile anew each call (~3.5 s for the 2-DOF wagon).
         sol = diffrax.diffeqsolve(
-            _term(), solv, t0, t1, first, z0, args=(A, B, profile, V, xw),
+            diffrax.ODETerm(_vector_field), solv, t0, t1, first, z0, args=(A, B, profile, V, xw),
             saveat=diffrax.SaveAt(ts=t_s), stepsize_controller=controller, adjoint=adj,
             max_steps=max_steps, throw=throw,
         )
@@ -316,17 +314,16 @@ def simulator(model, outputs: Sequence = (), *, solver="tsit5", rtol: float = 1e
     return run
 
 
+def _wheel_inputs(t, profile, V, xw):
+    """(u, u') at time t: the profile under each wheel at speed V, wheels at positions xw."""
+    z, dz = profile.height(V * t + xw)
+    return z, V * dz
+
+
 def _vector_field(t, z, args):
-    """z' = A z + B u(t), u the profile under each wheel: ``args = (A, B, profile, V, xw)``."""
+    """z' = A z + B u(t): ``args = (A, B, profile, V, xw)``."""
     A, B, profile, V, xw = args
-    u, _ = profile.height(V * t + xw)
-    return A @ z + B @ u
-
-
-def _term():
-    import diffrax
-
-    return diffrax.ODETerm(_vector_field)
+    return A @ z + B @ _wheel_inputs(t, profile, V, xw)[0]
 
 
 def _jump_times(profile, xw, V, t0, t1):

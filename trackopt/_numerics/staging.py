@@ -15,14 +15,20 @@ from __future__ import annotations
 import jax
 import numpy as np
 
-__all__ = ["compile_now", "evaluate_now"]
+__all__ = ["compile_now", "evaluate_now", "shape_structs"]
+
+
+def shape_structs(args):
+    """``args`` (a pytree of arrays, scalars or ShapeDtypeStructs) as ShapeDtypeStructs of the same shapes
+    and dtypes."""
+    return jax.tree_util.tree_map(
+        lambda a: jax.ShapeDtypeStruct(np.shape(a), a.dtype if hasattr(a, "dtype") else np.result_type(a)), args)
 
 
 def compile_now(fn, *args):
     """``fn`` compiled ahead of time for arguments shaped like ``args`` (concrete or ShapeDtypeStructs):
     an executable that can be called with concrete arguments, also from inside a trace."""
-    shapes = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(np.shape(a), np.result_type(a)), args)
-    return jax.jit(fn).lower(*shapes).compile()
+    return jax.jit(fn).lower(*shape_structs(args)).compile()
 
 
 def evaluate_now(fn, *args):
