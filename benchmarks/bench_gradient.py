@@ -61,8 +61,11 @@ def measure(path, repeat):
         shifted = jnp.maximum(0.0, lam + rho * g)
         return f + jnp.sum(shifted**2 - lam**2) / (2.0 * rho), (f, g)
 
-    forward = jax.jit(jax.vmap(fg))
-    vg = jax.jit(jax.vmap(jax.value_and_grad(lagrangian, has_aux=True)))
+    # compiled as the optimiser compiles its evaluation (trackopt.hot_program_options: XLA's faster-running
+    # emitters for a program that runs hundreds of times), the forward program alike
+    options = trackopt.hot_program_options()
+    forward = jax.jit(jax.vmap(fg), compiler_options=options)
+    vg = jax.jit(jax.vmap(jax.value_and_grad(lagrangian, has_aux=True)), compiler_options=options)
     n_con = int(jnp.atleast_1d(fg(z[0])[1]).shape[0])
     lam = jnp.full((z.shape[0], n_con), 0.5)
     rho = jnp.full((z.shape[0],), 10.0)

@@ -2,7 +2,8 @@
 
 Importing trackopt switches JAX to float64 (``jax_enable_x64``) for the whole process: every array in the
 numerical core is float64 or complex128, and all quantities inside are SI. For the jaxlib versions with a
-known XLA:CPU hang it also sets workaround flags before JAX starts (see :func:`configure_xla_cpu`;
+known XLA:CPU hang it also sets workaround flags before JAX starts, and on jaxlib 0.10 a faster-compiling
+choice of XLA's emitters (see :func:`configure_xla_cpu` and :func:`hot_program_options`;
 ``TRACKOPT_XLA_WORKAROUND=0`` opts out).
 
 The public surface: :func:`load` (a config file → :class:`Model`), the core modules (``network``,
@@ -12,7 +13,7 @@ ballast), ``flexible`` (bending modes of a free–free beam), ``profiles``, ``si
 ``response``), and the analysis, design and study layers (``analysis``, ``design``, ``study``).
 """
 
-from ._xla import configure_xla_cpu
+from ._xla import configure_xla_cpu, hot_program_options
 
 configure_xla_cpu()
 
@@ -37,6 +38,7 @@ from .network import Matrices, Network  # noqa: E402
 __all__ = [
     "__version__",
     "configure_xla_cpu",
+    "hot_program_options",
     "load",
     "ConfigError",
     "Model",

@@ -1,4 +1,5 @@
-"""The XLA:CPU workaround for jaxlib 0.10.2–0.11.x (re-exported as ``trackopt.configure_xla_cpu``).
+"""The XLA:CPU flags trackopt sets before JAX starts (re-exported as ``trackopt.configure_xla_cpu``): a
+workaround for a hang of jaxlib 0.10.2–0.11.x, and faster compilation on jaxlib 0.10.x.
 
 jaxlib 0.10.2 and 0.11.0 hang (threads wait forever on a futex) on some vmapped graphs: the YNN fusion path
 (jax-ml/jax#39257) and the multi-threaded Eigen pool under batched LAPACK calls. The optimiser's vmapped
@@ -7,7 +8,22 @@ L-BFGS over frequency responses hits both. The flags below avoid them at a few p
 XLA reads ``XLA_FLAGS`` once, when JAX starts its CPU backend, so the flags can only act if they are set
 before the first computation. ``import trackopt`` therefore applies them (for the affected jaxlib versions
 only); the CLIs and the test suite call :func:`configure_xla_cpu` explicitly as well. A user's own
-``XLA_FLAGS`` settings are kept and win; ``TRACKOPT_XLA_WORKAROUND=0`` turns the workaround off.
+``XLA_FLAGS`` settings are kept and win; ``TRACKOPT_XLA_WORKAROUND=0`` turns every flag here off.
+
+Compilation: trackopt's programs are many and small to medium (an eager operation, a model's matrices, a
+frequency response with its derivative), and on XLA:CPU compiling them costs more than running them; the
+test suite spends ~57 % of its time in XLA's backend compiler and the main job's first run ~20 s. XLA's
+newer MLIR fusion emitters cost ~70 ms per program on a 2-core machine even for one multiplication; the
+LLVM emitters they replace take ~40 ms, and ~25 % less on the medium programs (a model's matrices, its
+complex modes and their gradients), for the same run time (``benchmarks/bench_frequency.py``:
+within the run-to-run noise). ``--xla_cpu_use_fusion_emitters=false`` therefore goes in for the jaxlib
+versions it was measured on (:data:`FAST_COMPILE_JAXLIB`): XLA aborts the process on a flag it does not
+know, so it is never set for a version that might not have it.
+
+The exception is a program compiled once and run hundreds of times: the optimiser's value and gradient,
+which the LLVM emitters run 30–70 % slower (``benchmarks/bench_gradient.py``: the seed wagon's 8 starts
+21.5 against 27.8 ms per call). It is compiled with the fusion emitters (:func:`hot_program_options`,
+a per-program override of the process-wide flag).
 """
 
 from __future__ import annotations
@@ -16,10 +32,12 @@ import os
 import sys
 import warnings
 
-__all__ = ["configure_xla_cpu", "AFFECTED_JAXLIB", "OPT_OUT_ENV"]
+__all__ = ["configure_xla_cpu", "hot_program_options", "AFFECTED_JAXLIB", "FAST_COMPILE_JAXLIB", "OPT_OUT_ENV"]
 
 #: jaxlib versions with the hang: [first, first unaffected).
 AFFECTED_JAXLIB = ((0, 10, 2), (0, 12, 0))
+#: jaxlib versions on which the faster-compiling emitters were measured (and whose XLA knows the flag).
+FAST_COMPILE_JAXLIB = ((0, 10, 2), (0, 11, 0))
 #: Environment variable that turns the workaround off when set to 0, false, no or off.
 OPT_OUT_ENV = "TRACKOPT_XLA_WORKAROUND"
 
@@ -28,6 +46,7 @@ _FLAGS = (
     ("xla_cpu_multi_thread_eigen", "--xla_cpu_multi_thread_eigen=false"),
     ("xla_cpu_enable_concurrency_optimized_scheduler", "--xla_cpu_enable_concurrency_optimized_scheduler=false"),
 )
+_FAST_COMPILE_FLAGS = (("xla_cpu_use_fusion_emitters", "--xla_cpu_use_fusion_emitters=false"),)
 _warned = False
 
 
@@ -47,22 +66,45 @@ def _backend_started() -> bool:
     return bool(backends)
 
 
+def _wanted_flags(version) -> tuple:
+    """The (key, flag) pairs for jaxlib ``version``: the hang workaround and the compile-speed flag, each
+    only inside its version range."""
+    wanted = ()
+    for (lo, hi), flags in ((AFFECTED_JAXLIB, _FLAGS), (FAST_COMPILE_JAXLIB, _FAST_COMPILE_FLAGS)):
+        if version is not None and lo <= version < hi:
+            wanted += flags
+    return wanted
+
+
+def _opted_out() -> bool:
+    return os.environ.get(OPT_OUT_ENV, "").strip().lower() in ("0", "false", "no", "off")
+
+
+def hot_program_options() -> dict | None:
+    """``compiler_options`` for ``jax.jit`` of a program that runs many times after one compilation: XLA's
+    fusion emitters, which :func:`configure_xla_cpu` turns off process-wide for faster compilation on
+    the jaxlib versions of :data:`FAST_COMPILE_JAXLIB`. None (XLA's defaults) on other versions, where the
+    option may not exist, or when the flags are opted out of."""
+    version = _jaxlib_version()
+    lo, hi = FAST_COMPILE_JAXLIB
+    if _opted_out() or version is None or not lo <= version < hi:
+        return None
+    return {"xla_cpu_use_fusion_emitters": True}
+
+
 def configure_xla_cpu() -> list[str]:
-    """Add the workaround flags to ``XLA_FLAGS`` when the installed jaxlib needs them.
+    """Add the workaround and compile-speed flags to ``XLA_FLAGS`` for the installed jaxlib.
 
     Returns the flags added (empty when none were needed, the user opted out, or the user's own
     ``XLA_FLAGS`` already set them). Warns once when a JAX backend already exists, since XLA then ignores
     the change.
     """
     global _warned
-    if os.environ.get(OPT_OUT_ENV, "").strip().lower() in ("0", "false", "no", "off"):
+    if _opted_out():
         return []
-    version = _jaxlib_version()
-    lo, hi = AFFECTED_JAXLIB
-    if version is None or not lo <= version < hi:
-        return []
+    wanted = _wanted_flags(_jaxlib_version())
     flags = os.environ.get("XLA_FLAGS", "")
-    extra = [flag for key, flag in _FLAGS if key not in flags]
+    extra = [flag for key, flag in wanted if key not in flags]
     if not extra:
         return []
     if _backend_started():

@@ -94,8 +94,9 @@ def _jaxpr_fingerprint(closed) -> str:
     return h.hexdigest()
 
 
-def cached_program(fn, args, identity):
-    """``jax.jit(fn)`` for arguments shaped like ``args``, traced and lowered once per machine.
+def cached_program(fn, args, identity, compiler_options=None):
+    """``jax.jit(fn, compiler_options=compiler_options)`` for arguments shaped like ``args``, traced and
+    lowered once per machine.
 
     The lowered program (a :mod:`jax.export` artifact) is kept in :func:`program_cache_dir` under a key made
     of ``identity`` (a closed jaxpr, e.g. ``jax.make_jaxpr`` of the function ``fn`` differentiates, or a
@@ -112,7 +113,7 @@ def cached_program(fn, args, identity):
 
     directory = program_cache_dir()
     if directory is None:
-        return jax.jit(fn)
+        return jax.jit(fn, compiler_options=compiler_options)
     shapes = shape_structs(args)
     ident = identity if isinstance(identity, str) else _jaxpr_fingerprint(identity)
     key = hashlib.sha256(f"{ident} {jax.tree_util.tree_structure(shapes)} {jax.tree_util.tree_leaves(shapes)} "
@@ -136,9 +137,9 @@ def cached_program(fn, args, identity):
                 _atomic(path, write)
             except OSError:  # a read-only cache: use the program this once
                 pass
-        return jax.jit(exported.call)
+        return jax.jit(exported.call, compiler_options=compiler_options)
     except Exception:  # an unexportable program (a custom call JAX does not serialise), no flatbuffers, ...
-        return jax.jit(fn)
+        return jax.jit(fn, compiler_options=compiler_options)
 
 
 def _new_file_mode() -> int:

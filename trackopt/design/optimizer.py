@@ -41,6 +41,7 @@ import numpy as np
 import optax
 
 from .. import interrupts
+from .._xla import hot_program_options
 
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
 
@@ -330,13 +331,15 @@ def minimize(
     if settings.method == "lbfgs":
         # One compiled program: L, ∇L, f and g of every start, with (λ, ρ) as arguments, so that every
         # outer iteration reuses it.
+        # It runs hundreds of times, so XLA compiles it with its faster-running emitters (hot_program_options).
         evaluation = jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg), has_aux=True))
+        options = hot_program_options()
         if program_cache:
             from ..io import cached_program
 
-            value_and_grad = cached_program(evaluation, (z, lam, rho), forward)
+            value_and_grad = cached_program(evaluation, (z, lam, rho), forward, compiler_options=options)
         else:
-            value_and_grad = jax.jit(evaluation)
+            value_and_grad = jax.jit(evaluation, compiler_options=options)
 
         # L-BFGS's curvature pairs carry over from one outer iteration to the next: the augmented
         # Lagrangian changes with (λ, ρ) only in its constraint terms, so the first step of the next inner
@@ -362,7 +365,7 @@ def minimize(
             fz, gi = fg(z)
             return z, jnp.maximum(0.0, lam + rho * gi), fz, gi, it, evals
 
-        step = jax.jit(jax.vmap(outer_step))
+        step = jax.jit(jax.vmap(outer_step), compiler_options=hot_program_options())
 
     prev_violation = jnp.full((n_starts,), jnp.inf)
     total_it = np.zeros(n_starts, int)
