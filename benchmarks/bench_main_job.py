@@ -1,13 +1,14 @@
 """The main job, cold and warm, against another revision of trackopt side by side.
 
-Runs ``python -m trackopt.optimize CONFIG`` twice per checkout, each in a fresh process: first with an
-empty compilation cache (a user's first run), then with the cache that run left (every later run). The
+Runs ``python -m trackopt.optimize CONFIG`` per checkout, each in a fresh process: first with an empty
+compilation cache (a user's first run), then ``--warm`` times with the cache that run left (every later
+run), the two checkouts in turn. The
 other revision (``--ref``, default ``HEAD``) is checked out into a temporary git worktree and imported
 from there (``PYTHONPATH``), so both run on this interpreter and its packages.
 Printed side by side: the process's wall time, the optimiser's wall time and time to the first outer
 iteration (from ``result.json``), evaluations, the objective, and the ratios.
 
-    python benchmarks/bench_main_job.py [--ref REV] [configs/ice.yaml]
+    python benchmarks/bench_main_job.py [--ref REV] [--warm N] [configs/ice.yaml]
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("config", nargs="?", default="configs/ice.yaml")
     ap.add_argument("--ref", default="HEAD", help="the revision to compare with (default HEAD)")
+    ap.add_argument("--warm", type=int, default=2, help="warm runs of each tree, in turn (default 2; the best counts)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as work:
         ref_src = os.path.join(work, "ref")
@@ -50,14 +52,18 @@ def main(argv=None):
                        capture_output=True)
         try:
             rows = {}
-            for name, src in (("this tree", ROOT), (f"ref {args.ref}", ref_src)):
-                cache = os.path.join(work, f"cache-{len(rows)}")
-                for kind in ("cold", "warm"):
-                    r = run_once(src, args.config, cache, os.path.join(work, f"out-{len(rows)}-{kind}"))
+            trees = (("this tree", ROOT), (f"ref {args.ref}", ref_src))
+            # interleaved (both cold runs, then the warm runs in turn), so that the machine's drift in speed
+            # hits both trees alike; the best warm run of each counts
+            runs = [("cold", t) for t in trees] + [("warm", t) for _ in range(args.warm) for t in trees]
+            for i, (kind, (name, src)) in enumerate(runs):
+                cache = os.path.join(work, f"cache-{trees.index((name, src))}")
+                r = run_once(src, args.config, cache, os.path.join(work, f"out-{i}"))
+                if (name, kind) not in rows or r["wall"] < rows[(name, kind)]["wall"]:
                     rows[(name, kind)] = r
-                    print(f"{name:>14} {kind}: {r['wall']:6.1f} s wall, optimiser {r['optimiser']:6.1f} s, first "
-                          f"outer {r['first']:5.1f} s, {r['evaluations']} evaluations, objective "
-                          f"{r['objective']:.9g}", flush=True)
+                print(f"{name:>14} {kind}: {r['wall']:6.1f} s wall, optimiser {r['optimiser']:6.1f} s, first "
+                      f"outer {r['first']:5.1f} s, {r['evaluations']} evaluations, objective "
+                      f"{r['objective']:.9g}", flush=True)
         finally:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", ref_src], capture_output=True)
     this, ref = "this tree", f"ref {args.ref}"

@@ -11,19 +11,20 @@ only); the CLIs and the test suite call :func:`configure_xla_cpu` explicitly as 
 ``XLA_FLAGS`` settings are kept and win; ``TRACKOPT_XLA_WORKAROUND=0`` turns every flag here off.
 
 Compilation: trackopt's programs are many and small to medium (an eager operation, a model's matrices, a
-frequency response with its derivative), and on XLA:CPU compiling them costs more than running them; the
-test suite spends ~57 % of its time in XLA's backend compiler and the main job's first run ~20 s. XLA's
-newer MLIR fusion emitters cost ~70 ms per program on a 2-core machine even for one multiplication; the
-LLVM emitters they replace take ~40 ms, and ~25 % less on the medium programs (a model's matrices, its
-complex modes and their gradients), for the same run time (``benchmarks/bench_frequency.py``:
-within the run-to-run noise). ``--xla_cpu_use_fusion_emitters=false`` therefore goes in for the jaxlib
-versions it was measured on (:data:`FAST_COMPILE_JAXLIB`): XLA aborts the process on a flag it does not
-know, so it is never set for a version that might not have it.
+frequency response with its derivative), and on XLA:CPU compiling them costs more than running them (with
+XLA's defaults the test suite spent 57 % of its time in XLA's backend compiler, the main job's first run
+~20 s). XLA's newer MLIR fusion emitters cost ~70 ms per program on a 2-core machine even for one
+multiplication; the LLVM emitters they replace take ~40 ms, and ~25 % less on the medium programs (a
+model's matrices, its complex modes and their gradients). The frequency responses run as fast with them
+(``benchmarks/bench_frequency.py``: within the run-to-run noise). ``--xla_cpu_use_fusion_emitters=false``
+therefore goes in for the jaxlib versions it was measured on (:data:`FAST_COMPILE_JAXLIB`): XLA aborts
+the process on a flag it does not know, so it is never set for a version that might not have it.
 
 The exception is a program compiled once and run hundreds of times: the optimiser's value and gradient,
 which the LLVM emitters run 30–70 % slower (``benchmarks/bench_gradient.py``: the seed wagon's 8 starts
 21.5 against 27.8 ms per call). It is compiled with the fusion emitters (:func:`hot_program_options`,
-a per-program override of the process-wide flag).
+a per-program override of the process-wide flag, also where the flag came from the user's own
+``XLA_FLAGS``).
 """
 
 from __future__ import annotations
