@@ -67,14 +67,16 @@ def _backend_started() -> bool:
     return bool(backends)
 
 
+def _in_range(version, bounds) -> bool:
+    """jaxlib ``version`` (None when unknown) lies in ``bounds`` = [first, first outside)."""
+    return version is not None and bounds[0] <= version < bounds[1]
+
+
 def _wanted_flags(version) -> tuple:
     """The (key, flag) pairs for jaxlib ``version``: the hang workaround and the compile-speed flag, each
     only inside its version range."""
-    wanted = ()
-    for (lo, hi), flags in ((AFFECTED_JAXLIB, _FLAGS), (FAST_COMPILE_JAXLIB, _FAST_COMPILE_FLAGS)):
-        if version is not None and lo <= version < hi:
-            wanted += flags
-    return wanted
+    return ((_FLAGS if _in_range(version, AFFECTED_JAXLIB) else ())
+            + (_FAST_COMPILE_FLAGS if _in_range(version, FAST_COMPILE_JAXLIB) else ()))
 
 
 def _opted_out() -> bool:
@@ -86,9 +88,7 @@ def hot_program_options() -> dict | None:
     fusion emitters, which :func:`configure_xla_cpu` turns off process-wide for faster compilation on
     the jaxlib versions of :data:`FAST_COMPILE_JAXLIB`. None (XLA's defaults) on other versions, where the
     option may not exist, or when the flags are opted out of."""
-    version = _jaxlib_version()
-    lo, hi = FAST_COMPILE_JAXLIB
-    if _opted_out() or version is None or not lo <= version < hi:
+    if _opted_out() or not _in_range(_jaxlib_version(), FAST_COMPILE_JAXLIB):
         return None
     return {"xla_cpu_use_fusion_emitters": True}
 
