@@ -7,6 +7,13 @@ module is collected (some build models at import) and before JAX computes anythi
 * ``TRACKOPT_CACHE`` points the persistent compilation cache at ``<repo>/.cache/jax`` (git-ignored). It is
   an environment variable so that the CLIs the tests start as subprocesses share the cache;
   :func:`pytest_sessionstart` enables it in this process with :func:`trackopt.io.enable_compilation_cache`.
+* ``XLA_FLAGS`` gets ``--xla_backend_optimization_level=0`` (:data:`TEST_OPT_LEVEL`): LLVM does not
+  optimise the generated machine code. The suite is compile-bound (some 8000 programs, most of them run
+  once or a few times), and this cuts XLA's compile time by about a third; the HLO passes are the same,
+  so only the machine code differs. ``tests/test_xla.py`` checks that programs compiled with the
+  library's own settings give the same numbers to rounding. The CLIs the tests start inherit the flag.
+  ``TRACKOPT_TEST_OPT_LEVEL=default``, or a ``xla_backend_optimization_level`` of your own in
+  ``XLA_FLAGS``, runs the suite with XLA's default.
 * ``import trackopt`` applies the XLA:CPU workaround flags; :func:`trackopt.configure_xla_cpu` is called
   explicitly as well (a no-op when the flags are set), and float64 is switched on.
 
@@ -30,6 +37,12 @@ CONFIGS = ROOT / "configs"
 CACHE = ROOT / ".cache" / "jax"
 
 os.environ["TRACKOPT_CACHE"] = str(CACHE)  # before trackopt or a CLI subprocess can read it
+
+#: The test suite's LLVM optimisation level (see the module docstring).
+TEST_OPT_LEVEL = "--xla_backend_optimization_level=0"
+if (os.environ.get("TRACKOPT_TEST_OPT_LEVEL") != "default"
+        and "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", "")):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_OPT_LEVEL}".strip()
 
 import trackopt  # noqa: E402  (applies the XLA:CPU workaround before JAX starts)
 import trackopt.io  # noqa: E402

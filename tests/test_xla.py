@@ -11,6 +11,8 @@ import os
 import subprocess
 import sys
 
+import numpy as np
+
 from conftest import ROOT
 
 # Runs in a fresh interpreter that starts no JAX backend until the end, so configure_xla_cpu can be called
@@ -68,3 +70,57 @@ def test_flags_go_in_for_their_jaxlib_ranges_and_a_users_own_setting_wins():
     assert out["hot"] == ({"xla_cpu_use_fusion_emitters": True} if out["fast_range"] else None)
     # programs compiled either way compute what numpy does
     assert out["value_error"] < 1e-15 and out["hot_value_error"] < 1e-15
+
+
+# The suite compiles with LLVM's optimisation off (conftest.TEST_OPT_LEVEL); this computes a few core
+# results (complex eigenvalues, a track FRF, the RMS of a random-track response and its gradient in a
+# stiffness) and prints them as JSON. Run once here and once in a fresh interpreter with the library's
+# own flags: users get the second.
+_CORE = r"""
+import json
+import jax, jax.numpy as jnp, numpy as np
+import trackopt
+from trackopt import frequency as fr, modal, random_response as rr
+from trackopt.outputs import outputs
+jax.config.update("jax_enable_x64", True)
+out = {}
+for name in ("paper_wagon.yaml", "ice.yaml"):
+    model = trackopt.load("configs/" + name)
+    mats = model.matrices(model.params)
+    lam = jax.jit(lambda M, C, K: modal.complex_eigenvalues(M, C, K, model.n_massless))(mats.M, mats.C, mats.K)
+    body = model.dof_names[0].rpartition(".")[0]
+    outs = outputs(model, [("acceleration", body)])
+    w = jnp.linspace(0.5, 150.0, 64)
+    h = jax.jit(lambda p: fr.track_frf(model, outs, p, 40.0, w))(model.params)
+    key = sorted(model.params)[0]
+    rms = lambda x: rr.response_rms(model, outs, dict(model.params, **{key: x}), 40.0,
+                                    jnp.geomspace(0.2, 40.0, 256), "fra4")[0]
+    value, grad = jax.jit(jax.value_and_grad(rms))(model.params[key])
+    out[name] = {"lam": [np.asarray(lam).real.tolist(), np.asarray(lam).imag.tolist()],
+                 "frf": [np.asarray(h).real.ravel().tolist(), np.asarray(h).imag.ravel().tolist()],
+                 "rms": [float(value), float(grad)]}
+print(json.dumps(out))
+"""
+
+
+def test_the_suites_machine_code_gives_the_numbers_users_get():
+    """conftest compiles every program of the suite with ``--xla_backend_optimization_level=0``; the
+    same programs compiled with the library's own flags (a fresh interpreter without the test flag) give
+    the same numbers to 1e-12 relative: eigenvalues, an FRF, and an RMS with its gradient."""
+    def run(env):
+        proc = subprocess.run([sys.executable, "-c", _CORE], capture_output=True, text=True, cwd=ROOT, env=env,
+                              check=True)
+        return json.loads(proc.stdout.strip().splitlines()[-1])
+
+    suite_flags = os.environ.get("XLA_FLAGS", "")
+    if os.environ.get("TRACKOPT_TEST_OPT_LEVEL") != "default":
+        assert "--xla_backend_optimization_level=" in suite_flags
+    library = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "TRACKOPT_XLA_WORKAROUND")}
+    here, users = run(dict(os.environ)), run(library)
+    assert "xla_backend_optimization_level" not in json.dumps(library)
+    for name in here:
+        for field in ("lam", "frf", "rms"):
+            a = np.asarray(here[name][field], dtype=float)
+            b = np.asarray(users[name][field], dtype=float)
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)),
+                                       err_msg=f"{name} {field} ({suite_flags!r})")
