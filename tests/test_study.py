@@ -25,7 +25,7 @@ from trackopt.study import Axis, Design
 from trackopt.study.runner import KILL_ENV
 from trackopt.errors import ConfigError
 
-from conftest import ROOT, config_path, write_study
+from conftest import ROOT, TEST_OPT_LEVEL, config_path, write_study
 
 G = 9.80665
 
@@ -277,12 +277,16 @@ def test_ctrl_c_exits_130_with_how_to_resume(tmp_path):
 # ----- sharding ---------------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_four_sharded_cpu_devices_give_the_single_device_result_bit_for_bit(reference_run, tmp_path):
-    path, ref_out = reference_run  # chunk 6 over 4 devices: padded to 8 rows per chunk
-    out = str(tmp_path / "out4")
-    proc = _cli([path, "--out", out], {"XLA_FLAGS": "--xla_force_host_platform_device_count=4"})
-    assert "4 device(s)" in proc.stderr
-    np.testing.assert_array_equal(np.load(os.path.join(out, "results.npy")),
-                                  np.load(os.path.join(ref_out, "results.npy")))
+    """Both runs compile as users' do: without the suite's ``TEST_OPT_LEVEL`` (unoptimised machine code
+    rounds the padded 4-device chunks differently in the last bit, ~1e-14 relative)."""
+    path, _ = reference_run  # chunk 6 over 4 devices: padded to 8 rows per chunk
+    flags = os.environ.get("XLA_FLAGS", "").replace(TEST_OPT_LEVEL, "").strip()
+    one = _cli([path, "--out", str(tmp_path / "out1")], {"XLA_FLAGS": flags})
+    four = _cli([path, "--out", str(tmp_path / "out4")],
+                {"XLA_FLAGS": f"{flags} --xla_force_host_platform_device_count=4".strip()})
+    assert "1 device(s)" in one.stderr and "4 device(s)" in four.stderr
+    np.testing.assert_array_equal(np.load(str(tmp_path / "out4" / "results.npy")),
+                                  np.load(str(tmp_path / "out1" / "results.npy")))
 
 
 def test_a_config_with_its_own_study_section_runs_it(tmp_path, wagon):

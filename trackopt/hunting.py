@@ -40,7 +40,7 @@ import jax.numpy as jnp
 from ._numerics.eig import STABLE_RTOL
 from ._numerics.safe import is_concrete
 from .modal import complex_eigenvalues, damping_ratio
-from .network import SPEED_PARAM, assemble, with_speed
+from .network import SPEED_PARAM, compiled_assembly, with_speed
 from .stability import check, critical_value
 
 __all__ = [
@@ -67,7 +67,7 @@ def system_at_speed(model):
 
 @functools.lru_cache(maxsize=64)
 def _system_fn(network):
-    matrices, n_massless = assemble(network), network.n_massless
+    matrices, n_massless = compiled_assembly(network), network.n_massless
 
     def fn(V, p):
         mats = matrices({**p, SPEED_PARAM: V})

@@ -13,7 +13,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import ConfigError, suggest
-from .network import Matrices, Network, assemble, wheel_positions
+from .network import Matrices, Network, compiled_assembly, wheel_positions
 
 __all__ = ['ParamSpec', 'Excitation', 'Band', 'Scenario', 'Model']
 
@@ -136,7 +136,7 @@ class Model:
     digest: str = ""
 
     def __post_init__(self):
-        object.__setattr__(self, "_matrices", assemble(self.network))
+        object.__setattr__(self, "_matrices", compiled_assembly(self.network))
 
     # ----- structure ---------------------------------------------------------------------------
     @property

@@ -59,6 +59,7 @@ import functools
 import re
 from typing import Mapping, NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -101,6 +102,7 @@ __all__ = [
     'end_rows',
     'kinematics',
     'assemble',
+    'compiled_assembly',
     'wheel_positions',
     'network_of',
     'matrices_of',
@@ -927,6 +929,17 @@ def assemble(net: Network):
     return matrices
 
 
+@functools.lru_cache(maxsize=128)
+def compiled_assembly(net: Network):
+    """:func:`assemble` under ``jax.jit``, one per network structure (networks are frozen and hashable).
+
+    Every :class:`~trackopt.model.Model` of the same network shares it: a call outside a trace runs one
+    program, compiled once per parameter structure, instead of assembling with some hundred single
+    operations that each compile on their own; inside a trace it is inlined like any jitted function.
+    """
+    return jax.jit(assemble(net))
+
+
 def wheel_positions(net: Network, params):
     """Longitudinal positions x_i of the track inputs, m, shape (m,)."""
     if not net.inputs:
@@ -940,7 +953,7 @@ def network_of(model) -> Network:
 
 
 def matrices_of(model, params) -> Matrices:
-    """``model.matrices(params)`` for a Model (its cached assembly), ``assemble(net)(params)`` for a Network."""
+    """``model.matrices(params)`` for a Model, :func:`compiled_assembly` of a Network."""
     if hasattr(model, "matrices"):
         return model.matrices(params)
-    return assemble(model)(params)
+    return compiled_assembly(model)(params)

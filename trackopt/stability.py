@@ -38,6 +38,7 @@ Tolerance policy
 from __future__ import annotations
 
 import os
+from functools import partial
 from typing import Callable, NamedTuple
 
 import jax
@@ -252,6 +253,7 @@ def _plain(a):
     return v if np.isfinite(v) else None
 
 
+@partial(jax.jit, static_argnames=("n_massless", "rigid_rtol"))
 def check(M, C, K, n_massless: int = 0, *, rtol: float = STABLE_RTOL,
           rigid_rtol: float = RIGID_RTOL_COMPLEX) -> StabilityReport:
     """Stability of ``M q'' + C q' + K q = 0`` from its state-space eigenvalues.
