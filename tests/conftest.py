@@ -54,6 +54,20 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 
 
+#: Test files that take longest (over a minute of one worker's time each, measured with an empty cache), run
+#: first: with ``--dist loadfile`` a worker takes the next file when it is done with one, so a long file
+#: collected last would leave the other worker idle at the end.
+LONGEST_FIRST = ("test_simulation.py", "test_lateral.py", "test_study.py", "test_optimize.py",
+                 "test_frequency.py", "test_flexible.py", "test_simulate_limits.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Order the test files as :data:`LONGEST_FIRST`, then as collected (a stable sort: every xdist
+    worker collects the same order, as it must)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def pytest_sessionstart(session):
     """Enable the persistent compilation cache before the first compilation of the run."""
     trackopt.io.enable_compilation_cache()

@@ -114,6 +114,7 @@ def _bounce_hz(model, params):
     return float(np.min(np.abs(lam.imag))) / (2 * math.pi)
 
 
+@pytest.mark.slow
 def test_levelled_air_springs_keep_the_body_bounce_within_3_percent_tare_to_laden():
     from conftest import config_path
 
@@ -131,6 +132,7 @@ def test_levelled_air_springs_keep_the_body_bounce_within_3_percent_tare_to_lade
     assert p_g == pytest.approx(47.8e3 * 9.80665 / 2 / 0.5, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_air_spring_parameters_are_design_variables_with_correct_gradients():
     from trackopt.design import problem
 

@@ -85,6 +85,7 @@ def test_json_output_has_the_documented_schema(capsys):
     assert m["hz"] == pytest.approx(m["rad_s"] / (2 * math.pi), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_out_folder_gets_json_and_figures(tmp_path, capsys):
     assert main_wrapper(analyze_main, [config_path("paper_wagon.yaml"), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out

@@ -91,6 +91,7 @@ def test_every_abuse_case_ends_cleanly_fast_and_small(tmp_path):
     assert max(r["rss_mib"] for r in got.values()) < 2048
 
 
+@pytest.mark.slow
 def test_optimize_refuses_a_job_that_cannot_fit_before_compiling(tmp_path):
     """A 200-body chain with 4096 starts: refused with its estimate and the options that lower it, exit 2,
     one line, nothing compiled or written (the estimate is arithmetic on the problem's sizes)."""

@@ -117,6 +117,7 @@ def test_iso_weighting_magnitude_matches_reference_check_values(name):
 
 
 @pytest.mark.parametrize("name", ISO_WEIGHTING_NAMES)
+@pytest.mark.slow
 def test_iso_weighting_equals_python_control_transfer_function(name):
     # Reference: python-control product of the factor transfer functions, evaluated at s = j2πf.
     f = np.geomspace(0.05, 400.0, 41)
@@ -224,6 +225,7 @@ def test_weighted_rms_of_white_noise_matches_quad(name):
     assert bound < 1e-3
 
 
+@pytest.mark.slow
 def test_weighted_rms_of_a_pure_harmonic_is_weighted_amplitude_over_root_two():
     # Reference: a(t) = A sin(2πf0t) weighted by W has RMS |W(f0)|·A/√2.
     f = jnp.linspace(0.0, 100.0, 2001)
@@ -242,6 +244,7 @@ def test_weighted_rms_grad_wrt_psd_scale_is_analytic():
     assert float(daw) == pytest.approx(float(aw) / (2 * c), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_weighted_rms_vmaps_over_a_batch_of_psds():
     f = jnp.linspace(0.0, 100.0, 1001)
     scales = jnp.array([0.5, 1.0, 2.0])
@@ -307,6 +310,7 @@ def test_en12299_wb_differs_from_iso_2631_4_as_the_review_evaluates():
     np.testing.assert_allclose(ratio - 1, [-0.08, 0.08], atol=0.005)
 
 
+@pytest.mark.slow
 def test_wb_rms_objective_takes_the_standard_by_name(wagon):
     from trackopt.design import problem
 

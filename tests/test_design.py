@@ -54,6 +54,7 @@ def test_a_user_objective_is_one_function_and_one_registration(wagon):
         OBJECTIVES.pop("test_weighted_travel")
 
 
+@pytest.mark.slow
 def test_a_user_constraint_is_one_class_and_one_registration(wagon):
     @register_constraint
     @dataclasses.dataclass(frozen=True)

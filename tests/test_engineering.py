@@ -55,6 +55,7 @@ def _fd_hz(c):
     return math.sqrt(K / M - (c / (2 * M)) ** 2) / (2 * math.pi)
 
 
+@pytest.mark.slow
 def test_frequency_window_uses_the_damped_frequency_and_its_derivative():
     c = 40.0  # ζ = 0.5
     pr = problem(_sdof(c))
@@ -83,6 +84,7 @@ def test_frequency_window_names_an_unknown_mode():
         problem(m, dict(m.design, constraints=[{"type": "frequency_window", "mode": "mas", "min": "1 Hz"}]))
 
 
+@pytest.mark.slow
 def test_frequency_window_follows_the_car_body_mode_of_the_ice(ice):
     """The ICE's car-body bounce is identified by its energy, not its index: against numpy's eig."""
     from conftest import energy_mode_hz
@@ -107,6 +109,7 @@ def _wagon_design(constraints):
             "frequencies": {"min": "0.1 Hz", "max": "30 Hz", "points": 512}}
 
 
+@pytest.mark.slow
 def test_travel_envelope_is_sag_from_the_reference_case_plus_k_sigma(wagon):
     pr = problem(wagon, _wagon_design([
         {"type": "travel_envelope", "element": "secondary", "clearance": "0.2 m", "k": 3},
@@ -129,6 +132,7 @@ def test_travel_envelope_is_sag_from_the_reference_case_plus_k_sigma(wagon):
     np.testing.assert_allclose(np.asarray(jax.jacfwd(fun)(theta))[:, 0], fd, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_travel_envelope_quasi_static_offset_is_m_a_over_k(bogie_comfort):
     """Cant deficiency as 1 m/s² on every body: the secondary lateral spring carries m_c·a."""
     m = bogie_comfort
@@ -154,6 +158,7 @@ def test_travel_envelope_reference_must_be_a_load_case(wagon):
 
 
 # ----- max_ratio ------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_max_ratio_is_relative_to_the_baseline_of_each_case(wagon):
     term = {"type": "wb_rms", "output": {"acceleration": "car"}}
     pr = problem(wagon, _wagon_design([{"type": "max_ratio", "term": term, "max": 1.05}]))
@@ -174,6 +179,7 @@ def test_max_ratio_is_relative_to_the_baseline_of_each_case(wagon):
     np.testing.assert_allclose(np.asarray(jax.jacfwd(fun)(theta))[:, 0], fd, rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_wf_objective_equals_the_response_summary(wagon):
     from trackopt.response import response_summary
 
@@ -184,6 +190,7 @@ def test_wf_objective_equals_the_response_summary(wagon):
 
 
 # ----- periodic forced response -----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_periodic_response_matches_the_steady_state_of_a_time_simulation(wagon):
     """Fourier series of 20 m cosine dips through the FRF against diffrax over 30 dips (transients gone)."""
     from trackopt.frequency import fourier_coefficients, periodic_response
@@ -208,6 +215,7 @@ def test_periodic_response_matches_the_steady_state_of_a_time_simulation(wagon):
     np.testing.assert_allclose(np.asarray(fr.peak), np.max(np.abs(y), axis=0), rtol=5e-3)
 
 
+@pytest.mark.slow
 def test_periodic_response_term_gradient_matches_finite_differences(wagon):
     design = _wagon_design([])
     design["objective"] = [{"type": "periodic_response", "output": {"acceleration": "car"},
@@ -238,6 +246,7 @@ def _numpy_car_response(model, p, V, f, x):
     return z, -(w**2) * z
 
 
+@pytest.mark.slow
 def test_shipped_ice_optimum_passes_the_design_review(ice):
     """Recomputes, with numpy and closed forms (not the objective's code path), the acceptance figures of
     the optimum that ``python -m trackopt.optimize configs/ice.yaml`` ships in studies/results/ice."""
@@ -346,6 +355,7 @@ def test_shipped_wagon_optimum_makes_no_ride_index_worse(wagon):
         assert o["sag"][0] <= 0.270 * (1 + 1e-6) and o["sag"][1] <= 0.200 * (1 + 1e-6), (name, o["sag"])
 
 
+@pytest.mark.slow
 def test_periodic_term_from_the_shared_solve_equals_the_direct_series(wagon):
     """The problem adds the harmonics to its one FRF solve; the value equals the direct series' peak
     (the smooth maximum overestimates the hard one by at most T·ln N, T = PERIODIC_TEMPERATURE)."""
@@ -367,6 +377,7 @@ def test_periodic_term_from_the_shared_solve_equals_the_direct_series(wagon):
     assert hard <= value <= hard * math.exp(PERIODIC_TEMPERATURE * math.log(9 * 256))
 
 
+@pytest.mark.slow
 def test_a_constraint_applies_only_in_its_load_cases(wagon):
     pr = problem(wagon, _wagon_design([
         {"type": "static_deflection", "element": "secondary", "max": "0.1 m", "load_cases": ["laden"]}]))

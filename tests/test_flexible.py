@@ -40,6 +40,7 @@ def _fe_free_free(n_el=400):
     return np.sqrt(np.abs(w2[2:5])), v[0::2, 2:5], np.linspace(-L / 2, L / 2, n_el + 1)
 
 
+@pytest.mark.slow
 def test_frequencies_and_shapes_match_a_finite_element_beam():
     w_fe, shapes, x = _fe_free_free()
     # the FE model's own error: discretisation (h⁴) and the eigen-solver's round-off, ~1e-7 here
@@ -53,6 +54,7 @@ def test_frequencies_and_shapes_match_a_finite_element_beam():
         np.testing.assert_allclose(fe, phi, atol=1e-5)  # FE eigenvectors carry ~1e-6 of discretisation
 
 
+@pytest.mark.slow
 def test_shapes_are_orthonormal_and_orthogonal_to_the_rigid_modes():
     for i in range(1, 5):
         phi = lambda x, i=i: float(mode_shape(i, x, L))  # noqa: E731
@@ -87,6 +89,7 @@ def _flexible_ice(tmp_path, f_bend=None):
     return trackopt.load(path)
 
 
+@pytest.mark.slow
 def test_a_free_flexible_body_has_the_beam_frequencies_and_a_diagonal_mass_matrix():
     # a flexible body on one soft spring (1 N/m): its elastic modes are the free beam's, f1 and f1·(β2/β1)²
     from trackopt import modal
@@ -121,6 +124,7 @@ def test_a_point_on_a_flexible_body_moves_with_its_bending_shapes():
     assert np.asarray(g_lat)[2:].tolist() == [0.0, 0.0]
 
 
+@pytest.mark.slow
 def test_a_stiff_flexible_body_responds_like_the_rigid_one(tmp_path, ice):
     from trackopt.frequency import track_frf
     from trackopt.outputs import outputs
@@ -133,6 +137,7 @@ def test_a_stiff_flexible_body_responds_like_the_rigid_one(tmp_path, ice):
     np.testing.assert_allclose(h_flex, h_rigid, rtol=2e-4)  # the bending's quasi-static share, ~(f/f_bend)²/2
 
 
+@pytest.mark.slow
 def test_ride_at_the_car_centre_worsens_as_the_bending_frequency_falls(tmp_path):
     # the trend of Zhou, Goodall, Ren and Zhang (2009, Proc. IMechE F 223): a car body whose first bending
     # frequency falls towards the bogie modes rides worse at its centre
@@ -144,6 +149,7 @@ def test_ride_at_the_car_centre_worsens_as_the_bending_frequency_falls(tmp_path)
     assert all(a < b for a, b in zip(wb, wb[1:])), wb
 
 
+@pytest.mark.slow
 def test_bending_frequency_gradient_of_the_centre_response_matches_finite_differences(tmp_path):
     from trackopt.frequency import track_frf
     from trackopt.outputs import outputs
@@ -160,6 +166,7 @@ def test_bending_frequency_gradient_of_the_centre_response_matches_finite_differ
     assert float(jax.grad(response)(10.0)) == pytest.approx(fd, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_a_frequency_window_holds_the_bending_mode(tmp_path):
     # the damped frequency of the (nearly free) bending mode: f_bend·√(1 − ζ²) to within the suspension's pull
     from trackopt.design import problem
@@ -183,6 +190,7 @@ def _ice_flexible(**vehicle):
     return raw
 
 
+@pytest.mark.slow
 def test_a_body_from_imported_modal_data_reproduces_the_beam_it_was_exported_from(tmp_path):
     """Reference: the uniform-beam body itself. Its two modes, exported at the body's ends, pivots and
     centre (trackopt.flexible.beam_modal_data) and read back from a YAML file, give the same matrices and
@@ -262,6 +270,7 @@ def test_the_7dof_body_bends_at_the_beam_frequency():
         assert np.min(np.abs(w - f)) / f < 1e-6
 
 
+@pytest.mark.slow
 def test_lateral_bending_moves_the_lateral_point_rows_only():
     """Reference: the free–free beam (ω₁ = 2π f_bend; φ₁ = 2 at the ends, mode_shape in between); a body
     with lateral and vertical bending keeps them apart: a point's lateral motion sees the lbend
@@ -291,6 +300,7 @@ def test_lateral_bending_moves_the_lateral_point_rows_only():
     assert "1st lateral bending" in net.dof_label("car.lbend1")
 
 
+@pytest.mark.slow
 def test_frequency_ratio_separates_the_bending_mode_from_the_bogie_modes(tmp_path):
     """Reference: numpy's eig of the state matrix, each mode picked by its kinetic-energy share (as a
     designer reads a mode table), g = 1 − f_bend/(1.2 f_bogie); the derivative in f_bend by central

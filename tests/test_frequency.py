@@ -88,6 +88,7 @@ def dof_outputs(net):
 
 # ----------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("case", list(CASES), indirect=True)
+@pytest.mark.slow
 def test_base_response_matches_python_control(case):
     """Dense pivoted solve vs python-control on the same state space, 1e-9 normwise relative."""
     net, params, w = case
@@ -97,6 +98,7 @@ def test_base_response_matches_python_control(case):
 
 
 @pytest.mark.parametrize("case", list(CASES), indirect=True)
+@pytest.mark.slow
 def test_model_frf_matches_python_control(case):
     """The structured (sparse) solve behind output_frf vs python-control, body DOFs, 1e-9 normwise."""
     net, params, w = case
@@ -175,6 +177,7 @@ def rigid():
         "k_p": 2.4e6, "c_p": 2e4, "k_s": 0.7e6, "c_s": 4e4}}})
 
 
+@pytest.mark.slow
 def test_track_frf_is_sum_of_wheel_frfs_with_delays(rigid):
     """Pitch-plane car on rigid track (6 DOF): H = Σ_i H_i(ω) exp(iω x_i/V), with H_i from numpy solves
     and the outputs built by hand: car bounce, pitch and the floor above the front bogie z − l_c θ."""
@@ -211,6 +214,7 @@ def test_bounce_vanishes_where_cos_pi_2a_over_L_is_zero(j):
     assert np.all(amp[:, 1] * p["a"] > 1e-3)
 
 
+@pytest.mark.slow
 def test_wheel_forces_equal_vehicle_momentum_balance(ice):
     """Newton's second law for the whole ICE vehicle: Σ_i (load on rail i) = Σ_bodies m (−ω²) Q_z."""
     w = np.linspace(0.5, 600.0, 300)
@@ -276,6 +280,7 @@ def wagon_accel_frf(w):
     return -(w**2) * (Kw + Dw * s) * (Kb + Db * s) / det
 
 
+@pytest.mark.slow
 def test_response_rms_matches_quad_integral(wagon):
     """σ² = ∫ |H|² S_f df over the FRA 4 band at 30 m/s (1.5–300 m → 0.1–20 Hz) by scipy quad vs the
     trapezoid rule on 20 000 log-spaced points (step 2.7e-4 in ln f: O(h²) error ≈ 1e-8)."""
@@ -338,6 +343,7 @@ def test_objective_gradient_matches_central_differences(kind, wagon, wagon_outs,
     assert float(g[1]) == pytest.approx(fd_d, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_jit_batch_map_equals_python_loop(wagon, wagon_outs, grid):
     """batch_map (chunks of 3 over 7 designs, so with a remainder) under jit = one design at a time."""
     ks = jnp.linspace(0.8e6, 2.0e6, 7)
@@ -353,6 +359,7 @@ def test_jit_batch_map_equals_python_loop(wagon, wagon_outs, grid):
 
 
 
+@pytest.mark.slow
 def test_plain_vmap_over_more_designs_than_a_chunk_equals_one_design_at_a_time(wagon, wagon_outs, grid):
     """A plain jax.vmap of peak_response and of track_frf over 2 chunks + a remainder (the FRF maps itself
     in chunks of FRF_CHUNK under vmap) = each design alone; so do the gradients of a vmapped sum (their
@@ -388,6 +395,7 @@ def test_track_frf_is_differentiable_in_speed(rigid):
 
 
 
+@pytest.mark.slow
 def test_track_frf_matches_a_dense_solve_with_its_forward_and_reverse_derivatives(ice):
     """The FRF's fused solve (``linsolve.sparse_solve_rows``: elimination, substitution and output rows in
     one loop) against numpy: Y = W Z⁻¹ F per frequency by ``np.linalg.solve``, two outputs at once; its

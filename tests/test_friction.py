@@ -68,6 +68,7 @@ def test_example_model_has_negative_coupling_stiffness():
                                rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_mode_coupling_critical_mu_matches_closed_form():
     """Undamped (c = 0: coalescence, accurate to ~1e-10 by critical_value's contract) and damped."""
     cs = jnp.asarray([0.0, 10.0, 30.0])
@@ -116,6 +117,7 @@ def test_linearised_damping_uses_the_slope_of_the_law():
     assert float(C[0, 0]) == pytest.approx(expected, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_falling_friction_critical_belt_speed_matches_closed_form():
     v = critical_value(friction.falling_friction_system, 0.01, 5.0, FF)
     assert float(v) == pytest.approx(belt_speed_closed_form(FF), rel=1e-8)
@@ -123,6 +125,7 @@ def test_falling_friction_critical_belt_speed_matches_closed_form():
     assert bool(check(*friction.falling_friction_system(1.1 * float(v), FF)).stable)
 
 
+@pytest.mark.slow
 def test_critical_belt_speed_gradient_in_damping_matches_closed_form():
     """dv*/dc = −v_S/c from the closed form."""
     g = jax.grad(lambda q: critical_value(friction.falling_friction_system, 0.01, 5.0, q))(dict(FF))

@@ -112,6 +112,7 @@ def test_cached_program_is_traced_once_per_machine_and_gives_jit_values_bit_for_
     assert float(expected[0]) == 0.25 + 2.0 + 12.0 + 1.0  # Σ c x² + 1 by hand
 
 
+@pytest.mark.slow
 def test_cached_program_keys_on_the_constants_of_nested_jaxprs_and_the_shapes(tmp_path, monkeypatch):
     # Same jaxpr text, other constant (or other argument shape): another program, never the kept one.
     import jax
@@ -142,6 +143,7 @@ def test_cached_program_without_a_compilation_cache_is_plain_jit(monkeypatch):
     assert float(tio.cached_program(f, (x,), jax.make_jaxpr(f)(x))(x)) == 6.0
 
 
+@pytest.mark.slow
 def test_minimize_with_its_program_kept_gives_the_plain_run_bit_for_bit(tmp_path, monkeypatch):
     # Reference: the same minimisation without the cache (jax.jit of the same evaluation), and the closed
     # form of the problem: min (t − 2)² subject to t <= 1.5 is t = 1.5.

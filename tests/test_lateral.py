@@ -103,6 +103,7 @@ def test_models_without_contacts_do_not_need_a_speed(wagon):
 # ---------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_wheelset_critical_speed_matches_routh_hurwitz_closed_form(wheelset):
     conicities = jnp.asarray([0.05, 0.15, 0.3])
     V = jax.jit(jax.vmap(lambda lam: hunting.critical_speed(wheelset, wheelset.parameters(conicity=lam),
@@ -129,6 +130,7 @@ def test_critical_speed_gradient_matches_finite_differences_of_closed_form(wheel
         assert float(g[name]) == pytest.approx(fd, rel=1e-5), name
 
 
+@pytest.mark.slow
 def test_bogie_critical_speed_brackets_the_scipy_sign_change(bogie):
     """V* from trackopt; scipy.linalg.eig of the state matrix is stable 0.5 % below and unstable above."""
     V = float(hunting.critical_speed(bogie, bogie.params, 1.0, 300.0))
@@ -146,6 +148,7 @@ def test_damping_ratio_of_the_hunting_mode_crosses_zero_at_the_critical_speed(wh
     assert least[0] > 0 and least[2] < 0 and abs(least[1]) < 1e-6
 
 
+@pytest.mark.slow
 def test_critical_speed_bounded_returns_bracket_ends_without_a_crossing(wheelset):
     f = lambda lo, hi: hunting.critical_speed_bounded(wheelset, wheelset.params, lo, hi)  # noqa: E731  (compiled once)
     V = routh_hurwitz_critical_speed(wheelset.params)
@@ -225,6 +228,7 @@ def test_critical_speed_constraint_value_and_gradient_match_finite_differences(b
         assert grad[j] == pytest.approx(fd, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_shipped_bogie_design_checks_every_conicity_and_a_failed_yaw_damper(bogie):
     """configs/bogie.yaml's load cases: conicity 0.05/0.15/0.3 and one yaw damper failed (factor 0.5 on
     whatever c_yd the design gives). Reference: hunting.critical_speed on the parameters set by hand."""
@@ -258,6 +262,7 @@ def test_critical_speed_constraint_needs_contacts(wagon):
         problem(model, design)
 
 
+@pytest.mark.slow
 def test_analysis_reports_critical_speed_and_margin_over_the_top_speed(wheelset):
     from trackopt.analysis import analyze
 
@@ -339,6 +344,7 @@ def test_free_wheelset_steers_along_a_long_alignment_wave():
     assert np.all(errors[1:] < errors[:-1] / 4)  # and ever closer as the wave lengthens (≥ 1/L)
 
 
+@pytest.mark.slow
 def test_alignment_steady_state_equals_track_frf_with_creep_at_the_running_speed(bogie_comfort):
     """Harmonic alignment at 200 km/h (not the config's nominal 250 km/h): the simulated steady state of
     the car body and the frame yaw equal track_frf's. Both evaluate the creep forces at the speed of
@@ -380,6 +386,7 @@ def test_lateral_comfort_objective_and_hunting_constraint_gradients(bogie_comfor
         assert r["rel_error"] < 1e-5 or max(abs(r["analytic"]), abs(r["fd"])) < 1e-9, r
 
 
+@pytest.mark.slow
 def test_analyze_reports_lateral_response_and_wd_comfort(bogie_comfort):
     """A lateral model's response section uses the car body's lateral motion and Wd (not Wb)."""
     from trackopt.analysis import analyze
@@ -401,6 +408,7 @@ def _bogie_with_series_yaw_dampers(k_yd=None):
     return from_dict(data, source="bogie.yaml with series yaw dampers")
 
 
+@pytest.mark.slow
 def test_yaw_dampers_on_very_stiff_bushes_hunt_at_the_rigid_dampers_speed(bogie):
     # k_yd → ∞: the series element is the plain damper (the bushes' deflection c ω/k → 0)
     series = _bogie_with_series_yaw_dampers(1e11)
@@ -409,6 +417,7 @@ def test_yaw_dampers_on_very_stiff_bushes_hunt_at_the_rigid_dampers_speed(bogie)
     assert float(hunting.critical_speed(series, series.params, 1.0, 400.0)) == pytest.approx(v_rigid, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_critical_speed_derivative_in_the_yaw_damper_series_stiffness_matches_finite_differences():
     series = _bogie_with_series_yaw_dampers()
     assert series.params["k_yd"] == 10e6  # the documented default per side
@@ -423,6 +432,7 @@ def test_critical_speed_derivative_in_the_yaw_damper_series_stiffness_matches_fi
     assert float(v_star(5e6)) < float(v_star(1e10))
 
 
+@pytest.mark.slow
 def test_series_lateral_damper_on_stiff_bushes_is_the_viscous_one():
     """Reference: configs/bogie_comfort.yaml with the viscous lateral damper; on bushes of 1e13 N/m
     (relative compliance ωc/k ≤ 2.5e-7 below 20 Hz) the car body's lateral FRF is the same to 1e-6."""
@@ -439,6 +449,7 @@ def test_series_lateral_damper_on_stiff_bushes_is_the_viscous_one():
     np.testing.assert_allclose(h_s, h_v, rtol=1e-6, atol=1e-9 * np.abs(h_v).max())
 
 
+@pytest.mark.slow
 def test_frf_derivatives_of_a_creep_model_match_finite_differences_forward_and_reverse(bogie_comfort):
     """The FRF's derivative rule (dX = Z⁻¹(dF − dZ X) with the sparse factors; reverse mode through the
     transposed solve Z⁻ᵀ) on the bogie with its car body on track alignment, whose creep stiffness makes

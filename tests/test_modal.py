@@ -119,6 +119,7 @@ def test_undamped_shapes_are_mass_normalised_eigenvectors(n):
     np.testing.assert_allclose(modes.frequency_hz, modes.omega_rad_s / (2 * np.pi), rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_free_free_chain_rigid_mode_is_exactly_zero_and_flagged():
     """Closed form: ω = 0 (rigid translation) and ω = √(k (1/m1 + 1/m2))."""
     mats_fn, p = free_free_chain()
@@ -161,6 +162,7 @@ def test_complex_eigenvalues_match_scipy_state_matrix_and_pencil(n, symmetric):
 
 @pytest.mark.parametrize("symmetric", [True, False], ids=["symmetric", "circulatory+gyroscopic"])
 @pytest.mark.parametrize("n", (2, 10))
+@pytest.mark.slow
 def test_complex_modes_match_python_control_damp(n, symmetric):
     """(ω_n, ζ) of every pole equal python-control's damp(ss(A, B, C, D)) for the same state space."""
     M, C, K = random_system(n, seed=300 + n, symmetric=symmetric)
@@ -274,6 +276,7 @@ def series_damper_ice(model):
     return net, dict(model.params, k_m=5e6, c_m=30e3)
 
 
+@pytest.mark.slow
 def test_series_damper_vehicle_matches_singular_pencil(ice):
     """ICE3 with series-mounted dampers (2 massless nodes): eigenvalues = finite QZ roots of the full
     pencil with singular M, to 1e-9 relative."""
@@ -286,6 +289,7 @@ def test_series_damper_vehicle_matches_singular_pencil(ice):
     assert_same_spectrum(lam, ref, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_state_space_input_transfer_function_matches_direct_solve(ice):
     """(sI − A)⁻¹B + D = [q2, s q2, q1] rows of (s²M + sC + K)⁻¹ (K_u + s C_u), with a massless node."""
     net, p = series_damper_ice(ice)
@@ -446,6 +450,7 @@ def test_overdamped_root_gradient_matches_closed_form():
     np.testing.assert_allclose(dk, [-1 / disc, 1 / disc], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_complex_gradient_is_finite_at_rigid_roots():
     """Damped free–free chain: the elastic pair has ω_n = √(k/μ), ζ = c/(2√(kμ)) (closed-form
     derivatives); the defective rigid double root contributes exactly zero, no NaN."""
@@ -466,6 +471,7 @@ def test_complex_gradient_is_finite_at_rigid_roots():
 
 
 # ----- 5. jit and vmap ------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_jit_vmap_over_designs_equals_loop(ice):
     """jit(vmap) of frequencies, complex eigenvalues/modes and a gradient through both over 4 designs
     = a Python loop of the same jitted single-design functions."""
@@ -537,6 +543,7 @@ def test_band_violation_closed_form_and_zero_outside():
     assert aggregates.band_violation(np.array([7.9, 20.1]), bands) == 0.0
 
 
+@pytest.mark.slow
 def test_band_functions_gradients_are_finite_and_match_closed_form():
     """d/dω of band_violation = Σ 2p (v − u)/(W ω) inside; 0 outside, at an edge and at ω = 0."""
     bands = np.array([[8.0, 20.0]])

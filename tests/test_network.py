@@ -260,6 +260,7 @@ def test_lateral_and_rotational_kinematics():
 
 
 # ----- JAX transformations ----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_assembly_jits_vmaps_and_differentiates(ice):
     model = ice
     mats_fn = jax.jit(model.matrices)
@@ -292,6 +293,7 @@ def test_expand_lists_dofs():
     assert specs["k_p"].members == ("primary_1.k", "primary_2.k", "primary_3.k", "primary_4.k")
 
 
+@pytest.mark.slow
 def test_pitch_plane_series_dampers_tend_to_the_viscous_ones_on_stiff_bushes():
     """Reference: the viscous pitch_plane model; dampers on bushes of 1e13 N/m answer like it to 1e-5
     (the bush's relative compliance ωc/k is at most 2.5e-6 up to 100 Hz), and soft primary bushes

@@ -54,6 +54,7 @@ def warburton():
 BOX = Box(np.array([0.5, 0.01]), np.array([1.5, 0.5]), np.array([True, True]))
 
 
+@pytest.mark.slow
 def test_dva_h2_optimum_matches_warburton_closed_form():
     ref = warburton()
     f_ref = float(dva_h2(jnp.asarray(ref)))
@@ -64,6 +65,7 @@ def test_dva_h2_optimum_matches_warburton_closed_form():
     np.testing.assert_allclose(r.theta, ref, rtol=1e-4)
 
 
+@pytest.mark.slow
 def test_constrained_dva_optimum_matches_scipy_slsqp():
     # With ζ <= 0.08 (below Warburton's 0.1525) the damping bound is active; the best tuning for it
     # comes from SLSQP on the same function (independent optimiser).
@@ -79,6 +81,7 @@ def test_constrained_dva_optimum_matches_scipy_slsqp():
     assert r.objective == pytest.approx(ref.fun, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_infeasible_problem_is_reported_infeasible():
     box = Box(np.array([0.1]), np.array([1.0]), np.array([True]))
     r = minimize(lambda t: (t[0], jnp.array([5.0 - t[0]])), box, sample_starts(box, 3, seed=0),
@@ -87,6 +90,7 @@ def test_infeasible_problem_is_reported_infeasible():
     assert r.theta[0] == pytest.approx(1.0, rel=1e-6)  # least infeasible: pressed to the bound
 
 
+@pytest.mark.slow
 def test_result_stays_inside_the_bounds():
     # The unconstrained optimum (θ = 3) lies outside the box [0.1, 2]: the answer sits on the bound.
     box = Box(np.array([0.1]), np.array([2.0]), np.array([False]))
@@ -95,6 +99,7 @@ def test_result_stays_inside_the_bounds():
     assert r.theta[0] == pytest.approx(2.0, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_starts_are_deterministic_for_a_seed_and_differ_between_seeds():
     a = sample_starts(BOX, 5, seed=3, first=[1.0, 0.1])
     b = sample_starts(BOX, 5, seed=3, first=[1.0, 0.1])
@@ -123,6 +128,7 @@ def wagon_result(quick_wagon, tmp_path_factory):
     return json.loads((out / "result.json").read_text()), out
 
 
+@pytest.mark.slow
 def test_wagon_result_json_has_the_documented_schema(wagon_result):
     res, out = wagon_result
     for key in ("baseline", "optimized", "bands_hz", "converged", "iterations", "seed"):

@@ -43,6 +43,7 @@ def _two_dof(k_w, c_w, k_b, c_b):
 
 # ----- M8: peaks at the resonances, unbounded and undefined responses ------------------------------------------
 
+@pytest.mark.slow
 def test_a_peak_narrower_than_the_grid_is_found_at_its_resonance():
     # ζ = c/(2√(k m)) = 1/(2√(1e4·4e4)) = 2.5e-5: the half-power width (5e-5 relative) is far below the
     # 0.2 % spacing of the analysis grid, which alone read 3920 (the review's M8).
@@ -78,6 +79,7 @@ def test_a_damped_model_keeps_its_grid_values_where_the_grid_resolves_the_peak(w
     assert bool(s.stable) and not bool(s.undamped) and response_notes(s, f) == []
 
 
+@pytest.mark.slow
 def test_an_unstable_operating_point_has_no_rms_or_comfort(bogie_comfort):
     # above the hunting speed (V* ≈ 464 km/h for this bogie) the lateral model has no steady state
     f = np.geomspace(0.05, 200.0, 400)
@@ -120,6 +122,7 @@ def test_a_swallowed_interrupt_ends_the_run_as_interrupted_after_the_outer_itera
     assert r.objective == pytest.approx(r.history[0]["objective"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_optimize_cli_reports_an_interrupt_before_the_first_iteration(clean_interrupts, tmp_path, capsys):
     from trackopt import optimize as cli
 
@@ -153,6 +156,7 @@ def test_gradient_summary_counts_non_finite_rows_instead_of_dropping_them():
 
 # ----- L10: a saved set is consistent -------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_saved_optimum_replaces_the_older_set_and_clears_what_a_killed_run_left(wagon, tmp_path):
     from trackopt.design import optimize
     from trackopt.design.optimizer import Settings
@@ -299,6 +303,7 @@ def test_every_frequency_input_reads_hz_and_rad_s_alike(where, in_hz, in_rad_s, 
     np.testing.assert_allclose(read(in_rad_s), expected, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_an_optimum_of_an_undamped_model_says_its_response_is_unbounded():
     from trackopt.design import optimize
     from trackopt.design.optimizer import Settings

@@ -44,6 +44,7 @@ def _three_ways(model):
 
 
 @pytest.mark.parametrize("config", ["paper_wagon.yaml", "ice.yaml"])
+@pytest.mark.slow
 def test_analysis_study_and_design_agree_to_1e_12(config):
     model = trackopt.load(config_path(config))
     rep, travel, an, row, terms = _three_ways(model)
@@ -61,6 +62,7 @@ def test_analysis_study_and_design_agree_to_1e_12(config):
             assert d == pytest.approx(a, rel=1e-12, abs=0)
 
 
+@pytest.mark.slow
 def test_rms_integrates_the_input_band_of_the_configured_wavelength_range():
     """ICE at 300 km/h on german_low extended to 150 m: the travel RMS is ∫|H|² S over V/150 m … the grid top,
     written out with numpy; the car-body modes (0.75–1.1 Hz) lie inside that band."""
@@ -81,6 +83,7 @@ def test_rms_integrates_the_input_band_of_the_configured_wavelength_range():
 
 
 @pytest.mark.parametrize("config", ["paper_wagon.yaml", "ice.yaml", "bogie_comfort.yaml"])
+@pytest.mark.slow
 def test_unweighted_rms_is_never_below_the_weighted_over_one_band(config):
     model = trackopt.load(config_path(config))
     r = analyze(model).response

@@ -40,6 +40,7 @@ def test_sdof_elasticities_are_the_closed_form_exponents():
     np.testing.assert_allclose(el.y, [np.sqrt(200.0), 3.0e4 / (2 * np.sqrt(2.0e10))], rtol=4e-15)
 
 
+@pytest.mark.slow
 def test_wagon_frequencies_obey_the_scaling_laws_of_k_over_m(wagon_el):
     # ω(αK, M) = √α ω and ω(K, αM) = ω/√α, with no dependence on damping: by Euler's theorem the
     # elasticities to the stiffnesses sum to +1/2, to the masses to −1/2, to the dampers to 0.

@@ -68,6 +68,7 @@ def small_cap(monkeypatch):
     (["--input", "random:length=1e9 m"], "--input random: a profile of 5e+09 points (length 1e+09 m / dx 0.2 m)"),
     (["--input", "random:dx=1e-9 m"], "--input random: a profile of 2e+12 points"),
 ])
+@pytest.mark.slow
 def test_runs_that_do_not_fit_in_memory_are_refused_before_allocating(args, message, small_cap, tmp_path, capsys):
     """Each of these allocated GBs within seconds (or died in ArrayMemoryError): now a one-line refusal
     with the estimate, the limit and the option that lowers it, before any array is built."""
@@ -96,6 +97,7 @@ def test_a_csv_profile_with_more_rows_than_fit_is_refused_while_reading(tmp_path
     assert len(cli_mod.read_profile_csv(str(path), memory=cli_mod.MemoryBudget(1e9, "cap")).s_m) == 1000
 
 
+@pytest.mark.slow
 def test_the_output_estimate_covers_the_trajectory_and_every_shipped_run(tmp_path):
     """The estimate is at least the bytes of the arrays a run returns (the trajectory, counted here from a
     real run of the wagon), and the shipped default (10 s every 5 ms) and the longest record of the test
@@ -149,6 +151,7 @@ def test_random_profile_refuses_a_non_positive_spacing():
         random_profile("german_low", 0, -1.0, 0.2)
 
 
+@pytest.mark.slow
 def test_a_response_that_overflows_is_refused_and_nothing_is_written(tmp_path, capsys, monkeypatch):
     """Heights of 1e303 m: the states (~1e303) and the solve are finite, the wheel force K(u − q) is not.
     A one-line error naming the output and the input's size, exit 2, no files (no Infinity anywhere)."""
@@ -209,6 +212,7 @@ def test_static_displacement_solves_regular_and_singular_stiffness():
         assert q[2] == 0.0
 
 
+@pytest.mark.slow
 def test_free_mass_on_a_damper_follows_a_step_in_the_track():
     """M x'' = c (u' − x'), u = h·H(t − t₁): the step gives the velocity c h / M, which decays at
     β = c/M while the body settles on the new level, x = h (1 − e^{−βτ}), v = βh e^{−βτ}, τ = t − t₁."""
@@ -228,6 +232,7 @@ def test_free_mass_on_a_damper_follows_a_step_in_the_track():
     assert np.all(np.isnan(np.asarray(static_wheel_loads(model, model.params))))  # no spring carries it
 
 
+@pytest.mark.slow
 def test_free_mass_starts_at_its_reference_position_under_jit():
     """u = a cos ωt, so u(0) = a ≠ 0: the static start of the free DOF is q = 0 (no rigid-mode component),
     at rest. Then x' + βx = β(u − a), so x = βa(β cos ωt + ω sin ωt)/(β² + ω²) − a + a ω²/(β² + ω²) e^{−βt}.
@@ -244,6 +249,7 @@ def test_free_mass_starts_at_its_reference_position_under_jit():
     np.testing.assert_allclose(y, ref, rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_cli_simulates_a_model_with_a_rigid_mode_given_bare_numbers(tmp_path, capsys, monkeypatch):
     """The whole command on the free mass (allow_rigid_modes: true), every quantity a bare SI number
     (L4): the CSV follows the closed form x = h (1 − e^{−β(t − t₁)})."""
@@ -309,6 +315,7 @@ def capped(max_steps, **extra):
     return run
 
 
+@pytest.mark.slow
 def test_a_non_finite_start_is_named_and_no_other_solver_suggested(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(cli_mod, "simulate", capped(50, x0=(jnp.array([np.nan, 0.0]), jnp.zeros(2))))
     monkeypatch.setattr(cli_mod, "enable_compilation_cache", lambda: None)
@@ -317,6 +324,7 @@ def test_a_non_finite_start_is_named_and_no_other_solver_suggested(tmp_path, cap
     assert "kvaerno5" not in err[-1] and "steps" not in err[-1]
 
 
+@pytest.mark.slow
 def test_an_overflowing_input_is_not_blamed_on_the_step_budget(tmp_path, capsys, monkeypatch):
     """Heights of 1e308 m: every step overflows and the budget runs out; the message says overflow."""
     monkeypatch.setattr(cli_mod, "simulate", capped(50))
@@ -329,6 +337,7 @@ def test_an_overflowing_input_is_not_blamed_on_the_step_budget(tmp_path, capsys,
 
 
 @pytest.mark.parametrize("solver, stiff_hint", [("tsit5", True), ("kvaerno5", False)])
+@pytest.mark.slow
 def test_kvaerno5_is_suggested_only_for_a_stiff_model_and_an_explicit_solver(solver, stiff_hint, tmp_path,
                                                                              capsys, monkeypatch):
     """A 1 kg mass on 1e12 N/m (|λ| = 1e6 1/s): 2 s need ~7e5 explicit steps, beyond half the budget, so the

@@ -47,6 +47,7 @@ def _fit_harmonic(t, y, w):
 
 
 # ----- steady state under harmonic input equals the FRF ------------------------------------------------
+@pytest.mark.slow
 def test_harmonic_steady_state_equals_frf_wagon(wagon):
     """Reference: trackopt.frequency.track_frf (frequency domain, itself checked against python-control)."""
     V, w, a = 33.3, 4.0, 1e-3
@@ -62,6 +63,7 @@ def test_harmonic_steady_state_equals_frf_wagon(wagon):
         np.testing.assert_allclose(Y, a * H[j], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_harmonic_steady_state_with_wheel_delays_ice(ice):
     """Four wheels, each delayed by x_i/V: the car-body response at both ends equals track_frf's, which
     multiplies each wheel's FRF by e^{iωx_i/V}."""
@@ -82,6 +84,7 @@ def test_harmonic_steady_state_with_wheel_delays_ice(ice):
 
 
 # ----- random track: RMS equals the PSD prediction ----------------------------------------------------
+@pytest.mark.slow
 def test_random_track_rms_equals_psd_prediction(wagon):
     """A periodic random-phase profile (period L) has a line spectrum whose lines carry exactly the
     spectrum's variance per bin, so the mean square of the steady-state response over one period is
@@ -107,6 +110,7 @@ def test_random_track_rms_equals_psd_prediction(wagon):
 
 
 # ----- free vibration: energy --------------------------------------------------------------------------
+@pytest.mark.slow
 def test_undamped_free_vibration_conserves_energy(wagon):
     """With D_w = D_b = 0 the mechanical energy ½vᵀMv + ½qᵀKq is a constant of the motion."""
     p = wagon.parameters(D_w=0.0, D_b=0.0)
@@ -117,6 +121,7 @@ def test_undamped_free_vibration_conserves_energy(wagon):
     np.testing.assert_allclose(E, E[0], rtol=1e-8)
 
 
+@pytest.mark.slow
 def test_damped_free_vibration_dissipates_what_the_dampers_absorb(wagon):
     """E(0) − E(t) = ∫₀ᵗ vᵀCv dt (the dampers' work), integrated here by Simpson's rule on a fine grid."""
     p = wagon.params
@@ -131,6 +136,7 @@ def test_damped_free_vibration_dissipates_what_the_dampers_absorb(wagon):
     np.testing.assert_allclose(E[0] - E[-1], absorbed, rtol=1e-7)
 
 
+@pytest.mark.slow
 def test_free_vibration_one_dof_closed_form():
     """Seed eq. 1, F = 0: x = e^{−ζω t}(x₀ cos ω_d t + (v₀ + ζω x₀)/ω_d sin ω_d t) for several ζ (fig. 3),
     the batch of damping values run under one vmap."""
@@ -152,6 +158,7 @@ def test_free_vibration_one_dof_closed_form():
 
 
 # ----- deterministic inputs ----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_step_response_includes_the_damper_impulse():
     """Base step u = h·H(t − t₁) on a 1-DOF with its damper to the track: x'' + 2ζωx' + ω²x = 2ζωu' + ω²u.
     Closed form: x = h[1 − e^{−ζωτ}(cos ω_dτ + ζω/ω_d sin ω_dτ)] + 2ζωh e^{−ζωτ} sin(ω_dτ)/ω_d, τ = t − t₁;
@@ -176,6 +183,7 @@ def test_step_response_includes_the_damper_impulse():
     np.testing.assert_allclose(sim.output("velocity mass z")[after], v_ref, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_periodic_joint_dips_steady_state_equals_fourier_series(ice):
     """Periodic angular dips every L at speed V: the steady state is Σ_k c_k H(kω₀) e^{ikω₀t}, ω₀ = 2πV/L,
     with c_k the profile's Fourier coefficients (FFT of a fine sampling) and H the four-wheel track FRF
@@ -204,6 +212,7 @@ def test_periodic_joint_dips_steady_state_equals_fourier_series(ice):
     np.testing.assert_allclose(y, ref, rtol=0, atol=1e-4 * np.max(np.abs(ref)))
 
 
+@pytest.mark.slow
 def test_sampled_profile_reproduces_harmonic(wagon):
     """A measured profile (cubic Hermite through samples every 0.5 m) of a 20 m sine gives the same
     response as the analytic Harmonic, to the interpolation error O((Δs/L)³)."""
@@ -218,6 +227,7 @@ def test_sampled_profile_reproduces_harmonic(wagon):
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-3 * np.max(np.abs(a)))
 
 
+@pytest.mark.slow
 def test_dips_are_not_stepped_over_when_kinks_are_unknown(wagon):
     """Under jit with traced parameters the kink times are unknown to the step controller; the step cap
     (half a dip's passage) still resolves every dip: same response as the eager run with jump times."""
@@ -230,6 +240,7 @@ def test_dips_are_not_stepped_over_when_kinks_are_unknown(wagon):
     np.testing.assert_allclose(traced, eager, rtol=0, atol=1e-5 * np.max(np.abs(eager)))
 
 
+@pytest.mark.slow
 def test_batched_dip_depths_scale_linearly(wagon):
     """Linearity: under vmap, the response to dips of depth d is d/d₀ times the response to depth d₀."""
     depths = jnp.array([0.002, 0.004, 0.008])
@@ -267,6 +278,7 @@ def test_gradient_of_time_domain_objective_matches_finite_differences(wagon):
     np.testing.assert_allclose(g, np.asarray(fd), rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_static_wheel_loads_carry_the_vehicle_weight(wagon, ice):
     """Σ Q_i0 = g Σ m (every body rests on the track); the symmetric ICE's four wheelsets share it
     with the front and rear bogie pairs equal."""
@@ -294,6 +306,7 @@ def test_inerters_have_no_weight():
     np.testing.assert_allclose(np.asarray(static_wheel_loads(model, model.params)), [9.80665 * 50e3], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_wheel_unloading_is_the_dynamic_over_static_load(wagon):
     """Newton on the whole vehicle: the dynamic rail force is the bodies' inertia, ΔQ = M_w a_w + M_b a_b
     (positive up-accelerations load the rail), so −ΔQ/Q₀ with Q₀ = g(M_w + M_b) is the unloading."""
@@ -361,6 +374,7 @@ def test_cli_bad_input_in_a_real_process_is_one_line_exit_2(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_lateral_bogie_above_its_critical_speed_hunts(tmp_path):
     """configs/bogie.yaml (no track inputs) from a 5 mm lateral offset of the front wheelset: below the
     critical speed (464 km/h, studies/hunting.md) the motion decays, above it it grows with the rate of
@@ -391,6 +405,7 @@ def test_lateral_bogie_above_its_critical_speed_hunts(tmp_path):
 
 
 # ----- result protocol and the solver's failure channel ---------------------------------------------------
+@pytest.mark.slow
 def test_simulation_save_writes_csv_json_and_figure(wagon, tmp_path):
     """Simulation.save (the writer the CLI uses) writes time_history.csv (t, outputs, wheel inputs; the
     CSV reproduces the trajectory to its 9 printed digits), simulation.json (to_json without the time
@@ -414,6 +429,7 @@ def test_simulation_save_writes_csv_json_and_figure(wagon, tmp_path):
     assert json.loads((out / "simulation.json").read_text()) == expected
 
 
+@pytest.mark.slow
 def test_step_budget_comes_back_through_diffrax_result(wagon):
     """diffrax's failure channel: with throw=False a run that hits max_steps returns with
     result == diffrax.RESULTS.max_steps_reached (the default throw=True raises); a successful run gives
@@ -432,6 +448,7 @@ def test_step_budget_comes_back_through_diffrax_result(wagon):
     np.testing.assert_array_equal(np.asarray(a.y), np.asarray(b.y))
 
 
+@pytest.mark.slow
 def test_cli_step_budget_is_a_one_line_config_error(monkeypatch, capsys, tmp_path):
     """The CLI turns max_steps_reached into the one-line '--duration' error with exit code 2 (in process:
     simulate is wrapped to cap the solver at 5 steps) and writes nothing."""
@@ -451,6 +468,7 @@ def test_cli_step_budget_is_a_one_line_config_error(monkeypatch, capsys, tmp_pat
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_simulation_rates_the_car_body_by_en12299_mean_comfort(wagon):
     """Reference: the EN 12299 standard method done by hand in numpy on the recorded history: the EN 12299
     Wb weighting applied to its FFT (comfort.iso_weighting, itself checked against python-control), RMS over consecutive 5 s blocks, np.percentile's 95th, N_MV = 6·a_ZP95.

@@ -90,6 +90,7 @@ def random_system(seed, n=3):
 
 
 @pytest.mark.parametrize("c", [0.2, 0.5])
+@pytest.mark.slow
 def test_damped_circulatory_flutter_boundary_matches_closed_form(c):
     """critical_value over κ equals κ* = √(((k1−k2)/2)² + c²(k1+k2)/2) (derived in circulatory_boundary)."""
     kappa = critical_value(lambda k: circulatory(k, c), 0.0, 5.0)
@@ -121,6 +122,7 @@ def test_check_flags_the_two_sides_of_the_flutter_boundary(c):
 # ---------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_negative_damping_1dof_critical_value_is_c0():
     """m ẍ + (c0 − p) ẋ + k x = 0 has Re λ = −(c0 − p)/(2m) (underdamped), zero at p* = c0."""
     c0 = 0.5
@@ -243,6 +245,7 @@ def test_critical_value_gradient_in_args_matches_closed_form_and_finite_differen
     assert fd == pytest.approx(exact, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_critical_value_gradient_in_closed_over_parameter_matches_closed_form():
     """dκ*/dk1 = ((k1−k2)/2 + c²/2)/(2κ*) from the closed form; the parameter is closed over by
     system_fn (not passed as args); forward and reverse mode agree."""
@@ -293,6 +296,7 @@ def test_no_change_in_bracket_under_jit_is_nan():
     assert np.isnan(float(p))
 
 
+@pytest.mark.slow
 def test_critical_value_under_jit_and_vmap_equals_eager():
     """jit and vmap over the damping c give the eager values (and the closed form)."""
     cs = jnp.array([0.1, 0.2, 0.4])
@@ -421,6 +425,7 @@ def test_wheelset_critical_speed_matches_routh_hurwitz_closed_form():
     assert float(V) == pytest.approx(wheelset_critical_speed(), rel=1e-8)
 
 
+@pytest.mark.slow
 def test_wheelset_speed_scan_with_numpy_roots_brackets_the_critical_speed():
     """An independent numpy.roots scan of det(Ms² + Cs + K) over V (1 m/s steps) changes sign of max Re s
     in the 1 m/s interval holding the critical speed, and check() agrees at every scanned speed."""

@@ -57,6 +57,7 @@ def delayed(h, model, speed_m_s, w):
 
 
 # ----- python-control against the frequency-domain solves -------------------------------------------
+@pytest.mark.slow
 def test_wagon_outputs_match_output_frf_and_track_frf():
     """Reference: trackopt.frequency.output_frf (per input) and track_frf (one profile) for the seed wagon's
     car displacement, car acceleration and secondary travel (all proper: the car is tied to the bogie
@@ -72,6 +73,7 @@ def test_wagon_outputs_match_output_frf_and_track_frf():
     assert_normwise_close(delayed(h, WAGON, V, w)[..., None], ref[..., None], 1e-10)
 
 
+@pytest.mark.slow
 def test_car_acceleration_has_a_feedthrough_and_displacement_none():
     """Reference: the wagon's transfer functions (seed eqs 15–16): car displacement is strictly proper
     (D = 0, python-control's dcgain 1: the car follows a static track offset), car acceleration is
@@ -86,6 +88,7 @@ def test_car_acceleration_has_a_feedthrough_and_displacement_none():
     np.testing.assert_allclose(D[1, 0], h_inf.real, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_series_node_outputs_match_output_frf_and_track_frf():
     """Reference: trackopt.frequency.output_frf and track_frf for the wagon with its secondary damper on
     rubber mounts (one massless node q1), against python-control on Model.state_space: car displacement
@@ -113,6 +116,7 @@ def test_series_node_outputs_match_output_frf_and_track_frf():
     assert np.all(np.abs(h_t[:, 4] - ref_t[:, 4]) <= 1e-10 * bound)
 
 
+@pytest.mark.slow
 def test_ice_car_acceleration_with_wheel_delays_matches_track_frf():
     """Reference: trackopt.frequency.track_frf for the ICE coach (four wheelsets on a contact stiffness,
     no damper to the track: every body acceleration is proper), car-body acceleration over a bogie
@@ -152,6 +156,7 @@ def test_output_depending_on_the_input_rate_raises(spec):
     assert outs.names[1] in str(info.value) and outs.names[0] not in str(info.value)
 
 
+@pytest.mark.slow
 def test_bogie_velocity_is_proper_with_a_feedthrough():
     """Reference: seed eqs 15–16: the bogie velocity s·H_b(s) has equal numerator and denominator
     degrees; python-control on it matches output_frf, 1e-10 normwise."""
@@ -185,6 +190,7 @@ def test_inerter_to_the_track_raises():
         model.state_space(None, [("displacement", "bogie")])
 
 
+@pytest.mark.slow
 def test_state_space_is_differentiable_in_the_parameters():
     """Reference: seed eqs 15–16 as s → ∞: the feedthrough D of the car acceleration (per track
     displacement at infinite frequency) is D_b D_w/(M_w M_b), so dD/dD_w = D_b/(M_w M_b); jax.grad

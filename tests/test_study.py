@@ -115,6 +115,7 @@ def _wagon_mck(p):
     return M, C, K
 
 
+@pytest.mark.slow
 def test_frequencies_are_the_closed_form_roots_of_the_2dof_wagon(wagon, wagon_eval):
     ev, x, y, _ = wagon_eval
     for (kw, dw), row in zip(x, y):
@@ -189,6 +190,7 @@ def reference_run(tmp_path_factory):
     return path, out
 
 
+@pytest.mark.slow
 def test_results_hold_every_design_once_in_order_and_csv_equals_npy(reference_run):
     path, out = reference_run
     study = st.load_study(path)

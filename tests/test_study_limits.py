@@ -462,6 +462,7 @@ def test_bad_distributed_options_are_one_line_errors(tmp_path, capsys, monkeypat
     assert rc == 2 and len(_errors(lines)) == 1 and _errors(lines)[0].startswith(message), lines
 
 
+@pytest.mark.slow
 def test_an_unreachable_coordinator_is_a_one_line_error_after_the_timeout(tmp_path, capsys, small_reference):
     port = _free_port()  # nothing listens there
     t0 = time.monotonic()

@@ -207,6 +207,7 @@ def test_timoshenko_tends_to_euler_and_differs_from_it_at_high_frequency():
     assert np.all(diff[2:] > 0.10) and diff[0] < 0.10
 
 
+@pytest.mark.slow
 def test_point_receptance_is_dissipative_and_conjugate_symmetric():
     """e^{+iωt}: Im α(0, ω) < 0 for ω > 0 (power in = −½ω Im α |F|² > 0); α(−ω) = conj α(ω)."""
     w = TWO_PI * np.geomspace(1.0, 8000.0, 60)
@@ -274,6 +275,7 @@ GRAD_KEYS = ("k_pad", "c_pad", "k_b", "c_b", "m_s")
 
 
 @pytest.mark.parametrize("beam,x,quantity", [("euler", 0.0, "abs"), ("timoshenko", 0.3, "real")])
+@pytest.mark.slow
 def test_gradients_match_central_finite_differences(beam, x, quantity):
     """jax.grad of |α| or Re α w.r.t. the support parameters and ω against central differences with a
     relative step of 1e-5 (truncation ~1e-10; round-off ≤ 4e-7 for the weakest sensitivity, k_b at
@@ -295,6 +297,7 @@ def test_gradients_match_central_finite_differences(beam, x, quantity):
         assert float(g_w) == pytest.approx(fd, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_jit_and_vmap_over_a_batch_of_tracks():
     batch = {k: jnp.full(4, v) for k, v in P.items()}
     batch["k_pad"] = jnp.array([100e6, 200e6, 400e6, 800e6])

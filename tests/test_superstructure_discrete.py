@@ -199,6 +199,7 @@ def test_transfer_receptance_is_reciprocal():
 
 # --- convergence with the number of sleepers -----------------------------------------------------------
 
+@pytest.mark.slow
 def test_centre_receptance_converges_with_n_sleepers():
     # Reference: the model itself, 120 sleepers. With the periodic termination 60 (and even 10) sleepers
     # give the same centre receptance to ≤ 1.1e-12 over 10 Hz–2 kHz; free ends at 60 sleepers reflect
@@ -215,6 +216,7 @@ def test_centre_receptance_converges_with_n_sleepers():
 
 # --- derivatives ---------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_gradients_match_central_finite_differences():
     # Reference: central differences, relative step 1e-4 (truncation ~1e-8). Forward mode (jacfwd) for the
     # whole Jacobian, reverse mode (grad) for one row; the last variable scales ω, so d/dω is checked too.
@@ -243,6 +245,7 @@ def test_gradients_match_central_finite_differences():
     np.testing.assert_allclose(grad1, jac[1], rtol=1e-8)
 
 
+@pytest.mark.slow
 def test_vmap_over_designs_equals_a_loop():
     track = discrete_track(10, 4, "euler")
     w = 2 * np.pi * np.array([100.0, 900.0])

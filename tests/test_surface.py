@@ -54,6 +54,7 @@ def test_every_module_declares_all_and_defines_it(path):
     assert not missing, f"{path}: __all__ names {missing} that it does not define"
 
 
+@pytest.mark.slow
 def test_no_private_name_is_imported_across_modules():
     offenders = []
     for folder in ("trackopt", "tests", "studies", "benchmarks"):
@@ -100,6 +101,7 @@ def test_the_numerical_core_does_not_import_the_upper_layers():
     assert not offenders, offenders
 
 
+@pytest.mark.slow
 def test_import_trackopt_loads_no_plotting_and_no_upper_layer():
     code = ("import sys, trackopt; bad = [m for m in sys.modules if m == 'matplotlib' or m.split('.')[:2] in "
             "[['trackopt', x] for x in ('design', 'study', 'cli', 'plots', 'analysis')]]; print(bad)")

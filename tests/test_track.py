@@ -257,6 +257,7 @@ def test_psd_vmaps_over_speed():
 
 
 @pytest.mark.parametrize("name", ["fra5", "german_high"])
+@pytest.mark.slow
 def test_profile_sample_variance_equals_band_variance(name):
     # Reference: Parseval. Harmonics on the record's Fourier bins are orthogonal over the record, so
     # mean(z²) = Σ a_k²/2 for every seed; the bins partition the band, so Σ a_k²/2 = variance(band).
@@ -268,6 +269,7 @@ def test_profile_sample_variance_equals_band_variance(name):
     assert float(jnp.mean(z**2)) == pytest.approx(float(variance(spec)), rel=1e-10)
 
 
+@pytest.mark.slow
 def test_profile_ensemble_variance_at_a_point_matches_spectrum_within_sampling_error():
     # Reference: z(x0) = Σ a_k cos(θ_k), θ_k iid U(0, 2π): E z² = σ² = Σ a_k²/2 and
     # E z⁴ = 3σ⁴ − (3/8)Σ a_k⁴, so the mean of z² over M seeds has standard error
@@ -291,6 +293,7 @@ def test_profile_ensemble_variance_at_a_point_matches_spectrum_within_sampling_e
     assert sigma2 == pytest.approx(float(variance(spec)), rel=1e-9)
 
 
+@pytest.mark.slow
 def test_profile_periodogram_follows_the_one_sided_psd():
     # Reference: bin power 2|X_k|²/N² = ∫_bin S dΩ ≈ S(Ω_k)ΔΩ (midpoint rule). For this rational S,
     # |S''/S| ≤ 20/Ω², so the relative midpoint error is ≤ (ΔΩ²/24)(20/Ω_k²) = (5/6)/k² + O(k⁻⁴);
@@ -311,6 +314,7 @@ def test_profile_periodogram_follows_the_one_sided_psd():
     assert np.all(power[outside] < 1e-28)
 
 
+@pytest.mark.slow
 def test_profile_is_deterministic_for_a_seed_and_accepts_int_or_key():
     spec = track_spectrum("german_high")
     x1, z1 = synthesize_profile(spec, 5, 100.0, 0.1)
@@ -325,6 +329,7 @@ def test_profile_is_deterministic_for_a_seed_and_accepts_int_or_key():
     np.testing.assert_allclose(x1, np.arange(1000) * 0.1, rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_profile_with_custom_band_has_that_band_variance():
     spec = track_spectrum("fra3")
     band = band_from_wavelengths(3.0, 30.0)
@@ -340,6 +345,7 @@ def test_profile_rejects_a_band_the_record_cannot_hold():
         synthesize_profile(spec, 0, 200.0, 0.25)  # λ = 0.5 m sits on the Nyquist bin
 
 
+@pytest.mark.slow
 def test_profile_jits_with_static_length_and_spacing():
     spec = track_spectrum("fra6")
     eager = synthesize_profile(spec, 3, 400.0, 0.5)[1]

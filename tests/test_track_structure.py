@@ -153,6 +153,7 @@ def test_ballasted_pitch_plane_has_an_unsprung_mode_in_the_p2_range(tmp_path):
     assert np.all((zeta[p2] > 0.1) & (zeta[p2] < 0.3))
 
 
+@pytest.mark.slow
 def test_ballasted_wheel_force_is_a_fraction_of_the_static_load(tmp_path):
     # on low-disturbance track at 300 km/h a few tenths of Q₀ at most; the rigid-track contact model gave 0.86
     from trackopt.response import reported_response, response_summary
@@ -169,6 +170,7 @@ def test_ballasted_wheel_force_is_a_fraction_of_the_static_load(tmp_path):
     assert np.all(np.isfinite(rms[-4:])) and np.all(rms[-4:] > 0)
 
 
+@pytest.mark.slow
 def test_p2_mode_frequency_gradient_matches_finite_differences(tmp_path):
     # the undamped P2-type frequencies (modes 7–10 of 18, one per wheelset) against the ballast stiffness
     model = _ballasted_ice(tmp_path)
@@ -230,6 +232,7 @@ scenario:
 """
 
 
+@pytest.mark.slow
 def test_single_wheel_on_a_rail_is_the_classical_receptance_sum(tmp_path):
     # ΔQ = r/(α_W + α_C + α_R): wheel −1/(mω²), contact 1/k_H, rail α(0, ω) (Thompson 2009, ch. 5)
     from trackopt.superstructure.continuous import receptance
@@ -249,6 +252,7 @@ def test_single_wheel_on_a_rail_is_the_classical_receptance_sum(tmp_path):
     np.testing.assert_allclose(np.asarray(res.y)[:, 0], 1.0 - alpha * dq - dq / p["k_H"], rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_coupled_ice_wheel_loads_match_the_hand_assembled_system_and_stiff_track_limit(tmp_path):
     from trackopt.frequency import output_frf
     from trackopt.superstructure.continuous import receptance
@@ -274,6 +278,7 @@ def test_coupled_ice_wheel_loads_match_the_hand_assembled_system_and_stiff_track
     np.testing.assert_allclose(np.asarray(coupled_track_frf(model, wo, p, stiff, V, w).y), rigid, rtol=1e-4)
 
 
+@pytest.mark.slow
 def test_coupled_wheel_load_gradient_matches_finite_differences(tmp_path):
     from trackopt.superstructure.coupling import coupled_track_frf
 
@@ -338,6 +343,7 @@ def test_a_bad_scaled_parameter_is_refused(tmp_path, scales, message):
         problem(model)
 
 
+@pytest.mark.slow
 def test_rail_settlement_constraint_is_the_static_displacement_under_the_coach(tmp_path):
     # by hand: the wheelset load Q0 on the lumped track (pad and ballast in series) settles the rail by
     # Q0 (1/k_pad + 1/k_ballast); Q0 from the static wheel loads of the same model
@@ -367,6 +373,7 @@ def test_rail_settlement_constraint_is_the_static_displacement_under_the_coach(t
 SHIPPED_TRACK = "studies/results/track_pads/result.json"
 
 
+@pytest.mark.slow
 def test_shipped_track_pads_optimum_is_feasible_and_lowers_the_ground_force(tmp_path):
     """Recomputes, with numpy (not the objective's code path), the figures of the optimum that
     ``python -m trackopt.optimize configs/track_pads.yaml`` ships in studies/results/track_pads: the RMS

@@ -12,6 +12,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from conftest import ROOT
 
@@ -53,6 +54,7 @@ def _probe() -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_flags_go_in_for_their_jaxlib_ranges_and_a_users_own_setting_wins():
     out = _probe()
     fusion = "--xla_cpu_use_fusion_emitters=false"
@@ -102,6 +104,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_the_suites_machine_code_gives_the_numbers_users_get():
     """conftest compiles every program of the suite with ``--xla_backend_optimization_level=0``; the
     same programs compiled with the library's own flags (a fresh interpreter without the test flag) give
