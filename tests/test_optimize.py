@@ -143,6 +143,7 @@ def test_wagon_result_json_has_the_documented_schema(wagon_result):
         assert (out / name).stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_wagon_optimum_is_feasible_and_no_ride_index_gets_worse(wagon_result):
     res, out = wagon_result
     assert res["feasible"]

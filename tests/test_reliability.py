@@ -58,6 +58,7 @@ def test_a_peak_narrower_than_the_grid_is_found_at_its_resonance():
     assert any("narrower than the frequency grid" in n for n in a.response["notes"])
 
 
+@pytest.mark.slow
 def test_an_undamped_model_has_an_unbounded_peak_and_rms_and_says_so():
     model = _two_dof("1500 kN/m", "0 N*s/m", "2500 kN/m", "0 N*s/m")
     a = analyze(model)

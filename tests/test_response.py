@@ -93,6 +93,7 @@ def test_unweighted_rms_is_never_below_the_weighted_over_one_band(config):
     assert r["rms_body_acceleration_m_s2"] >= r[f"{w.lower()}_rms_m_s2"] / bound
 
 
+@pytest.mark.slow
 def test_reports_state_the_band_and_the_extrapolation():
     model = trackopt.load(config_path("ice.yaml"))
     text = analyze(model, f_hz=F_HZ).table()

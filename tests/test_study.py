@@ -326,6 +326,7 @@ def test_bad_study_input_is_one_config_error_naming_the_field(tmp_path, over, wh
     assert str(err.value).startswith("s.yaml: " + where), str(err.value)
 
 
+@pytest.mark.slow
 def test_lateral_model_records_lateral_motion_and_wd_comfort(bogie_comfort):
     """configs/bogie_comfort.yaml (alignment inputs only): the response columns are the car body's lateral
     motion with Wd (not zeros of its absent bounce), the travels of the secondary elements on the car
