@@ -11,11 +11,11 @@ block ``C[-n_massless:, -n_massless:]`` is invertible, so they are first-order s
 symmetric (circulatory and gyroscopic terms, creep forces).
 
 All functions here are pure JAX functions of one system's arrays: jit-, vmap- and grad-able (batch
-designs with ``jax.vmap``). Each public function is a ``jax.jit`` (its integer and tolerance keywords
-static), so a call outside ``jit`` runs as one program compiled once per shape, not as dozens of
-single operations that each compile on their own. Frequencies are in rad/s. Gradients are first order and stay finite at
-repeated frequencies, at rigid-body (zero-frequency) modes and with overdamped modes; mode shapes carry
-no derivative (their tangent is zero).
+designs with ``jax.vmap``). Each public function runs under ``jax.jit`` (its integer and tolerance keywords
+static), so a call outside ``jit`` runs as one program compiled once per shape, not as dozens of single
+operations that each compile on their own. Frequencies are in rad/s. Gradients are first order and stay
+finite at repeated frequencies, at rigid-body (zero-frequency) modes and with overdamped modes; mode
+shapes carry no derivative (their tangent is zero).
 
 Ordering conventions
 --------------------
@@ -26,7 +26,6 @@ Ordering conventions
 
 from __future__ import annotations
 
-from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -35,6 +34,7 @@ import numpy as np
 
 from ._numerics.eig import RIGID_RTOL_COMPLEX, RIGID_RTOL_UNDAMPED, eig, eigenvalue_order, eigvals, gen_eigh
 from ._numerics.safe import check_n_massless, safe_div, safe_sqrt, sym
+from ._numerics.staging import jit_entry
 from .state_space import dof_rows, state_space
 
 __all__ = [
@@ -85,7 +85,7 @@ def _undamped_eigenvalues(M, K, rigid_rtol):
     return jnp.where(is_rigid, 0.0, lam), phi, is_rigid
 
 
-@partial(jax.jit, static_argnames=("rigid_rtol",))
+@jit_entry("rigid_rtol")
 def natural_frequencies(M, K, *, rigid_rtol: float = RIGID_RTOL_UNDAMPED):
     """Undamped natural frequencies of ``M q'' + K q = 0``.
 
@@ -124,7 +124,7 @@ def natural_frequencies(M, K, *, rigid_rtol: float = RIGID_RTOL_UNDAMPED):
     return safe_sqrt(lam)
 
 
-@partial(jax.jit, static_argnames=("rigid_rtol",))
+@jit_entry("rigid_rtol")
 def undamped_modes(M, K, *, rigid_rtol: float = RIGID_RTOL_UNDAMPED) -> UndampedModes:
     """Undamped natural frequencies and mass-normalised mode shapes.
 
@@ -157,7 +157,7 @@ def undamped_modes(M, K, *, rigid_rtol: float = RIGID_RTOL_UNDAMPED) -> Undamped
     return UndampedModes(omega, omega / (2 * jnp.pi), phi, is_rigid)
 
 
-@partial(jax.jit, static_argnames=("n_massless",))
+@jit_entry("n_massless")
 def undamped_modes_condensed(M, C, K, n_massless: int = 0) -> UndampedModes:
     """Undamped modes of a model, massless internal nodes condensed out.
 
@@ -175,7 +175,7 @@ def undamped_modes_condensed(M, C, K, n_massless: int = 0) -> UndampedModes:
     return undamped_modes(M, K)
 
 
-@partial(jax.jit, static_argnames=("n_massless", "rigid_rtol"))
+@jit_entry("n_massless", "rigid_rtol")
 def complex_eigenvalues(M, C, K, n_massless: int = 0, *, rigid_rtol: float = RIGID_RTOL_COMPLEX):
     """All eigenvalues of the state-space form of ``M q'' + C q' + K q = 0``.
 
@@ -219,7 +219,7 @@ def complex_eigenvalues(M, C, K, n_massless: int = 0, *, rigid_rtol: float = RIG
     return lam[eigenvalue_order(lam)]
 
 
-@partial(jax.jit, static_argnames=("rigid_rtol", "sort"))
+@jit_entry("rigid_rtol", "sort")
 def state_eigenvalues(A, *, rigid_rtol: float = RIGID_RTOL_COMPLEX, sort: bool = True):
     """Eigenvalues of a state matrix ``A`` (N, N) with the derivative rule of :func:`complex_eigenvalues`.
 
@@ -282,14 +282,14 @@ def _magnitude(lam):
     return safe_sqrt(lam.real**2 + lam.imag**2)
 
 
-@jax.jit
+@jit_entry()
 def damping_ratio(lam):
     """Damping ratio ζ = −Re λ/|λ| of complex eigenvalues ``lam`` (any shape), 0 at λ = 0 (zero derivative
     there)."""
     return safe_div(-lam.real, _magnitude(lam))
 
 
-@partial(jax.jit, static_argnames=("n_massless", "rigid_rtol"))
+@jit_entry("n_massless", "rigid_rtol")
 def complex_modes(
     M, C, K, n_massless: int = 0, *, rigid_rtol: float = RIGID_RTOL_COMPLEX
 ) -> ComplexModes:

@@ -38,7 +38,6 @@ Tolerance policy
 from __future__ import annotations
 
 import os
-from functools import partial
 from typing import Callable, NamedTuple
 
 import jax
@@ -47,6 +46,7 @@ import numpy as np
 
 from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from ._numerics.safe import is_concrete
+from ._numerics.staging import jit_entry
 from .modal import complex_eigenvalues, complex_modes
 
 __all__ = [
@@ -253,7 +253,7 @@ def _plain(a):
     return v if np.isfinite(v) else None
 
 
-@partial(jax.jit, static_argnames=("n_massless", "rigid_rtol"))
+@jit_entry("n_massless", "rigid_rtol")
 def check(M, C, K, n_massless: int = 0, *, rtol: float = STABLE_RTOL,
           rigid_rtol: float = RIGID_RTOL_COMPLEX) -> StabilityReport:
     """Stability of ``M q'' + C q' + K q = 0`` from its state-space eigenvalues.

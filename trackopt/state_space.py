@@ -12,7 +12,6 @@ with ``q_a`` the ``n_massive`` DOFs that carry mass and ``q_b`` the massless one
 
 from __future__ import annotations
 
-from functools import partial
 from typing import NamedTuple, Sequence
 
 import jax
@@ -20,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._numerics.safe import check_n_massless, is_concrete
+from ._numerics.staging import jit_entry
 
 __all__ = ["StateSpace", "state_space", "state_space_input", "dof_rows", "PROPER_RTOL"]
 
@@ -111,7 +111,7 @@ def dof_rows(n: int, n_massless: int) -> np.ndarray:
     return np.concatenate([np.arange(n_massive), 2 * n_massive + np.arange(n_massless)])
 
 
-@partial(jax.jit, static_argnames=("n_massless",))
+@jit_entry("n_massless")
 def state_space(M, C, K, n_massless: int = 0):
     """State matrix of ``M q'' + C q' + K q = f``.
 

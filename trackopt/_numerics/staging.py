@@ -12,10 +12,37 @@ runs the executable on the concrete arguments: it works the same inside and outs
 
 from __future__ import annotations
 
+import functools
+
 import jax
+import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["compile_now", "evaluate_now", "shape_structs"]
+__all__ = ["compile_now", "evaluate_now", "shape_structs", "jit_entry"]
+
+
+def jit_entry(*static_argnames: str):
+    """Decorator for a public array function: ``jax.jit`` with ``static_argnames``, after turning
+    positional lists and tuples (``[[1.0]]``) into arrays, which a bare ``jit`` would take as pytrees.
+
+    A call outside a trace then runs one program, compiled once per shape, instead of every operation
+    compiled on its own (~40 ms each on a 2-core machine).
+
+    >>> f = jit_entry()(lambda a: a.sum())
+    >>> float(f([[1.0, 2.0]]))
+    3.0
+    """
+    def decorate(fn):
+        jitted = jax.jit(fn, static_argnames=static_argnames)
+
+        @functools.wraps(fn)
+        def entry(*args, **kwargs):
+            args = tuple(jnp.asarray(a) if isinstance(a, (list, tuple)) else a for a in args)
+            return jitted(*args, **kwargs)
+
+        return entry
+
+    return decorate
 
 
 def shape_structs(args):
