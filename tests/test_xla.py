@@ -47,11 +47,20 @@ print(json.dumps(out))
 """
 
 
-def _probe() -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "TRACKOPT_XLA_WORKAROUND")}
-    proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, cwd=ROOT, env=env,
+def _library_env() -> dict:
+    """This process's environment without XLA_FLAGS or the opt-out: a child gets the library's own flags."""
+    return {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "TRACKOPT_XLA_WORKAROUND")}
+
+
+def _run_json(code: str, env: dict) -> dict:
+    """Run ``code`` in a fresh interpreter with ``env``; its last line of output, as JSON."""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env,
                           check=True)
     return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _probe() -> dict:
+    return _run_json(_PROBE, _library_env())
 
 
 @pytest.mark.slow
@@ -109,16 +118,11 @@ def test_the_suites_machine_code_gives_the_numbers_users_get():
     """conftest compiles every program of the suite with ``--xla_backend_optimization_level=0``; the
     same programs compiled with the library's own flags (a fresh interpreter without the test flag) give
     the same numbers to 1e-12 relative: eigenvalues, FRFs, and an RMS with its gradient (measured: 2e-16)."""
-    def run(env):
-        proc = subprocess.run([sys.executable, "-c", _CORE], capture_output=True, text=True, cwd=ROOT, env=env,
-                              check=True)
-        return json.loads(proc.stdout.strip().splitlines()[-1])
-
     suite_flags = os.environ.get("XLA_FLAGS", "")
     if os.environ.get("TRACKOPT_TEST_OPT_LEVEL") != "default":
         assert "--xla_backend_optimization_level=" in suite_flags
-    library = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "TRACKOPT_XLA_WORKAROUND")}
-    here, users = run(dict(os.environ)), run(library)
+    library = _library_env()
+    here, users = _run_json(_CORE, dict(os.environ)), _run_json(_CORE, library)
     assert "xla_backend_optimization_level" not in json.dumps(library)
     for name in here:
         for field in here[name]:
