@@ -10,7 +10,9 @@ mass and geometry parameter scaled by an independent factor in [0.7, 1.3]) with
 * numpy: ``np.linalg.eigvals(A)`` on the stacked A.
 
 Each timing is the best of ``--repeat`` interleaved runs, as wall-clock and as CPU time of this
-process (steadier on a shared machine). Prints one row per N.
+process (steadier on a shared machine). Prints one row per N. OpenBLAS runs on one thread
+(``OPENBLAS_NUM_THREADS=1`` unless set): its threads do not speed up 20×20 problems, and they make
+the CPU times of numpy's run meaningless.
 
 Usage::
 
@@ -23,6 +25,8 @@ import argparse
 import os
 import sys
 import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy loads OpenBLAS
 
 import jax
 import jax.numpy as jnp

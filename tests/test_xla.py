@@ -37,12 +37,18 @@ out["opt_out"] = trackopt.configure_xla_cpu()
 os.environ.pop("TRACKOPT_XLA_WORKAROUND")
 out["again"] = trackopt.configure_xla_cpu()
 out["hot"] = trackopt.hot_program_options()
+out["once"] = trackopt.once_program_options()
+flags = os.environ["XLA_FLAGS"]
+os.environ["XLA_FLAGS"] = flags + " --xla_backend_optimization_level=2"
+out["once_user_level"] = trackopt.once_program_options()
+os.environ["XLA_FLAGS"] = flags
 import jax, jax.numpy as jnp, numpy as np
 a = np.linspace(0.5, 2.0, 7)
 f = lambda x: jnp.sin(x) * jnp.exp(-x) / x
 ref = np.sin(a) * np.exp(-a) / a
 out["value_error"] = float(np.max(np.abs(np.asarray(jax.jit(f)(a)) - ref)))
 out["hot_value_error"] = float(np.max(np.abs(np.asarray(jax.jit(f, compiler_options=out["hot"])(a)) - ref)))
+out["once_value_error"] = float(np.max(np.abs(np.asarray(jax.jit(f, compiler_options=out["once"])(a)) - ref)))
 print(json.dumps(out))
 """
 
@@ -79,8 +85,12 @@ def test_flags_go_in_for_their_jaxlib_ranges_and_a_users_own_setting_wins():
     # a program run many times (the optimiser's evaluation) is compiled with the fusion emitters where the
     # process has them off, and with XLA's defaults elsewhere
     assert out["hot"] == ({"xla_cpu_use_fusion_emitters": True} if out["fast_range"] else None)
-    # programs compiled either way compute what numpy does
-    assert out["value_error"] < 1e-15 and out["hot_value_error"] < 1e-15
+    # a large program compiled to run once (a baseline evaluation, a report) is compiled with LLVM's
+    # optimisation off, unless the user's XLA_FLAGS chose an optimisation level
+    assert out["once"] == ({"xla_backend_optimization_level": 0} if out["fast_range"] else None)
+    assert out["once_user_level"] is None
+    # programs compiled any of these ways compute what numpy does
+    assert out["value_error"] < 1e-15 and out["hot_value_error"] < 1e-15 and out["once_value_error"] < 1e-15
 
 
 # The suite compiles with LLVM's optimisation off (conftest.TEST_OPT_LEVEL); this computes a few core
@@ -92,6 +102,7 @@ import json
 import jax, jax.numpy as jnp, numpy as np
 import trackopt
 from trackopt import frequency as fr, modal, random_response as rr
+from trackopt.design import problem
 from trackopt.outputs import outputs
 jax.config.update("jax_enable_x64", True)
 out = {}
@@ -109,6 +120,11 @@ for name in ("paper_wagon.yaml", "ice.yaml"):
         rms = lambda k: rr.response_rms(model, outs, model.parameters(K_w=k), 40.0,
                                         jnp.geomspace(0.2, 40.0, 256), "fra4")[0]
         out[name]["rms"] = [float(x) for x in jax.jit(jax.value_and_grad(rms))(model.params["K_w"])]
+        # the design problem's baseline, compiled to run once (once_program_options), against its jitted
+        # evaluation compiled as any program is
+        pr = problem(model)
+        out[name]["terms_once"] = np.asarray(pr.baseline_terms).ravel().tolist()
+        out[name]["terms_jit"] = np.asarray(pr.raw_evaluate(pr.baseline_theta)["terms"]).ravel().tolist()
 print(json.dumps(out))
 """
 
@@ -117,7 +133,9 @@ print(json.dumps(out))
 def test_the_suites_machine_code_gives_the_numbers_users_get():
     """conftest compiles every program of the suite with ``--xla_backend_optimization_level=0``; the
     same programs compiled with the library's own flags (a fresh interpreter without the test flag) give
-    the same numbers to 1e-12 relative: eigenvalues, FRFs, and an RMS with its gradient (measured: 2e-16)."""
+    the same numbers to 1e-12 relative: eigenvalues, FRFs, and an RMS with its gradient (measured: 2e-16).
+    With the library's flags, the seed wagon's design objective terms at the baseline, from the program
+    compiled to run once (:func:`trackopt.once_program_options`), equal those of its jitted evaluation."""
     suite_flags = os.environ.get("XLA_FLAGS", "")
     if os.environ.get("TRACKOPT_TEST_OPT_LEVEL") != "default":
         assert "--xla_backend_optimization_level=" in suite_flags
@@ -130,3 +148,6 @@ def test_the_suites_machine_code_gives_the_numbers_users_get():
             b = np.asarray(users[name][field], dtype=float)
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.max(np.abs(b)),
                                        err_msg=f"{name} {field} ({suite_flags!r})")
+    # users' run-once programs (LLVM optimisation off) give the numbers of their ordinary ones
+    wagon = users["paper_wagon.yaml"]
+    np.testing.assert_allclose(wagon["terms_once"], wagon["terms_jit"], rtol=1e-12)

@@ -54,8 +54,11 @@ def shape_structs(args):
 
 def compile_now(fn, *args):
     """``fn`` compiled ahead of time for arguments shaped like ``args`` (concrete or ShapeDtypeStructs):
-    an executable that can be called with concrete arguments, also from inside a trace."""
-    return jax.jit(fn).lower(*shape_structs(args)).compile()
+    an executable that can be called with concrete arguments, also from inside a trace. It computes
+    constants and reports, so it is compiled to run once (:func:`trackopt.once_program_options`)."""
+    from .._xla import once_program_options
+
+    return jax.jit(fn, compiler_options=once_program_options()).lower(*shape_structs(args)).compile()
 
 
 def evaluate_now(fn, *args):

@@ -116,13 +116,20 @@ class Result:
     interrupted: bool = False
 
 
+@functools.partial(jax.jit, static_argnums=(1, 2))
+def _lhs_draws(seed, n: int, d: int):
+    """The random draws of a Latin-hypercube sample: ``n`` permutations of ``range(n)`` (n, d) and uniform
+    jitter (n, d), as one program (drawn op by op they compiled ~10 programs, ~1.6 s per process)."""
+    k_perm, k_jit = jax.random.split(jax.random.PRNGKey(seed))
+    perms = jax.vmap(lambda k: jax.random.permutation(k, n))(jax.random.split(k_perm, d)).T  # (n, d)
+    return perms, jax.random.uniform(k_jit, (n, d))
+
+
 def sample_starts(box: Box, n: int, seed: int, first=None) -> np.ndarray:
     """``n`` starting points (n, d): ``first`` (clipped into the box) then a seeded Latin-hypercube sample
     of the box in the transformed (log or linear) coordinates. Deterministic for a seed."""
-    d = len(box.lo)
-    k_perm, k_jit = jax.random.split(jax.random.PRNGKey(seed))
-    perms = jax.vmap(lambda k: jax.random.permutation(k, n))(jax.random.split(k_perm, d)).T  # (n, d)
-    u = (np.asarray(perms) + np.asarray(jax.random.uniform(k_jit, (n, d)))) / n
+    perms, jitter = _lhs_draws(seed, n, len(box.lo))
+    u = (np.asarray(perms) + np.asarray(jitter)) / n
     u = np.clip(u, 1e-6, 1 - 1e-6)
     z = np.log(u) - np.log1p(-u)
     starts = np.array(jax.vmap(box.to_physical)(jnp.asarray(z)))

@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._xla import once_program_options
 from .problem import Problem, problem as build_problem
 from ..model import Model
 from .optimizer import Box, Result, Settings, minimize, sample_starts
@@ -188,10 +189,13 @@ class OptimizationResult:
         other = set()
         warnings = []
         # Each per-case computation as one compiled program, reused for every case and both designs (run op
-        # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run)
-        modes_of = jax.jit(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless))
-        roots_of = jax.jit(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs])
-        summary_of = jax.jit(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs))
+        # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run),
+        # compiled to run a few times (once_program_options: the ICE's three in ~5 s rather than ~13 s)
+        once = once_program_options()
+        modes_of = jax.jit(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
+                           compiler_options=once)
+        roots_of = jax.jit(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs], compiler_options=once)
+        summary_of = jax.jit(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs), compiler_options=once)
         for which, d in (("baseline", self.baseline), ("optimized", self.optimized)):
             theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
             p_all = pr.params(theta)
