@@ -71,6 +71,7 @@ def test_an_undamped_model_has_an_unbounded_peak_and_rms_and_says_so():
     json.dumps(a.to_json()["response"], allow_nan=True)  # plain numbers; write_json turns inf into null
 
 
+@pytest.mark.slow
 def test_a_damped_model_keeps_its_grid_values_where_the_grid_resolves_the_peak(wagon):
     f = np.geomspace(0.05, 200.0, 4000)
     s = response_summary(wagon, wagon.params, wagon.scenario.speed_nominal_m_s, f)

@@ -97,6 +97,7 @@ def test_damped_circulatory_flutter_boundary_matches_closed_form(c):
     assert float(kappa) == pytest.approx(circulatory_boundary(c), rel=1e-8)
 
 
+@pytest.mark.slow
 def test_undamped_circulatory_flutter_boundary_matches_closed_form():
     """With C = 0 the frequencies coalesce and flutter at κ* = |k1−k2|/2 = 1.5 (μ turns complex)."""
     kappa = critical_value(lambda k: circulatory(k, 0.0), 0.0, 5.0)

@@ -167,6 +167,7 @@ def test_bogie_velocity_is_proper_with_a_feedthrough():
     assert_normwise_close(control_response(ss, w), np.asarray(fr.output_frf(WAGON, outs, WAGON.params, w)), 1e-10)
 
 
+@pytest.mark.slow
 def test_improper_output_under_jit_is_nan_in_its_rows_only():
     """Reference: the one traced-vs-concrete idiom (trackopt._numerics.safe.is_concrete): under jit an
     improper output cannot raise, so its rows of C and D are NaN; a proper one is unchanged."""
