@@ -119,7 +119,8 @@ class Result:
 @functools.partial(jax.jit, static_argnums=(1, 2))
 def _lhs_draws(seed, n: int, d: int):
     """The random draws of a Latin-hypercube sample: ``n`` permutations of ``range(n)`` (n, d) and uniform
-    jitter (n, d), as one program (drawn op by op they compiled ~10 programs, ~1.6 s per process)."""
+    jitter (n, d), as one program (drawn op by op, the ICE problem's took ~1.6 s of compilation per
+    process, as one ~1.0 s)."""
     k_perm, k_jit = jax.random.split(jax.random.PRNGKey(seed))
     perms = jax.vmap(lambda k: jax.random.permutation(k, n))(jax.random.split(k_perm, d)).T  # (n, d)
     return perms, jax.random.uniform(k_jit, (n, d))

@@ -190,7 +190,7 @@ class OptimizationResult:
         warnings = []
         # Each per-case computation as one compiled program, reused for every case and both designs (run op
         # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run),
-        # compiled to run a few times (once_program_options: the ICE's three in ~5 s rather than ~13 s)
+        # compiled to run a few times (once_program_options: the ICE's three in ~7 s rather than ~13 s)
         once = once_program_options()
         modes_of = jax.jit(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
                            compiler_options=once)
