@@ -85,14 +85,18 @@ def _opted_out() -> bool:
     return os.environ.get(OPT_OUT_ENV, "").strip().lower() in ("0", "false", "no", "off")
 
 
+def _compile_options_apply() -> bool:
+    """Whether the per-program compiler options below apply: a jaxlib of :data:`FAST_COMPILE_JAXLIB`, where
+    they were measured, and no opt-out."""
+    return not _opted_out() and _in_range(_jaxlib_version(), FAST_COMPILE_JAXLIB)
+
+
 def hot_program_options() -> dict | None:
     """``compiler_options`` for ``jax.jit`` of a program that runs many times after one compilation: XLA's
     fusion emitters, which :func:`configure_xla_cpu` turns off process-wide for faster compilation on
     the jaxlib versions of :data:`FAST_COMPILE_JAXLIB`. None (XLA's defaults) on other versions, where the
     option may not exist, or when the flags are opted out of."""
-    if _opted_out() or not _in_range(_jaxlib_version(), FAST_COMPILE_JAXLIB):
-        return None
-    return {"xla_cpu_use_fusion_emitters": True}
+    return {"xla_cpu_use_fusion_emitters": True} if _compile_options_apply() else None
 
 
 def once_program_options() -> dict | None:
@@ -103,8 +107,7 @@ def once_program_options() -> dict | None:
     instead of ~10 ms; the values agree to rounding (measured ≤ 1.3e-15 relative). None (XLA's
     defaults) outside :data:`FAST_COMPILE_JAXLIB`, where it was not measured, when the flags are opted
     out of, or when the user's ``XLA_FLAGS`` sets an optimisation level of its own."""
-    if (_opted_out() or not _in_range(_jaxlib_version(), FAST_COMPILE_JAXLIB)
-            or "xla_backend_optimization_level" in os.environ.get("XLA_FLAGS", "")):
+    if not _compile_options_apply() or "xla_backend_optimization_level" in os.environ.get("XLA_FLAGS", ""):
         return None
     return {"xla_backend_optimization_level": 0}
 

@@ -18,6 +18,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._xla import once_program_options
+
 __all__ = ["compile_now", "evaluate_now", "shape_structs", "jit_entry"]
 
 
@@ -56,8 +58,6 @@ def compile_now(fn, *args):
     """``fn`` compiled ahead of time for arguments shaped like ``args`` (concrete or ShapeDtypeStructs):
     an executable that can be called with concrete arguments, also from inside a trace. It computes
     constants and reports, so it is compiled to run once (:func:`trackopt.once_program_options`)."""
-    from .._xla import once_program_options
-
     return jax.jit(fn, compiler_options=once_program_options()).lower(*shape_structs(args)).compile()
 
 
