@@ -6,7 +6,8 @@ run), the two checkouts in turn. The
 other revision (``--ref``, default ``HEAD``) is checked out into a temporary git worktree and imported
 from there (``PYTHONPATH``), so both run on this interpreter and its packages.
 Printed side by side: the process's wall time, the optimiser's wall time and time to the first outer
-iteration (from ``result.json``), evaluations, the objective, and the ratios.
+iteration (from ``result.json``), evaluations and runs of the compiled evaluation, the objective, and
+the ratios.
 
     python benchmarks/bench_main_job.py [--ref REV] [--warm N] [configs/ice.yaml]
 """
@@ -37,7 +38,7 @@ def run_once(src: str, config: str, cache: str, out: str) -> dict:
         res = json.load(fh)
     return {"wall": wall, "optimiser": res.get("wall_time_s", float("nan")),
             "first": res.get("time_to_first_iteration_s", float("nan")), "evaluations": res["evaluations"],
-            "objective": res["optimized"]["objective"]}
+            "calls": res.get("program_calls", "-"), "objective": res["optimized"]["objective"]}
 
 
 def main(argv=None):
@@ -62,16 +63,16 @@ def main(argv=None):
                 if (name, kind) not in rows or r["wall"] < rows[(name, kind)]["wall"]:
                     rows[(name, kind)] = r
                 print(f"{name:>14} {kind}: {r['wall']:6.1f} s wall, optimiser {r['optimiser']:6.1f} s, first "
-                      f"outer {r['first']:5.1f} s, {r['evaluations']} evaluations, objective "
+                      f"outer {r['first']:5.1f} s, {r['evaluations']} evaluations in {r['calls']} program runs, objective "
                       f"{r['objective']:.9g}", flush=True)
         finally:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", ref_src], capture_output=True)
     this, ref = "this tree", f"ref {args.ref}"
-    print(f"\n{'':>6} {'wall (ref / this)':>20} {'optimiser':>12} {'first outer':>12} {'evaluations':>14}")
+    print(f"\n{'':>6} {'wall (ref / this)':>20} {'optimiser':>12} {'first outer':>12} {'evaluations':>14} {'program runs':>14}")
     for kind in ("cold", "warm"):
         a, b = rows[(this, kind)], rows[(ref, kind)]
         print(f"{kind:>6} {b['wall'] / a['wall']:19.2f}× {b['optimiser'] / a['optimiser']:11.2f}× "
-              f"{b['first'] / a['first']:11.2f}× {b['evaluations']:>6} / {a['evaluations']:<6}")
+              f"{b['first'] / a['first']:11.2f}× {b['evaluations']:>6} / {a['evaluations']:<6} {b['calls']:>6} / {a['calls']:<6}")
     rel = abs(rows[(this, 'cold')]['objective'] - rows[(ref, 'cold')]['objective']) / abs(rows[(ref, 'cold')]['objective'])
     print(f"objective: relative difference {rel:.1e} (the issue's bar: 1e-6)")
 

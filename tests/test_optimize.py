@@ -110,6 +110,32 @@ def test_starts_are_deterministic_for_a_seed_and_differ_between_seeds():
     assert np.all((a >= BOX.lo) & (a <= BOX.hi))
 
 
+def rosenbrock(t):
+    return (1.0 - t[0]) ** 2 + 100.0 * (t[1] - t[0] ** 2) ** 2
+
+
+@pytest.mark.slow
+def test_starts_run_together_follow_the_paths_they_follow_alone():
+    # Reference: each start minimised on its own. L-BFGS runs the starts together without lockstep (a
+    # start in a long line search does not hold the others back), so every start must reach the point,
+    # with the evaluations, that it reaches alone; the batched program runs as often as the start that
+    # needs the most evaluations (one outer iteration), not once per line-search step of the slowest
+    # start in every iteration.
+    box = Box(np.array([-2.0, -1.0]), np.array([2.0, 3.0]), np.array([False, False]))
+    fun = lambda t: (rosenbrock(t), jnp.zeros(0))  # noqa: E731
+    starts = np.array([[-1.5, 2.5], [-0.2, 2.9], [1.2, 1.3]])  # alone: 54, 65 and 20 runs (78 in lockstep)
+    settings = Settings(outer_iterations=1)
+    together = minimize(fun, box, starts, settings)
+    alone = [minimize(fun, box, s[None], settings) for s in starts]
+    np.testing.assert_allclose(together.thetas, np.concatenate([a.thetas for a in alone]), rtol=1e-12)
+    np.testing.assert_allclose(together.objectives, [a.objective for a in alone], rtol=1e-12, atol=1e-300)
+    assert together.evaluations == sum(a.evaluations for a in alone)
+    assert together.program_calls == max(a.program_calls for a in alone)
+    # the starts need different numbers of evaluations (with the lockstep loop this test fails)
+    assert len({a.program_calls for a in alone}) > 1
+    np.testing.assert_allclose(together.theta, [1.0, 1.0], rtol=1e-6)  # Rosenbrock's minimum
+
+
 # ----- the wagon design problem through the config and the CLI --------------------------------------
 @pytest.fixture(scope="module")
 def quick_wagon(tmp_path_factory):

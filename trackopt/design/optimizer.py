@@ -24,8 +24,10 @@ The outer loop runs in Python (a handful of iterations), so callers see progress
 design found so far if interrupted. L-BFGS runs its iterations in Python too, on (starts, variables)
 NumPy arrays, around one compiled program that evaluates L and ∇L of every start: compiling that one
 evaluation is most of a design run's start-up, and a loop compiled into XLA would hold several copies
-of it (the line search's and the iteration's). Adam's fixed-length loop is one jitted call. With
-``program_cache`` that program is traced once per machine (:func:`trackopt.io.cached_program`).
+of it (the line search's and the iteration's). Each run of the program evaluates the next trial point of
+every start still iterating, so a start in a long line search does not hold the others back. Adam's
+fixed-length loop is one jitted call. With ``program_cache`` that program is traced once per machine
+(:func:`trackopt.io.cached_program`).
 """
 
 from __future__ import annotations
@@ -108,6 +110,7 @@ class Result:
     best_start: int
     iterations: int  # inner iterations summed over the outer loop, for the best start
     evaluations: int  # objective+gradient evaluations, all starts together
+    program_calls: int  # runs of the compiled batched evaluation (L-BFGS) or outer step (Adam)
     thetas: np.ndarray  # (S, d) every start's end point
     objectives: np.ndarray  # (S,)
     max_violations: np.ndarray  # (S,)
@@ -178,7 +181,7 @@ def _two_loop(g, S_hist, Y_hist, n_hist, newest):
 
 
 def _inner_lbfgs(vg, z0, settings: Settings, memory=None):
-    """Minimise L(z) for every start at once: L-BFGS with a backtracking (Armijo) line search.
+    """Minimise L(z) for every start at once: L-BFGS with a weak Wolfe line search.
 
     ``vg(z)`` evaluates every start together: (L (S,), ∇L (S, d), aux) as NumPy arrays, ``aux`` a tuple of
     (S, ...) arrays that are carried along with the accepted points (the objective and constraints). The loop itself runs
@@ -186,81 +189,112 @@ def _inner_lbfgs(vg, z0, settings: Settings, memory=None):
     a loop that holds several copies of it (the optimiser's former in-XLA L-BFGS with a zoom line search
     took ~60 s to compile for the ICE problem). ``memory``: the curvature pairs a previous call returned
     (the start of a warm start), else None. Returns (z, aux at z, inner iterations per start, evaluations,
-    memory)."""
+    memory).
+
+    The starts do not wait for one another: each call of ``vg`` evaluates the next trial point of every
+    start still running, whether that start is in the middle of a line search or has just begun an
+    iteration. A start's sequence of trial points is the one it would follow alone; only the number of
+    calls changes (the most trial points any start needs, not the sum over iterations of the longest
+    line search: the ICE problem's 8 starts take 222 calls, 323 in lockstep, with the same 1359 trial
+    points and the same optimum bit for bit).
+    """
     S, d = z0.shape
     m = settings.memory_size
     z = np.clip(np.asarray(z0, float), -_Z_MAX, _Z_MAX)
     Lz, g, aux = vg(z)
+    Lz, g, aux = np.array(Lz, float), np.array(g, float), tuple(np.array(a) for a in aux)  # updated row by row
     evals = S
     if memory is None:
         S_hist, Y_hist = np.zeros((S, m, d)), np.zeros((S, m, d))
         n_hist, newest = np.zeros(S, int), np.full(S, m - 1)
     else:
         S_hist, Y_hist, n_hist, newest = (np.array(x) for x in memory)
-    it = np.zeros(S, int)
+    it = np.zeros(S, int)  # completed iterations (an accepted step), per start
+    rounds = np.zeros(S, int)  # iterations begun (with or without an accepted step), per start
     active = np.isfinite(Lz) & np.all(np.isfinite(g), axis=1) & (np.linalg.norm(g, axis=1) > settings.gradient_tol)
+    active &= settings.inner_iterations > 0
     c1, c2 = 1e-4, 0.9
-    for _ in range(settings.inner_iterations):
-        if not active.any():
-            break
-        interrupts.check()
-        direction = _two_loop(g, S_hist, Y_hist, n_hist, newest)
-        slope = np.sum(g * direction, axis=1)
-        uphill = ~(slope < 0)  # not a descent direction (or NaN): restart from steepest descent
-        direction[uphill] = -g[uphill]
+    # the line search of the iteration each start is in
+    direction, slope, alpha = np.zeros((S, d)), np.zeros(S), np.zeros(S)
+    lo, hi = np.zeros(S), np.full(S, np.inf)
+    armijo_found, steps = np.zeros(S, bool), np.zeros(S, int)
+    z_new, L_new, g_new, aux_new = z.copy(), Lz.copy(), g.copy(), tuple(a.copy() for a in aux)
+
+    def begin(rows):
+        """Start an iteration for the starts ``rows`` (bool): the L-BFGS direction and the first step."""
+        nonlocal slope, alpha
+        dirs = _two_loop(g, S_hist, Y_hist, n_hist, newest)
+        s_ = np.sum(g * dirs, axis=1)
+        uphill = rows & ~(s_ < 0)  # not a descent direction (or NaN): restart from steepest descent
+        dirs[uphill] = -g[uphill]
         n_hist[uphill] = 0
-        slope = np.sum(g * direction, axis=1)
+        direction[rows] = dirs[rows]
+        slope = np.where(rows, np.sum(g * direction, axis=1), slope)
         gnorm = np.linalg.norm(g, axis=1)
-        alpha = np.where(n_hist > 0, 1.0, np.minimum(1.0, 1.0 / np.maximum(gnorm, 1e-300)))
-        pending = active.copy()
-        z_new, L_new, g_new, aux_new = z.copy(), Lz.copy(), g.copy(), tuple(a.copy() for a in aux)
+        alpha = np.where(rows, np.where(n_hist > 0, 1.0, np.minimum(1.0, 1.0 / np.maximum(gnorm, 1e-300))), alpha)
+        lo[rows], hi[rows] = 0.0, np.inf
+        armijo_found[rows], steps[rows] = False, 0
+        z_new[rows], L_new[rows], g_new[rows] = z[rows], Lz[rows], g[rows]
+        for a_new, a in zip(aux_new, aux):
+            a_new[rows] = a[rows]
+
+    begin(active)
+    pending = active.copy()  # the starts with a trial point to evaluate
+    while pending.any():
+        interrupts.check()
+        trial = np.where(pending[:, None], np.clip(z + alpha[:, None] * direction, -_Z_MAX, _Z_MAX), z)
+        Lt, gt, aux_t = vg(trial)
+        evals += int(pending.sum())
+        steps += pending
         # Weak Wolfe line search by bracketing (Lewis and Overton, Math. Program. 141, 2013): sound for
         # the kinks a design objective has (a max over load cases), and it keeps sᵀy > 0 for the update.
-        lo, hi = np.zeros(S), np.full(S, np.inf)
-        armijo_found = np.zeros(S, bool)
-        for _ in range(settings.max_linesearch_steps):
-            trial = np.where(pending[:, None], np.clip(z + alpha[:, None] * direction, -_Z_MAX, _Z_MAX), z)
-            Lt, gt, aux_t = vg(trial)
-            evals += int(pending.sum())
-            finite = np.isfinite(Lt) & np.all(np.isfinite(gt), axis=1)
-            armijo = pending & finite & (Lt <= Lz + c1 * alpha * slope)
-            curvature = np.sum(gt * direction, axis=1) >= c2 * slope
-            # remember the latest point with sufficient decrease: the fallback if the bracket runs out
-            z_new[armijo], L_new[armijo], g_new[armijo] = trial[armijo], Lt[armijo], gt[armijo]
-            for a_new, a_t in zip(aux_new, aux_t):
-                a_new[armijo] = a_t[armijo]
-            armijo_found |= armijo
-            done = armijo & curvature
-            pending &= ~done
-            if not pending.any():
-                break
-            hi = np.where(pending & ~armijo, alpha, hi)
-            lo = np.where(pending & armijo, alpha, lo)
-            alpha = np.where(pending, np.where(np.isfinite(hi), 0.5 * (lo + hi), 2.0 * lo), alpha)
-            # a decrease the step could bring is below the rounding of L: no point in bisecting further
-            pending &= ~(~armijo_found & (alpha * np.abs(slope) < 1e-13 * (1.0 + np.abs(Lz))))
-            if not pending.any():
-                break
-        pending &= ~armijo_found  # out of steps: take the last sufficient-decrease point if there is one
+        finite = np.isfinite(Lt) & np.all(np.isfinite(gt), axis=1)
+        armijo = pending & finite & (Lt <= Lz + c1 * alpha * slope)
+        curvature = np.sum(gt * direction, axis=1) >= c2 * slope
+        # remember the latest point with sufficient decrease: the fallback if the bracket runs out
+        z_new[armijo], L_new[armijo], g_new[armijo] = trial[armijo], Lt[armijo], gt[armijo]
+        for a_new, a_t in zip(aux_new, aux_t):
+            a_new[armijo] = a_t[armijo]
+        armijo_found |= armijo
+        searching = pending & ~(armijo & curvature)
+        hi = np.where(searching & ~armijo, alpha, hi)
+        lo = np.where(searching & armijo, alpha, lo)
+        alpha = np.where(searching, np.where(np.isfinite(hi), 0.5 * (lo + hi), 2.0 * lo), alpha)
+        # a decrease the step could bring is below the rounding of L: no point in bisecting further
+        searching &= ~(~armijo_found & (alpha * np.abs(slope) < 1e-13 * (1.0 + np.abs(Lz))))
+        out_of_steps = searching & (steps >= settings.max_linesearch_steps)
+        ended = pending & ~(searching & ~out_of_steps)
+        pending &= ~ended
+        if not ended.any():
+            continue
+        # The iterations that ended: out of steps, take the last sufficient-decrease point if there is one.
         # No acceptable step: along an L-BFGS direction, forget the curvature pairs and try steepest
         # descent next; along steepest descent, this start is done (a kink or the limit of precision).
-        stuck = pending & (n_hist == 0)
-        n_hist[pending] = 0
+        failed = out_of_steps & ~armijo_found
+        stuck = failed & (n_hist == 0)
+        n_hist[failed] = 0
         step, dg = z_new - z, g_new - g
         sy = np.sum(step * dg, axis=1)
-        keep = active & ~pending & (sy > 1e-12 * np.linalg.norm(step, axis=1) * np.linalg.norm(dg, axis=1))
+        keep = ended & ~failed & (sy > 1e-12 * np.linalg.norm(step, axis=1) * np.linalg.norm(dg, axis=1))
         newest = np.where(keep, (newest + 1) % m, newest)
         rows = np.flatnonzero(keep)
         S_hist[rows, newest[rows]] = step[rows]
         Y_hist[rows, newest[rows]] = dg[rows]
         n_hist = np.where(keep, np.minimum(n_hist + 1, m), n_hist)
         df = Lz - L_new
-        it += active & ~pending
-        z, Lz, g, aux = z_new, L_new, g_new, aux_new
+        it += ended & ~failed
+        rounds += ended
+        z[ended], Lz[ended], g[ended] = z_new[ended], L_new[ended], g_new[ended]
+        for a, a_new in zip(aux, aux_new):
+            a[ended] = a_new[ended]
         # Stop on a small gradient or when an iteration no longer lowers L (relative 'ftol', as L-BFGS-B
         # does): a variable pressed against its bound has a vanishing logit gradient.
-        small_step = (it > 5) & ~pending & (df <= settings.ftol * (1.0 + np.abs(Lz)))
-        active &= ~stuck & (np.linalg.norm(g, axis=1) > settings.gradient_tol) & ~small_step
+        small_step = (it > 5) & ~failed & (df <= settings.ftol * (1.0 + np.abs(Lz)))
+        active &= ~(ended & (stuck | ~(np.linalg.norm(g, axis=1) > settings.gradient_tol) | small_step
+                             | (rounds >= settings.inner_iterations)))
+        again = ended & active
+        begin(again)
+        pending |= again
     return z, aux, it, evals, (S_hist, Y_hist, n_hist, newest)
 
 
@@ -354,11 +388,13 @@ def minimize(
         # solve is a quasi-Newton step rather than a short steepest-descent one (ICE: 1547 -> 1346
         # evaluations, same optimum and active set)
         memory = [None]
+        calls = [0]
 
         def step(z, lam, rho):
             lam_np, rho_np = np.asarray(lam), np.asarray(rho)
 
             def vg(zz):
+                calls[0] += 1
                 (value, (f, gi)), grad = value_and_grad(jnp.asarray(zz), lam_np, rho_np)
                 return np.asarray(value), np.asarray(grad), (np.asarray(f), np.asarray(gi))
 
@@ -373,7 +409,12 @@ def minimize(
             fz, gi = fg(z)
             return z, jnp.maximum(0.0, lam + rho * gi), fz, gi, it, evals
 
-        step = jax.jit(jax.vmap(outer_step), compiler_options=hot_program_options())
+        jitted_step = jax.jit(jax.vmap(outer_step), compiler_options=hot_program_options())
+        calls = [0]
+
+        def step(z, lam, rho):
+            calls[0] += 1
+            return jitted_step(z, lam, rho)
 
     prev_violation = jnp.full((n_starts,), jnp.inf)
     total_it = np.zeros(n_starts, int)
@@ -448,6 +489,7 @@ def minimize(
         best_start=int(best),
         iterations=int(total_it[best]),
         evaluations=int(total_evals),
+        program_calls=int(calls[0]),
         thetas=thetas,
         objectives=fz,
         max_violations=viol,

@@ -317,6 +317,7 @@ class OptimizationResult:
             "interrupted": self.result.interrupted,
             "iterations": self.result.iterations,
             "evaluations": self.result.evaluations,
+            "program_calls": self.result.program_calls,
             "time_to_first_iteration_s": self.result.history[0]["elapsed_s"] if self.result.history else None,
             "seed": self.seed,
             "starts": self.starts,
@@ -439,7 +440,8 @@ class OptimizationResult:
         out = [f"# Suspension optimisation: {j['model']}", ""]
         out.append(f"- result: {'feasible' if j['feasible'] else '**infeasible**'}, "
                    f"{'converged' if j['converged'] else 'not converged'}; seed {j['seed']}, {j['starts']} starts "
-                   f"(best #{j['best_start']}), {j['iterations']} iterations, {j['evaluations']} evaluations, "
+                   f"(best #{j['best_start']}), {j['iterations']} iterations, {j['evaluations']} evaluations "
+                   f"({j['program_calls']} program runs), "
                    f"{j['wall_time_s']:.1f} s")
         out.append(f"- load cases: {', '.join(j['load_cases'])}")
         out.append("")
