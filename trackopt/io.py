@@ -329,10 +329,14 @@ def write_json(path: str, obj) -> None:
     write_text(path, json.dumps(json_safe(obj), indent=2, allow_nan=False) + "\n")
 
 
-def save_figure(fig, path: str, dpi: int = 120) -> None:
-    """Save a matplotlib figure atomically and close it."""
+def save_figure(fig, path: str, dpi: int = 120, crop: bool = True) -> None:
+    """Save a matplotlib figure atomically and close it.
+
+    ``crop``: cut the image to what is drawn (``bbox_inches="tight"``, which draws the figure twice), so
+    that a legend or label outside the figure's frame is kept. A figure laid out by ``tight_layout`` with
+    everything inside its frame can pass False."""
     import matplotlib.pyplot as plt
 
     fmt = os.path.splitext(path)[1].lstrip(".") or "png"
-    _atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight"))
+    _atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight" if crop else None))
     plt.close(fig)

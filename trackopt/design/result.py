@@ -464,8 +464,10 @@ class OptimizationResult:
 
         say = progress or (lambda msg: None)
         files = {"report.md": lambda path: write_text(path, self.markdown())}
+        # the result's figures are laid out by tight_layout, everything inside their frames: not cropped,
+        # they are drawn once rather than twice (~0.8 s of the ICE run's three)
         for name, fig in self.plot().items():
-            files[name] = lambda path, fig=fig: plots.save(fig, path)
+            files[name] = lambda path, fig=fig: plots.save(fig, path, crop=False)
         written = write_set(out, files, "result.json", self.to_json(), "optimize run")
         for p in written:
             say(f"wrote {p}")

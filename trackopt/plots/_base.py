@@ -19,8 +19,8 @@ def pyplot():
     return plt
 
 
-def save(fig, path: str, dpi: int = 120) -> None:
-    """Save ``fig`` to ``path`` atomically (:func:`trackopt.io.save_figure`) and close it."""
+def save(fig, path: str, dpi: int = 120, crop: bool = True) -> None:
+    """Save ``fig`` to ``path`` atomically (:func:`trackopt.io.save_figure`, ``crop`` as there) and close it."""
     from ..io import save_figure
 
-    save_figure(fig, path, dpi=dpi)
+    save_figure(fig, path, dpi=dpi, crop=crop)
