@@ -222,16 +222,14 @@ def _inner_lbfgs(vg, z0, settings: Settings, memory=None):
 
     def begin(rows):
         """Start an iteration for the starts ``rows`` (bool): the L-BFGS direction and the first step."""
-        nonlocal slope, alpha
         dirs = _two_loop(g, S_hist, Y_hist, n_hist, newest)
-        s_ = np.sum(g * dirs, axis=1)
-        uphill = rows & ~(s_ < 0)  # not a descent direction (or NaN): restart from steepest descent
+        uphill = rows & ~(np.sum(g * dirs, axis=1) < 0)  # not a descent direction (or NaN): steepest descent
         dirs[uphill] = -g[uphill]
         n_hist[uphill] = 0
         direction[rows] = dirs[rows]
-        slope = np.where(rows, np.sum(g * direction, axis=1), slope)
-        gnorm = np.linalg.norm(g, axis=1)
-        alpha = np.where(rows, np.where(n_hist > 0, 1.0, np.minimum(1.0, 1.0 / np.maximum(gnorm, 1e-300))), alpha)
+        slope[rows] = np.sum(g[rows] * direction[rows], axis=1)
+        gnorm = np.linalg.norm(g[rows], axis=1)
+        alpha[rows] = np.where(n_hist[rows] > 0, 1.0, np.minimum(1.0, 1.0 / np.maximum(gnorm, 1e-300)))
         lo[rows], hi[rows] = 0.0, np.inf
         armijo_found[rows], steps[rows] = False, 0
         z_new[rows], L_new[rows], g_new[rows] = z[rows], Lz[rows], g[rows]
