@@ -27,8 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .config import load
 
+    enable_compilation_cache()  # before the config: loading it compiles the model's matrices
     model = load(args.config)
-    enable_compilation_cache()
     from .analysis import analyze
 
     if args.out:

@@ -67,8 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     from .config import load
     from .design import problem
 
+    enable_compilation_cache()  # before the config: loading it compiles the model's matrices
     model = load(args.config)
-    enable_compilation_cache()
     pr = problem(model)
     if args.check_gradients:
         from .design import check_gradients, gradient_summary

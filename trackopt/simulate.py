@@ -331,6 +331,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .config import load
 
+    enable_compilation_cache()  # before the config: loading it compiles the model's matrices
     model = load(args.config)
     if args.speed is not None:
         speed = parse_quantity(args.speed, "speed", "--speed")
@@ -377,7 +378,6 @@ def main(argv: list[str] | None = None) -> int:
     if not isinstance(profile, Flat) and not model.network.inputs:
         raise ConfigError("--input", "this model has no track inputs; use free:<dof>=<displacement> for free "
                                      "vibration")
-    enable_compilation_cache()
     n_t = int(round(duration / dt)) + 1
     t_s = np.linspace(0.0, (n_t - 1) * dt, n_t)
     drives = sorted({"vertical" if i.direction == "z" else "lateral" if i.direction == "y" else i.direction

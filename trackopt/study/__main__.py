@@ -141,10 +141,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_chunks is not None and args.max_chunks < 1:
         raise ConfigError("--max-chunks", f"expected a positive number of chunks, got {args.max_chunks}")
     _initialize_distributed(args)  # before anything starts JAX's backend
-    study = load_study(args.study)
     from ..io import check_out_dir, enable_compilation_cache
 
-    enable_compilation_cache()
+    enable_compilation_cache()  # before the study: loading its model compiles the model's matrices
+    study = load_study(args.study)
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.study))[0])
     check_out_dir(out)
     if args.sensitivity:
