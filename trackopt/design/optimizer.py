@@ -43,7 +43,7 @@ import numpy as np
 import optax
 
 from .. import interrupts
-from .._xla import hot_program_options
+from .._xla import hot_program_options, once_program_options
 
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
 
@@ -119,14 +119,22 @@ class Result:
     interrupted: bool = False
 
 
-@functools.partial(jax.jit, static_argnums=(1, 2))
 def _lhs_draws(seed, n: int, d: int):
     """The random draws of a Latin-hypercube sample: ``n`` permutations of ``range(n)`` (n, d) and uniform
-    jitter (n, d), as one program (drawn op by op, the ICE problem's took ~1.6 s of compilation per
-    process, as one ~1.0 s)."""
-    k_perm, k_jit = jax.random.split(jax.random.PRNGKey(seed))
-    perms = jax.vmap(lambda k: jax.random.permutation(k, n))(jax.random.split(k_perm, d)).T  # (n, d)
-    return perms, jax.random.uniform(k_jit, (n, d))
+    jitter (n, d), as one program compiled to run once (drawn op by op, the ICE problem's took ~1.6 s of
+    compilation per process; as one program ~1.0 s, with LLVM's optimisation off ~0.3 s, the same bits:
+    integer operations, a sort and a bit cast)."""
+    return _lhs_program()(seed, n, d)
+
+
+@functools.cache
+def _lhs_program():
+    def draws(seed, n, d):
+        k_perm, k_jit = jax.random.split(jax.random.PRNGKey(seed))
+        perms = jax.vmap(lambda k: jax.random.permutation(k, n))(jax.random.split(k_perm, d)).T  # (n, d)
+        return perms, jax.random.uniform(k_jit, (n, d))
+
+    return jax.jit(draws, static_argnums=(1, 2), compiler_options=once_program_options())
 
 
 def sample_starts(box: Box, n: int, seed: int, first=None) -> np.ndarray:
