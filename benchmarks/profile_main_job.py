@@ -92,7 +92,7 @@ def child(config: str, out: str) -> None:
 
     result = optimize(model, progress=progress, problem=pr)
     marks.append(("report table", time.time()))
-    table = result.table()
+    result.table()  # what the CLI prints
     marks.append(("saving: report, figures, result.json", time.time()))
     result.save(out, progress=lambda _msg: None)
     marks.append(("end", time.time()))
@@ -107,7 +107,7 @@ def child(config: str, out: str) -> None:
     print(json.dumps({"phases": phases, "compiles": sorted(compiles, reverse=True),
                       "traces": sorted(traces, reverse=True)[:20],
                       "evaluations": r.evaluations, "program_calls": r.program_calls,
-                      "objective": r.objective, "table_lines": table.count("\n") + 1}))
+                      "objective": r.objective}))
 
 
 def _run_child(config: str, cache: str, out: str) -> dict:

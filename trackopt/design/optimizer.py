@@ -376,6 +376,7 @@ def minimize(
     n_con = forward.out_avals[1].shape[0]
     lam = jnp.zeros((n_starts, n_con))
     rho = jnp.full((n_starts,), settings.rho_initial)
+    calls = [0]  # runs of the compiled program: the batched evaluation (L-BFGS) or the outer step (Adam)
     if settings.method == "lbfgs":
         # One compiled program: L, ∇L, f and g of every start, with (λ, ρ) as arguments, so that every
         # outer iteration reuses it.
@@ -394,7 +395,6 @@ def minimize(
         # solve is a quasi-Newton step rather than a short steepest-descent one (ICE: 1547 -> 1346
         # evaluations, same optimum and active set)
         memory = [None]
-        calls = [0]
 
         def step(z, lam, rho):
             lam_np, rho_np = np.asarray(lam), np.asarray(rho)
@@ -416,7 +416,6 @@ def minimize(
             return z, jnp.maximum(0.0, lam + rho * gi), fz, gi, it, evals
 
         jitted_step = jax.jit(jax.vmap(outer_step), compiler_options=hot_program_options())
-        calls = [0]
 
         def step(z, lam, rho):
             calls[0] += 1
