@@ -202,3 +202,32 @@ def test_unknown_design_variable_exits_2_with_a_suggestion(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "design.variables.K_ww" in err and "did you mean 'K_w'" in err
     assert len(err.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def wagon_optimum(quick_wagon):
+    from trackopt.config import load
+
+    return design.optimize(load(str(quick_wagon)))
+
+
+@pytest.mark.slow
+def test_report_prepared_beside_the_optimiser_equals_the_one_computed_in_turn(wagon_optimum):
+    """optimize() computes the baseline's half of the report in a thread while the optimiser runs; the
+    reference is the same result with nothing prepared, every row, curve and the baseline report computed
+    afterwards in the calling thread: identical, bit for bit."""
+    import dataclasses
+
+    res = wagon_optimum
+    assert res.prepared is not None and res.prepared.trade_offs is not None and res.prepared.curves is not None
+    plain = dataclasses.replace(res, prepared=None)
+    assert plain.trade_offs() == res.trade_offs() and plain.response_warnings == res.response_warnings
+    a, b = plain.before_after(), res.before_after()
+    assert [(n, s) for n, s, _ in a["curves"]] == [(n, s) for n, s, _ in b["curves"]]
+    for (_, _, x), (_, _, y) in zip(a["curves"], b["curves"]):
+        np.testing.assert_array_equal(x, y)
+    pr = res.problem
+    baseline = pr.report(pr.baseline_theta)
+    for row in baseline["constraints"]:
+        row["active"] = False  # as optimize() marks the baseline's rows
+    assert json.dumps(baseline, sort_keys=True) == json.dumps(res.baseline, sort_keys=True)

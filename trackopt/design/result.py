@@ -37,6 +37,8 @@ class OptimizationResult:
     seed: int
     starts: int
     wall_time_s: float
+    #: The baseline's half of the report, computed while the optimiser ran (:func:`optimize`), or None.
+    prepared: _Prepared | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def converged(self) -> bool:
@@ -60,41 +62,26 @@ class OptimizationResult:
         Lateral models without track inputs: ``kind "damping"``, the least damping ratio of the oscillating
         roots against speed (1 m/s to 2 V_max). Otherwise ``kind "none"``.
         """
-        import jax.numpy as jnp
-
-        from .. import frequency, hunting
+        from .. import hunting
         from .._numerics.eig import STABLE_RTOL
-        from ..outputs import outputs
         from ..response import reported_response
 
         pr = self.problem
         model = pr.model
         designs = ((self.baseline, "--", "baseline"), (self.optimized, "-", "optimised"))
 
-        def case_params(d):
-            theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
-            p_all = pr.params(theta)
-            return [{k: val[c] for k, val in p_all.items()} for c in range(pr.n_cases)]
-
         if model.network.inputs:
             rep = reported_response(model)
-            outs = outputs(model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
             f = np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800)
             v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
-            curves = []
-            for d, style, name in designs:
-                for case, p in zip(pr.case_names, case_params(d)):
-                    h = np.abs(np.asarray(frequency.track_frf(model, outs, p, v, 2 * np.pi * jnp.asarray(f))[:, 0]))
-                    curves.append((name + ("" if pr.n_cases == 1 else f" [{case}]"), style, h))
-            out = {"kind": "frf", "f_hz": f, "curves": curves, "body": rep.body, "motion": rep.motion,
-                   "speed_m_s": v}
+            prepared = self.prepared.curves if self.prepared is not None else None
+            parts = [prepared or _frf_curves(pr, self.baseline, "--", "baseline"),
+                     _frf_curves(pr, self.optimized, "-", "optimised")]
+            out = {"kind": "frf", "f_hz": f, "curves": parts[0][0] + parts[1][0], "body": rep.body,
+                   "motion": rep.motion, "speed_m_s": v}
             if rep.ground and rep.wheels:  # a modelled track: the leading wheel's load and its force into the ground
-                forces = outputs(model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
                 out["track_names"] = (rep.wheels[0], rep.ground[0])
-                out["track_curves"] = [
-                    (name + ("" if pr.n_cases == 1 else f" [{case}]"), style,
-                     np.abs(np.asarray(frequency.track_frf(model, forces, p, v, 2 * np.pi * jnp.asarray(f)))))
-                    for d, style, name in designs for case, p in zip(pr.case_names, case_params(d))]
+                out["track_curves"] = parts[0][1] + parts[1][1]
             return out
         if not model.network.has_contacts:
             return {"kind": "none"}
@@ -103,7 +90,7 @@ class OptimizationResult:
         v = np.linspace(1.0, 2.0 * vmax, 300)
         curves = []
         for d, style, name in designs:
-            lam = np.asarray(hunting.speed_sweep_eigenvalues(model, case_params(d)[0], v))
+            lam = np.asarray(hunting.speed_sweep_eigenvalues(model, _case_params(pr, d)[0], v))
             mag = np.abs(lam)
             zeta = np.where(lam.imag > STABLE_RTOL * mag.max(), -lam.real / np.where(mag > 0, mag, 1.0), np.inf)
             curves.append((name, style, zeta.min(axis=1)))
@@ -148,116 +135,23 @@ class OptimizationResult:
         an undefined response (an unstable operating point); inf an unbounded one (an undamped mode).
         Returned with the :attr:`response_warnings` lines.
         """
-        from .. import modal
-        from ..analysis import DEFAULT_F_HZ
-        from ..network import gravity_load
-        from ..outputs import Output, outputs as make_outputs
-        from ..response import reported_response, response_notes, response_outputs, response_summary
-        from .case import GRAVITY
-        from .constraints import mode_root, rigid_roots
-
-        pr = self.problem
-        model = pr.model
-        net = model.network
-        sc = model.scenario
+        prepared = self.prepared
+        table = prepared.table if prepared is not None and prepared.table is not None else _TradeOffTable(self.problem)
+        base = prepared.trade_offs if prepared is not None else None
         rows: dict[str, dict] = {}
-
-        def put(name, unit, better, which, case, value):
-            row = rows.setdefault(name, {"name": name, "unit": unit, "better": better, "baseline": {}, "optimized": {}})
-            row[which][case] = float(value)
-
-        rep = reported_response(model)
-        outs = response_outputs(model, rep)
-        f = np.geomspace(*DEFAULT_F_HZ)
-        n_massive = model.n_dof - model.n_massless
-        # the reported body's modes, and every other body's below 20 Hz or overdamped (a bogie mode that no
-        # longer oscillates must show: band avoidance on its undamped frequency would say nothing)
-        body_dofs = list(range(n_massive))
-        # static deflections: of the elements the design limits (static_deflection), else of every element
-        # but the wheel–rail contacts (an air spring's m·g/k is no deflection: its pressure carries the load)
-        limited = [e for c in pr.constraint_specs if c.type == "static_deflection" for e in c.elements]
-        suspension = list(dict.fromkeys(limited)) or [e.name for e in net.elements if not e.name.startswith("contact")]
-        vertical = rep.direction == "z"
-        travels = make_outputs(model, [Output("travel", e) for e in suspension])  # built once
-        # a modelled track: the rails' settlements a static_deflection constraint limits, and every mode in
-        # the analysis range (the P2 and track resonances), not only those below 20 Hz
-        settled = list(dict.fromkeys(b for c in pr.constraint_specs if c.type == "static_deflection"
-                                     for b in getattr(c, "bodies", ())))
-        settlements = make_outputs(model, [Output("displacement", b) for b in settled]) if settled else None
-        other_below_hz = DEFAULT_F_HZ[1] if rep.ground else 20.0
-        v = sc.speed_nominal_m_s if sc is not None else None
-        other = set()
-        warnings = []
-        # Each per-case computation as one compiled program, reused for every case and both designs (run op
-        # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run),
-        # compiled to run a few times (once_program_options: the ICE's three in ~7 s rather than ~13 s)
-        once = once_program_options()
-        modes_of = jax.jit(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
-                           compiler_options=once)
-        roots_of = jax.jit(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs], compiler_options=once)
-        summary_of = jax.jit(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs), compiler_options=once)
-        for which, d in (("baseline", self.baseline), ("optimized", self.optimized)):
-            theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
-            p_all = pr.params(theta)
-            for c, case in enumerate(pr.case_names):
-                p = {k: val[c] for k, val in p_all.items()}
-                mats = pr.case_matrices(p)
-                cm = modes_of(p)
-                lam = np.asarray(cm.eigenvalues)
-                roots = [] if net.has_contacts else roots_of(cm, mats.M)
-                for i, root in zip(body_dofs, roots):
-                    k, osc = (np.asarray(x) for x in root)
-                    name = model.dof_names[i]
-                    f_d = lam[k].imag / (2 * np.pi) if osc else np.nan
-                    if name.split(".")[0] != rep.body:
-                        other.add(net.dof_label(name))
-                    label = net.dof_label(name)
-                    put(f"{label} f_d", "Hz", None, which, case, f_d)
-                    put(f"{label} damping ratio", "-", None, which, case, -lam[k].real / abs(lam[k]) if osc else np.nan)
-                keep = (lam.imag > 0) & ~np.asarray(rigid_roots(jnp.asarray(lam))) & (np.abs(lam) <= 2 * np.pi * 20.0)
-                if keep.any():
-                    put("least damping ratio below 20 Hz", "-", "higher", which, case,
-                        np.min(-lam.real[keep] / np.abs(lam[keep])))
-                if vertical and not net.has_contacts:
-                    q = np.linalg.solve(np.asarray(mats.K), np.asarray(gravity_load(net, p, GRAVITY)))
-                    delta = np.abs(np.asarray(travels.matrices(p).Cq) @ q)
-                    for e, x in zip(suspension, delta):
-                        put(f"static deflection {e}", "mm", None, which, case, 1e3 * x)
-                    if settlements is not None:
-                        for b, x in zip(settled, np.abs(np.asarray(settlements.matrices(p).Cq) @ q)):
-                            put(f"static settlement {b}", "mm", None, which, case, 1e3 * x)
-                    n_w = len(rep.wheels)
-                    if n_w:  # the static wheel loads Q0 (the wheel-force rows of the reported outputs)
-                        first = 2 + len(rep.travel)
-                        q0 = np.abs(np.asarray(outs.matrices(p).Cq)[first:first + n_w] @ q)
-                if not net.inputs or v is None:
-                    continue
-                s = summary_of(p)
-                warnings += [f"{which} [{case}]: {note}" for note in response_notes(s, f)]
-                put(f"peak transmissibility {rep.body} {rep.motion}", "-", "lower", which, case, s.peak_transmissibility)
-                put("peak transmissibility frequency", "Hz", None, which, case, s.peak_frequency_hz)
-                if s.rms is None:
-                    continue
-                rms = np.asarray(s.rms)
-                put(f"RMS {rep.body} acceleration", "m/s^2", "lower", which, case, rms[1])
-                put(f"{rep.weighting}-weighted RMS {rep.body}", "m/s^2", "lower", which, case, s.comfort_rms)
-                if s.wf_rms is not None:
-                    put(f"Wf-weighted RMS {rep.body} (kinetosis, in band)", "m/s^2", "lower", which, case, s.wf_rms)
-                put(f"Sperling Wz {rep.body}", "-", "lower", which, case, s.sperling)
-                for j, e in enumerate(rep.travel):
-                    put(f"RMS travel {e}", "mm", "lower", which, case, 1e3 * rms[2 + j])
-                if rep.ground:  # a modelled track: the dynamic wheel loads and the forces into the subgrade
-                    first = 2 + len(rep.travel)
-                    for j, i in enumerate(rep.wheels):
-                        put(f"RMS dynamic wheel load {i} / static (sigma_Q/Q0)", "-", "lower", which, case,
-                            rms[first + j] / q0[j] if vertical and not net.has_contacts and q0[j] > 0 else np.nan)
-                    for j, e in enumerate(rep.ground):
-                        put(f"RMS force into the ground {e}", "kN", "lower", which, case,
-                            1e-3 * rms[first + len(rep.wheels) + j])
+        warnings, other = [], set()
+        for entries, notes, labels in (base or table.entries("baseline", self.baseline),
+                                       table.entries("optimized", self.optimized)):
+            for name, unit, better, which, case, value in entries:
+                row = rows.setdefault(name, {"name": name, "unit": unit, "better": better, "baseline": {},
+                                             "optimized": {}})
+                row[which][case] = float(value)
+            warnings += notes
+            other |= labels
         for label in other:  # other bodies' modes only where they matter: below 20 Hz (a track's: in the
             # analysis range) or overdamped
             f = [x for w in ("baseline", "optimized") for x in rows[f"{label} f_d"][w].values()]
-            if all(math.isfinite(x) and x > other_below_hz for x in f):
+            if all(math.isfinite(x) and x > table.other_below_hz for x in f):
                 rows.pop(f"{label} f_d")
                 rows.pop(f"{label} damping ratio")
         return list(rows.values()), warnings
@@ -474,6 +368,218 @@ class OptimizationResult:
         return written
 
 
+class _Prepared:
+    """The baseline's half of a result's report, computed in a background thread while the optimiser runs.
+
+    Much of the optimiser's first outer iteration holds one core (tracing and lowering its program, then
+    running it; only XLA's compilation of it uses both), so :func:`optimize` starts this beside it: the
+    baseline's report (:meth:`Problem.report`), its trade-off rows and before/after curves, which compiles
+    the report's programs, and matplotlib's import for the figures. The optimum's half then runs programs
+    that are already compiled (a :class:`_TradeOffTable` shared with the result). The values are those
+    computed in turn: the same programs on the same inputs. A step that fails leaves its value None, and
+    the result computes it again (where the error shows as it would have). ICE main job: cold 62 → 53 s,
+    warm 27 → 22 s (``benchmarks/profile_main_job.py``)."""
+
+    def __init__(self, pr: Problem, tol: float):
+        self._pr, self._tol = pr, tol
+        self._thread = None
+        self._cancelled = False
+        self.report = self.trade_offs = self.curves = None
+        self.table = None
+
+    def start(self) -> None:
+        import threading
+
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name="trackopt-report", daemon=True)
+            self._thread.start()
+
+    def cancel(self) -> None:
+        """Stop after the step in progress (the caller is leaving: an interrupt or an error)."""
+        self._cancelled = True
+
+    def _run(self) -> None:
+        pr = self._pr
+        steps = (lambda: setattr(self, "table", _TradeOffTable(pr)),
+                 lambda: setattr(self, "report", pr.report(pr.baseline_theta, self._tol)),
+                 lambda: setattr(self, "trade_offs", self.table.entries("baseline", self.report)),
+                 lambda: setattr(self, "curves", _frf_curves(pr, self.report, "--", "baseline")
+                                 if pr.model.network.inputs else None),
+                 self._import_pyplot)
+        try:
+            for step in steps:
+                if self._cancelled:
+                    return
+                step()
+        except Exception:  # computed again, in turn, by the result
+            pass
+
+    @staticmethod
+    def _import_pyplot() -> None:
+        from .. import plots
+
+        plots.pyplot()
+
+    def join(self) -> _Prepared:
+        """Wait for the thread (if started); returns self."""
+        if self._thread is not None:
+            self._thread.join()
+        return self
+
+
+class _TradeOffTable:
+    """What :meth:`OptimizationResult.trade_offs` computes for one problem: the outputs, grids and compiled
+    programs, built once and shared by both designs (and by a :class:`_Prepared` thread and the result it
+    hands them to, so that the second design's programs are cache hits)."""
+
+    def __init__(self, pr: Problem):
+        from .. import modal
+        from ..analysis import DEFAULT_F_HZ
+        from ..outputs import Output, outputs as make_outputs
+        from ..response import reported_response, response_outputs, response_summary
+        from .constraints import mode_root
+
+        self.pr = pr
+        model = pr.model
+        net = model.network
+        sc = model.scenario
+        self.rep = rep = reported_response(model)
+        self.outs = outs = response_outputs(model, rep)
+        self.f = f = np.geomspace(*DEFAULT_F_HZ)
+        self.n_massive = n_massive = model.n_dof - model.n_massless
+        # the reported body's modes, and every other body's below 20 Hz or overdamped (a bogie mode that no
+        # longer oscillates must show: band avoidance on its undamped frequency would say nothing)
+        self.body_dofs = body_dofs = list(range(n_massive))
+        # static deflections: of the elements the design limits (static_deflection), else of every element
+        # but the wheel–rail contacts (an air spring's m·g/k is no deflection: its pressure carries the load)
+        limited = [e for c in pr.constraint_specs if c.type == "static_deflection" for e in c.elements]
+        self.suspension = suspension = (list(dict.fromkeys(limited))
+                                        or [e.name for e in net.elements if not e.name.startswith("contact")])
+        self.vertical = rep.direction == "z"
+        self.travels = make_outputs(model, [Output("travel", e) for e in suspension])  # built once
+        # a modelled track: the rails' settlements a static_deflection constraint limits, and every mode in
+        # the analysis range (the P2 and track resonances), not only those below 20 Hz
+        self.settled = settled = list(dict.fromkeys(b for c in pr.constraint_specs if c.type == "static_deflection"
+                                                    for b in getattr(c, "bodies", ())))
+        self.settlements = make_outputs(model, [Output("displacement", b) for b in settled]) if settled else None
+        self.other_below_hz = DEFAULT_F_HZ[1] if rep.ground else 20.0
+        self.v = v = sc.speed_nominal_m_s if sc is not None else None
+        # Each per-case computation as one compiled program, reused for every case and both designs (run op
+        # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run),
+        # compiled to run a few times (once_program_options: the ICE's three in ~7 s rather than ~13 s)
+        once = once_program_options()
+        self.modes_of = jax.jit(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
+                                compiler_options=once)
+        self.roots_of = jax.jit(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs],
+                                compiler_options=once)
+        self.summary_of = jax.jit(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs),
+                                  compiler_options=once)
+
+    def entries(self, which: str, d: dict) -> tuple[list[tuple], list[str], set]:
+        """The rows' values of design ``d`` (``which``: "baseline" or "optimized"), per load case:
+        ``(entries, warnings, labels)``, entries ``(name, unit, better, which, case, value)`` in the order
+        the table lists them, ``labels`` the other bodies' modes that appeared."""
+        from ..network import gravity_load
+        from ..response import response_notes
+        from .case import GRAVITY
+        from .constraints import rigid_roots
+
+        pr, rep, outs, f, v = self.pr, self.rep, self.outs, self.f, self.v
+        model = pr.model
+        net = model.network
+        entries, warnings, other = [], [], set()
+
+        def put(name, unit, better, which, case, value):
+            entries.append((name, unit, better, which, case, value))
+
+        for case, p in zip(pr.case_names, _case_params(pr, d)):
+            mats = pr.case_matrices(p)
+            cm = self.modes_of(p)
+            lam = np.asarray(cm.eigenvalues)
+            roots = [] if net.has_contacts else self.roots_of(cm, mats.M)
+            for i, root in zip(self.body_dofs, roots):
+                k, osc = (np.asarray(x) for x in root)
+                name = model.dof_names[i]
+                f_d = lam[k].imag / (2 * np.pi) if osc else np.nan
+                if name.split(".")[0] != rep.body:
+                    other.add(net.dof_label(name))
+                label = net.dof_label(name)
+                put(f"{label} f_d", "Hz", None, which, case, f_d)
+                put(f"{label} damping ratio", "-", None, which, case, -lam[k].real / abs(lam[k]) if osc else np.nan)
+            keep = (lam.imag > 0) & ~np.asarray(rigid_roots(jnp.asarray(lam))) & (np.abs(lam) <= 2 * np.pi * 20.0)
+            if keep.any():
+                put("least damping ratio below 20 Hz", "-", "higher", which, case,
+                    np.min(-lam.real[keep] / np.abs(lam[keep])))
+            if self.vertical and not net.has_contacts:
+                q = np.linalg.solve(np.asarray(mats.K), np.asarray(gravity_load(net, p, GRAVITY)))
+                delta = np.abs(np.asarray(self.travels.matrices(p).Cq) @ q)
+                for e, x in zip(self.suspension, delta):
+                    put(f"static deflection {e}", "mm", None, which, case, 1e3 * x)
+                if self.settlements is not None:
+                    for b, x in zip(self.settled, np.abs(np.asarray(self.settlements.matrices(p).Cq) @ q)):
+                        put(f"static settlement {b}", "mm", None, which, case, 1e3 * x)
+                n_w = len(rep.wheels)
+                if n_w:  # the static wheel loads Q0 (the wheel-force rows of the reported outputs)
+                    first = 2 + len(rep.travel)
+                    q0 = np.abs(np.asarray(outs.matrices(p).Cq)[first:first + n_w] @ q)
+            if not net.inputs or v is None:
+                continue
+            s = self.summary_of(p)
+            warnings += [f"{which} [{case}]: {note}" for note in response_notes(s, f)]
+            put(f"peak transmissibility {rep.body} {rep.motion}", "-", "lower", which, case, s.peak_transmissibility)
+            put("peak transmissibility frequency", "Hz", None, which, case, s.peak_frequency_hz)
+            if s.rms is None:
+                continue
+            rms = np.asarray(s.rms)
+            put(f"RMS {rep.body} acceleration", "m/s^2", "lower", which, case, rms[1])
+            put(f"{rep.weighting}-weighted RMS {rep.body}", "m/s^2", "lower", which, case, s.comfort_rms)
+            if s.wf_rms is not None:
+                put(f"Wf-weighted RMS {rep.body} (kinetosis, in band)", "m/s^2", "lower", which, case, s.wf_rms)
+            put(f"Sperling Wz {rep.body}", "-", "lower", which, case, s.sperling)
+            for j, e in enumerate(rep.travel):
+                put(f"RMS travel {e}", "mm", "lower", which, case, 1e3 * rms[2 + j])
+            if rep.ground:  # a modelled track: the dynamic wheel loads and the forces into the subgrade
+                first = 2 + len(rep.travel)
+                for j, i in enumerate(rep.wheels):
+                    put(f"RMS dynamic wheel load {i} / static (sigma_Q/Q0)", "-", "lower", which, case,
+                        rms[first + j] / q0[j] if self.vertical and not net.has_contacts and q0[j] > 0 else np.nan)
+                for j, e in enumerate(rep.ground):
+                    put(f"RMS force into the ground {e}", "kN", "lower", which, case,
+                        1e-3 * rms[first + len(rep.wheels) + j])
+        return entries, warnings, other
+
+
+def _case_params(pr: Problem, d: dict) -> list[dict]:
+    """The parameters of every load case of the design ``d`` (a report's dict: its ``params``)."""
+    theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
+    p_all = pr.params(theta)
+    return [{k: val[c] for k, val in p_all.items()} for c in range(pr.n_cases)]
+
+
+def _frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list]:
+    """The before/after figure's curves of one design, per load case (:meth:`OptimizationResult.before_after`):
+    |H| of the reported body's displacement, and with a modelled track of the leading wheel's load and its
+    force into the ground (else an empty list)."""
+    from .. import frequency
+    from ..outputs import outputs
+    from ..response import reported_response
+
+    model = pr.model
+    rep = reported_response(model)
+    outs = outputs(model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
+    w = 2 * np.pi * jnp.asarray(np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800))
+    v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
+    forces = (outputs(model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
+              if rep.ground and rep.wheels else None)
+    curves, track_curves = [], []
+    for case, p in zip(pr.case_names, _case_params(pr, d)):
+        label = name + ("" if pr.n_cases == 1 else f" [{case}]")
+        curves.append((label, style, np.abs(np.asarray(frequency.track_frf(model, outs, p, v, w)[:, 0]))))
+        if forces is not None:
+            track_curves.append((label, style, np.abs(np.asarray(frequency.track_frf(model, forces, p, v, w)))))
+    return curves, track_curves
+
+
 def _band_note(f_hz, bands, labels=None) -> str:
     labels = labels or [f"band {i + 1}" for i in range(len(bands))]
     inside = [lab for (lo, hi), lab in zip(bands, labels) if lo <= f_hz <= hi]
@@ -510,8 +616,17 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     settings = settings_of(pr.driver) if settings is None else settings
     box = Box(*pr.bounds)
     x0 = sample_starts(box, n_starts, seed, first=pr.start_theta)
-    res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True)
-    baseline = pr.report(pr.baseline_theta, settings.feasibility_tol)
+    prepared = _Prepared(pr, settings.feasibility_tol)
+    pr.baseline_terms  # noqa: B018  (the objective's normalisation: computed here, before the thread reads pr)
+    prepared.start()
+    try:
+        res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True)
+    except BaseException:
+        prepared.cancel()
+        raise
+    finally:
+        prepared.join()  # also on an interrupt or an error: no thread outlives the call
+    baseline = prepared.report or pr.report(pr.baseline_theta, settings.feasibility_tol)
     optimized = pr.report(res.theta, settings.feasibility_tol)
     # Active: the augmented-Lagrangian multiplier of the entry is positive (the constraint pushes back).
     multipliers = np.asarray(res.multipliers).ravel()
@@ -521,7 +636,7 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
         row["active"] = bool(row["satisfied"] and (lam > 1e-8 or row["g"] > -1e-3))
     for row in baseline["constraints"]:
         row["active"] = False
-    return OptimizationResult(pr, baseline, optimized, res, seed, n_starts, time.perf_counter() - t0)
+    return OptimizationResult(pr, baseline, optimized, res, seed, n_starts, time.perf_counter() - t0, prepared)
 
 
 def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6) -> list[dict]:
