@@ -147,11 +147,26 @@ def quick_wagon(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def wagon_result(quick_wagon, tmp_path_factory):
+def wagon_run(quick_wagon, tmp_path_factory):
+    """The CLI run of the quick wagon: its result.json, its folder and the OptimizationResult it wrote."""
     out = tmp_path_factory.mktemp("out")
-    code = main_wrapper(optimize_main, [str(quick_wagon), "--out", str(out)])
-    assert code == 0
-    return json.loads((out / "result.json").read_text()), out
+    seen = []
+    real = design.optimize
+
+    def recording(*args, **kw):
+        seen.append(real(*args, **kw))
+        return seen[-1]
+
+    with pytest.MonkeyPatch.context() as mp:  # the CLI imports design.optimize when it runs
+        mp.setattr(design, "optimize", recording)
+        code = main_wrapper(optimize_main, [str(quick_wagon), "--out", str(out)])
+    assert code == 0 and len(seen) == 1
+    return json.loads((out / "result.json").read_text()), out, seen[0]
+
+
+@pytest.fixture(scope="module")
+def wagon_result(wagon_run):
+    return wagon_run[:2]
 
 
 @pytest.mark.slow
@@ -204,21 +219,14 @@ def test_unknown_design_variable_exits_2_with_a_suggestion(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1
 
 
-@pytest.fixture(scope="module")
-def wagon_optimum(quick_wagon):
-    from trackopt.config import load
-
-    return design.optimize(load(str(quick_wagon)))
-
-
 @pytest.mark.slow
-def test_report_prepared_beside_the_optimiser_equals_the_one_computed_in_turn(wagon_optimum):
+def test_report_prepared_beside_the_optimiser_equals_the_one_computed_in_turn(wagon_run):
     """optimize() computes the baseline's half of the report in a thread while the optimiser runs; the
     reference is the same result with nothing prepared, every row, curve and the baseline report computed
     afterwards in the calling thread: identical, bit for bit."""
     import dataclasses
 
-    res = wagon_optimum
+    res = wagon_run[2]
     assert res.prepared is not None and res.prepared.trade_offs is not None and res.prepared.curves is not None
     plain = dataclasses.replace(res, prepared=None)
     assert plain.trade_offs() == res.trade_offs() and plain.response_warnings == res.response_warnings
