@@ -374,11 +374,13 @@ class _Prepared:
     Much of the optimiser's first outer iteration holds one core (tracing and lowering its program, then
     running it; only XLA's compilation of it uses both), so :func:`optimize` starts this beside it: the
     baseline's report (:meth:`Problem.report`), its trade-off rows and before/after curves, which compiles
-    the report's programs, and matplotlib's import for the figures. The optimum's half then runs programs
+    the report's programs, and most of matplotlib's import (choosing no backend). The optimum's half runs programs
     that are already compiled (a :class:`_TradeOffTable` shared with the result). The values are those
     computed in turn: the same programs on the same inputs. A step that fails leaves its value None, and
-    the result computes it again (where the error shows as it would have). ICE main job: cold 62 → 53 s,
-    warm 27 → 22 s (``benchmarks/profile_main_job.py``)."""
+    the result computes it again (where the error shows as it would have). The ICE main job, against the
+    tree before (``benchmarks/bench_main_job.py --ref cad2b24``, interleaved): cold 71.3 → 67.2 s, warm
+    29.0 → 26.3 s; the optimiser itself runs 3–7 s slower beside it (the thread's tracing holds the GIL,
+    its compilation shares the cores)."""
 
     def __init__(self, pr: Problem, tol: float):
         self._pr, self._tol = pr, tol
@@ -400,25 +402,22 @@ class _Prepared:
 
     def _run(self) -> None:
         pr = self._pr
-        steps = (lambda: setattr(self, "table", _TradeOffTable(pr)),
-                 lambda: setattr(self, "report", pr.report(pr.baseline_theta, self._tol)),
-                 lambda: setattr(self, "trade_offs", self.table.entries("baseline", self.report)),
-                 lambda: setattr(self, "curves", _frf_curves(pr, self.report, "--", "baseline")
-                                 if pr.model.network.inputs else None),
-                 self._import_pyplot)
+        steps = (("table", lambda: _TradeOffTable(pr)),
+                 ("report", lambda: pr.report(pr.baseline_theta, self._tol)),
+                 ("trade_offs", lambda: self.table.entries("baseline", self.report)),
+                 ("curves", lambda: (_frf_curves(pr, self.report, "--", "baseline") if pr.model.network.inputs
+                                     else None)))
         try:
-            for step in steps:
+            for name, compute in steps:
                 if self._cancelled:
                     return
-                step()
+                setattr(self, name, compute())
+            if not self._cancelled:  # most of matplotlib's import (~1 s), choosing no backend: pyplot's is the
+                # caller's (plots.pyplot(), when the figures are drawn)
+                import matplotlib.backends.backend_agg  # noqa: F401
+                import matplotlib.figure  # noqa: F401
         except Exception:  # computed again, in turn, by the result
             pass
-
-    @staticmethod
-    def _import_pyplot() -> None:
-        from .. import plots
-
-        plots.pyplot()
 
     def join(self) -> _Prepared:
         """Wait for the thread (if started); returns self."""
@@ -608,6 +607,9 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
         An already built problem of ``model`` (default: built from its ``design:`` section).
     settings : Settings, optional
         Optimiser settings replacing those of the config's ``design.optimizer`` (the driver spec).
+
+    While the optimiser runs, a background thread computes the baseline's half of the report (its
+    report, trade-off rows and figure curves; :class:`_Prepared`), joined before this returns.
     """
     t0 = time.perf_counter()
     pr = build_problem(model) if problem is None else problem
