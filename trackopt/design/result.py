@@ -72,8 +72,7 @@ class OptimizationResult:
 
         if model.network.inputs:
             rep = reported_response(model)
-            f = np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800)
-            v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
+            f, v = _frf_grid(pr)
             prepared = self.prepared.curves if self.prepared is not None else None
             parts = [prepared or _frf_curves(pr, self.baseline, "--", "baseline"),
                      _frf_curves(pr, self.optimized, "-", "optimised")]
@@ -555,6 +554,14 @@ def _case_params(pr: Problem, d: dict) -> list[dict]:
     return [{k: val[c] for k, val in p_all.items()} for c in range(pr.n_cases)]
 
 
+def _frf_grid(pr: Problem) -> tuple[np.ndarray, float]:
+    """The before/after figure's frequency grid (Hz, 800 log-spaced points over the problem's band) and
+    speed (m/s: the nominal one, else 30)."""
+    model = pr.model
+    v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
+    return np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800), v
+
+
 def _frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list]:
     """The before/after figure's curves of one design, per load case (:meth:`OptimizationResult.before_after`):
     |H| of the reported body's displacement, and with a modelled track of the leading wheel's load and its
@@ -566,8 +573,8 @@ def _frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list
     model = pr.model
     rep = reported_response(model)
     outs = outputs(model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
-    w = 2 * np.pi * jnp.asarray(np.geomspace(max(pr.f_hz[0], 0.05), pr.f_hz[-1], 800))
-    v = model.scenario.speed_nominal_m_s if model.scenario is not None else 30.0
+    f, v = _frf_grid(pr)
+    w = 2 * np.pi * jnp.asarray(f)
     forces = (outputs(model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
               if rep.ground and rep.wheels else None)
     curves, track_curves = [], []
