@@ -47,13 +47,13 @@ def _write_study(tmp_path, name="s.yaml", **over):
     return write_study(tmp_path, name, body, **over)
 
 
-def _cli(args, env_extra=None, check=True):
+def _cli(args, env_extra=None, check=True, timeout=180):
     env = dict(os.environ)
     env.pop(KILL_ENV, None)
     env.update(env_extra or {})
     env.setdefault("MPLBACKEND", "Agg")
     proc = subprocess.run([sys.executable, "-m", "trackopt.study", *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=180)
+                          capture_output=True, text=True, timeout=timeout)
     if check and proc.returncode != 0:
         raise AssertionError(f"rc={proc.returncode}\n{proc.stderr}")
     return proc
@@ -289,6 +289,29 @@ def test_four_sharded_cpu_devices_give_the_single_device_result_bit_for_bit(refe
     assert "1 device(s)" in one.stderr and "4 device(s)" in four.stderr
     np.testing.assert_array_equal(np.load(str(tmp_path / "out4" / "results.npy")),
                                   np.load(str(tmp_path / "out1" / "results.npy")))
+
+
+@pytest.mark.slow
+def test_two_cpu_devices_finish_an_ice_study_with_one_devices_rows(tmp_path):
+    """On jaxlib 0.10.2 two CPU devices running LAPACK calls (eigh, eig) at once hang: without
+    ``trackopt.cpu_devices_one_at_a_time`` this study parked every thread at its second chunk in every
+    run tried (session 18: 2 of 2, and a 128-design one 2 of 2; 4 s with it). Each device runs one program on its share of a chunk, so the table
+    is a one-device run's whose chunks are that share (8 rows): the reference, bit for bit."""
+    body = {"config": config_path("ice.yaml"),
+            "design": {"type": "sobol", "n": 32, "seed": 0, "parameters": {
+                "k_p": {"min": "0.6 MN/m", "max": "6 MN/m"}, "c_s": {"min": "8 kN*s/m", "max": "160 kN*s/m"}}},
+            "outputs": ["frequencies", "damping_ratios"], "chunk_size": 16, "format": "npy"}
+    two = _cli([write_study(tmp_path, "two.yaml", body), "--out", str(tmp_path / "two")],
+               {"XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2"},
+               timeout=120)
+    assert "2 device(s)" in two.stderr
+    from importlib.metadata import version
+    jaxlib = tuple(int(x) for x in version("jaxlib").split(".")[:3])  # the range the README documents
+    assert ("one after another" in two.stderr) == ((0, 10, 2) <= jaxlib < (0, 12, 0))
+    res = st.run(st.load_study(write_study(tmp_path, "one.yaml", body, chunk_size=8)), str(tmp_path / "one"))
+    assert res["status"] == "complete"
+    np.testing.assert_array_equal(np.load(str(tmp_path / "two" / "results.npy")),
+                                  np.load(str(tmp_path / "one" / "results.npy")))
 
 
 def test_a_config_with_its_own_study_section_runs_it(tmp_path, wagon):

@@ -14,6 +14,8 @@ import sys
 import numpy as np
 import pytest
 
+import trackopt
+
 from conftest import ROOT
 
 # Runs in a fresh interpreter that starts no JAX backend until the end, so configure_xla_cpu can be called
@@ -91,6 +93,22 @@ def test_flags_go_in_for_their_jaxlib_ranges_and_a_users_own_setting_wins():
     assert out["once_user_level"] is None
     # programs compiled any of these ways compute what numpy does
     assert out["value_error"] < 1e-15 and out["hot_value_error"] < 1e-15 and out["once_value_error"] < 1e-15
+
+
+def test_cpu_devices_run_one_after_another_only_where_two_cpu_devices_hang(monkeypatch):
+    """The devices a study is split over (trackopt.study.devices.Sharded) run one after another exactly for
+    several CPU devices on the jaxlib versions with the LAPACK hang; the opt-out turns it off."""
+    from importlib.metadata import version
+    from types import SimpleNamespace
+
+    v = tuple(int(x) for x in version("jaxlib").split(".")[:3])
+    cpu, gpu = SimpleNamespace(platform="cpu"), SimpleNamespace(platform="gpu")
+    monkeypatch.delenv("TRACKOPT_XLA_WORKAROUND", raising=False)
+    assert trackopt.cpu_devices_one_at_a_time([cpu, cpu]) == ((0, 10, 2) <= v < (0, 12, 0))
+    assert not trackopt.cpu_devices_one_at_a_time([cpu])
+    assert not trackopt.cpu_devices_one_at_a_time([gpu, gpu])
+    monkeypatch.setenv("TRACKOPT_XLA_WORKAROUND", "0")
+    assert not trackopt.cpu_devices_one_at_a_time([cpu, cpu])
 
 
 # The suite compiles with LLVM's optimisation off (conftest.TEST_OPT_LEVEL); this computes a few core

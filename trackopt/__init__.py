@@ -13,7 +13,7 @@ ballast), ``flexible`` (bending modes of a free–free beam), ``profiles``, ``si
 ``response``), and the analysis, design and study layers (``analysis``, ``design``, ``study``).
 """
 
-from ._xla import configure_xla_cpu, hot_program_options, once_program_options
+from ._xla import configure_xla_cpu, cpu_devices_one_at_a_time, hot_program_options, once_program_options
 
 configure_xla_cpu()
 
@@ -38,6 +38,7 @@ from .network import Matrices, Network  # noqa: E402
 __all__ = [
     "__version__",
     "configure_xla_cpu",
+    "cpu_devices_one_at_a_time",
     "hot_program_options",
     "once_program_options",
     "load",

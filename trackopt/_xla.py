@@ -27,6 +27,14 @@ a per-program override of the process-wide flag, also where the flag came from t
 ``XLA_FLAGS``). At the other end, a large program compiled to run once (a report's modes and responses)
 is compiled with LLVM's optimisation off (:func:`once_program_options`): it compiles in less than half
 the time and runs in a few more milliseconds.
+
+Several CPU devices (``--xla_force_host_platform_device_count``): on jaxlib 0.10.2 two devices that run
+LAPACK calls (``solve``, ``eigh``, ``eig``) at the same time hang within a few calls, with every thread of
+the process parked (the program never completes; seen with and without the flags above, more often with
+LLVM's emitters). Programs without LAPACK calls run side by side on two devices without trouble. So a
+study split over several CPU devices runs them one after another on those versions
+(:func:`cpu_devices_one_at_a_time`, used by :class:`trackopt.study.devices.Sharded`; the study CLI says
+so): the split, its padding and the bit-identical table stay, the parallelism does not.
 """
 
 from __future__ import annotations
@@ -35,7 +43,8 @@ import os
 import sys
 import warnings
 
-__all__ = ["configure_xla_cpu", "hot_program_options", "once_program_options", "AFFECTED_JAXLIB", "FAST_COMPILE_JAXLIB", "OPT_OUT_ENV"]
+__all__ = ["configure_xla_cpu", "hot_program_options", "once_program_options", "cpu_devices_one_at_a_time",
+           "AFFECTED_JAXLIB", "FAST_COMPILE_JAXLIB", "OPT_OUT_ENV"]
 
 #: jaxlib versions with the hang: [first, first unaffected).
 AFFECTED_JAXLIB = ((0, 10, 2), (0, 12, 0))
@@ -136,3 +145,11 @@ def configure_xla_cpu() -> list[str]:
         return []
     os.environ["XLA_FLAGS"] = " ".join([flags] + extra).strip()
     return extra
+
+
+def cpu_devices_one_at_a_time(devices) -> bool:
+    """Whether programs on ``devices`` must run one after another rather than at once: more than one CPU
+    device on a jaxlib of :data:`AFFECTED_JAXLIB` (measured hanging on 0.10.2, see the module docstring),
+    unless the workarounds are opted out of. GPUs and TPUs, and a single device, are unaffected."""
+    return (len(devices) > 1 and all(d.platform == "cpu" for d in devices)
+            and not _opted_out() and _in_range(_jaxlib_version(), AFFECTED_JAXLIB))

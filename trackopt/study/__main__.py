@@ -13,9 +13,11 @@ import socket
 import sys
 import threading
 import time
+from importlib.metadata import version
 
 import jax
 
+from .._xla import cpu_devices_one_at_a_time
 from ..cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, ProgressBar, run as _run, say as _say
 from ..errors import ConfigError
 from .definition import load_study
@@ -156,8 +158,10 @@ def main(argv: list[str] | None = None) -> int:
             _say(f"wrote {path}")
         return 0
     n_dev = len(jax.devices())
+    serial = (f" (one after another: CPU devices running LAPACK calls at once hang on jaxlib "
+              f"{version('jaxlib')})") if cpu_devices_one_at_a_time(jax.devices()) else ""
     _say(f"{study.name}: {study.n} designs ({study.design.type} over {', '.join(study.design.names)}), "
-         f"{study.n_chunks} chunk(s) of {study.chunk_size}, {n_dev} device(s) -> {out}")
+         f"{study.n_chunks} chunk(s) of {study.chunk_size}, {n_dev} device(s){serial} -> {out}")
     bar = None if args.quiet else ProgressBar()
     try:
         res = run(study, out, progress=bar, restart=args.restart, max_chunks=args.max_chunks)

@@ -42,10 +42,12 @@ Several devices and hosts
 -------------------------
 Each chunk is split over ``jax.devices()`` along the design axis (:class:`trackopt.study.devices.Sharded`);
 force several CPU devices with ``XLA_FLAGS=--xla_force_host_platform_device_count=4`` set before
-importing trackopt. For several hosts, start the same command on each with ``--distributed`` (calls
-``jax.distributed.initialize()``, which reads the cluster from SLURM/Open MPI or from
-``--coordinator HOST:PORT --num-processes N --process-id I``): every process draws the same chunk,
-computes its own devices' share, the results are gathered and process 0 writes the files.
+importing trackopt (on jaxlib 0.10.2–0.11 they run one after another, which tests a split but does not
+speed it up: two CPU devices running LAPACK calls at once hang there). For several hosts, start the same
+command on each with ``--distributed`` (calls ``jax.distributed.initialize()``, which reads the cluster
+from SLURM/Open MPI or from ``--coordinator HOST:PORT --num-processes N --process-id I``): every process
+draws the same chunk, computes its own devices' share, the results are gathered and process 0 writes the
+files.
 """
 
 from __future__ import annotations
