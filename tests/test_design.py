@@ -37,6 +37,40 @@ def test_building_a_problem_compiles_nothing(wagon):
     assert pr.constraint_labels == []
 
 
+def test_a_problem_identity_names_its_model_and_design(wagon):
+    # Reference: by construction, the programs of a problem depend on the model's values and the design
+    # section; two problems built alike share an identity, a changed parameter or bound gives another.
+    design = _design([{"type": "rms"}], [{"type": "static_deflection", "element": "secondary", "max": "0.2 m"}])
+    pr = problem(wagon, design)
+    assert pr.identity is not None and pr.identity == problem(wagon, design).identity
+    assert pr.program_identity == (f"{pr.identity} objective_and_constraints", 1)
+    heavier = dataclasses.replace(wagon, params={**wagon.params, "M_w": wagon.params["M_w"] * (1 + 1e-12)})
+    wider = {**design, "variables": {"K_w": {"min": "750 kN/m", "max": "3100 kN/m"}}}
+    assert len({pr.identity, problem(heavier, design).identity, problem(wagon, wider).identity}) == 3
+
+
+def test_a_kept_problem_program_is_loaded_untraced_and_gives_the_traced_values(wagon, tmp_path, monkeypatch):
+    # Reference: the same evaluation compiled from its trace (no program cache); a second problem built
+    # alike (as a later process would) loads the kept program instead of tracing its load cases.
+    from trackopt import io as tio
+
+    design = _design([{"type": "rms"}], [{"type": "static_deflection", "element": "secondary", "max": "0.2 m"}])
+    theta = np.array([1.2e6])
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: None)
+    expected = problem(wagon, design)._raw_now(theta)
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: str(tmp_path))
+    first = problem(wagon, design)._raw_now(theta)
+    assert len(list(tmp_path.glob("*.jax"))) == 1
+    later = problem(wagon, design)
+    assert later.identity is not None
+    later._case_values = lambda p: pytest.fail("traced")  # after the identity: only a trace would call it
+    second = later._raw_now(theta)
+    for got in (first, second):
+        assert got.keys() == expected.keys()
+        for k in expected:
+            np.testing.assert_array_equal(got[k], expected[k])
+
+
 def test_a_user_objective_is_one_function_and_one_registration(wagon):
     @register_objective("test_weighted_travel", spectrum=True, quantities=("travel",))
     def weighted_travel(term, case):
@@ -47,6 +81,7 @@ def test_a_user_objective_is_one_function_and_one_registration(wagon):
                                      {"type": "rms", "output": {"travel": "secondary"}}]))
         a, b = pr.baseline_terms[0]
         assert a == pytest.approx(2.0 * b, rel=1e-12)
+        assert pr.identity is None  # its code is not in the trackopt sources: no program kept under a name
         assert pr.terms[0].label == "test_weighted_travel travel secondary"
         with pytest.raises(trackopt.ConfigError, match="expected one of travel"):
             problem(wagon, _design([{"type": "test_weighted_travel", "output": {"acceleration": "car"}}]))

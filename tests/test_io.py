@@ -167,3 +167,80 @@ def test_minimize_with_its_program_kept_gives_the_plain_run_bit_for_bit(tmp_path
         np.testing.assert_array_equal(r.thetas, plain.thetas)
         assert r.evaluations == plain.evaluations
     np.testing.assert_allclose(plain.theta, [1.5, 2.5], rtol=1e-6)
+    # named by the caller (a problem's identity): fun is not traced at all when its program is kept
+    named = minimize(fun, box, starts, program_cache=True, identity=("test two-variable problem", 2))
+    traced = []
+
+    def fun_untraced(t):
+        traced.append(1)
+        return fun(t)
+
+    again = minimize(fun_untraced, box, starts, program_cache=True, identity=("test two-variable problem", 2))
+    assert traced == [] and len(list(tmp_path.glob("*.jax"))) == 2
+    for r in (named, again):
+        np.testing.assert_array_equal(r.thetas, plain.thetas)
+    # another box is another program: the identity names fun, the box is in the key
+    wider = Box(np.array([0.1, 0.1]), np.array([20.0, 10.0]), np.array([True, False]))
+    minimize(fun, wider, starts, program_cache=True, identity=("test two-variable problem", 2))
+    assert len(list(tmp_path.glob("*.jax"))) == 3
+
+
+class _Local:  # a class of this test module: not trackopt's, so no fingerprint may name it
+    pass
+
+
+def test_value_fingerprint_tells_values_apart_and_refuses_what_it_cannot_describe():
+    # Reference: what the fingerprint must separate, by construction (one bit of an array, the order of a
+    # dict, the type of a number, a dataclass field), and what it cannot vouch for (code outside trackopt,
+    # a traced value, a cycle).
+    import jax
+    import numpy as np
+
+    from trackopt.network import Expr
+
+    a = np.array([1.0, 2.0, 3.0])
+    base = {"a": a, "b": (1, "x", None), "e": Expr(2.0, (("k", 1.5),))}
+    fp = tio.value_fingerprint(base)
+    assert fp is not None and fp == tio.value_fingerprint({"a": a.copy(), "b": (1, "x", None),
+                                                          "e": Expr(2.0, (("k", 1.5),))})
+    b = a.copy()
+    b[2] = np.nextafter(3.0, 4.0)
+    others = [{**base, "a": b}, {"b": base["b"], "a": a, "e": base["e"]}, {**base, "b": (1.0, "x", None)},
+              {**base, "b": (True, "x", None)}, {**base, "a": a.astype(np.float32)}, {**base, "e": Expr(2.0, (("k", 1.25),))}]
+    fps = [tio.value_fingerprint(o) for o in others]
+    assert None not in fps and len({fp, *fps}) == 1 + len(others)
+    cycle: list = []
+    cycle.append(cycle)
+    assert tio.value_fingerprint(_Local()) is None
+    assert tio.value_fingerprint({"f": lambda x: x}) is None  # a function of this module
+    assert tio.value_fingerprint(cycle) is None
+    seen = []
+    jax.jit(lambda x: seen.append(tio.value_fingerprint(x)) or x)(a)
+    assert seen == [None]  # a tracer has no value
+    assert tio.value_fingerprint(np.add, tio.write_text) is not None  # NumPy's and trackopt's code, by name
+
+
+def test_a_program_returning_complex_modes_is_kept_and_loaded_bit_for_bit(tmp_path, monkeypatch):
+    # Reference: jax.jit of the same function. ComplexModes (a NamedTuple) is registered for jax.export, so
+    # the program is kept (one file) rather than silently falling back to tracing in every process.
+    import jax
+    import numpy as np
+
+    from trackopt import modal
+
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: str(tmp_path))
+    M, C, K = np.diag([2.0, 1.0]), np.array([[0.3, -0.1], [-0.1, 0.1]]), np.array([[3.0, -1.0], [-1.0, 1.0]])
+    traces = []
+
+    def modes(M, C, K):
+        traces.append(1)
+        return modal.complex_modes(M, C, K)
+
+    first = tio.identified_program(modes, "test two-DOF modes")(M, C, K)
+    second = tio.identified_program(modes, "test two-DOF modes")(M, C, K)  # as a later process: loaded
+    assert len(traces) == 1 and len(list(tmp_path.glob("*.jax"))) == 1
+    expected = jax.jit(modal.complex_modes)(M, C, K)
+    for got in (first, second):
+        assert isinstance(got, modal.ComplexModes)
+        for x, y in zip(got, expected):
+            np.testing.assert_array_equal(np.asarray(x), np.asarray(y))

@@ -18,7 +18,7 @@ import sys
 import tempfile
 from typing import Callable
 
-__all__ = ["enable_compilation_cache", "cached_program", "program_cache_dir", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure",
+__all__ = ["enable_compilation_cache", "cached_program", "identified_program", "program_cache_dir", "value_fingerprint", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure",
            "locked", "remove_temporaries", "write_set", "TEMP_PREFIX"]
 
 #: Prefix of the temporary files the atomic writers create next to their target.
@@ -94,14 +94,131 @@ def _jaxpr_fingerprint(closed) -> str:
     return h.hexdigest()
 
 
+class _NotEncodable(Exception):
+    pass
+
+
+#: Modules whose functions and classes a fingerprint may name (their code is in the trackopt sources or in
+#: the versions :func:`cached_program`'s key records); anything else could change without the key changing.
+_KNOWN_MODULES = ("trackopt", "builtins", "numpy", "jax", "math", "functools", "operator")
+
+
+def _known(obj) -> str:
+    module = getattr(obj, "__module__", None) or ""
+    if module.split(".")[0] not in _KNOWN_MODULES:
+        raise _NotEncodable(f"{module}.{getattr(obj, '__qualname__', type(obj).__qualname__)}")
+    return f"{module}.{getattr(obj, '__qualname__', getattr(obj, '__name__', '?'))}"
+
+
+def _encode(obj, out: list, path: set) -> None:
+    """Append a canonical encoding of ``obj`` to ``out`` (bytes); _NotEncodable for anything it cannot
+    describe completely."""
+    import dataclasses
+    import enum
+    import types
+
+    import numpy as np
+
+    t = type(obj)
+    if obj is None or t in (bool, int, float, complex, str):
+        out.append(f"{t.__name__}:{obj!r};".encode())
+        return
+    if t is bytes:
+        out.append(b"bytes:%d:" % len(obj) + obj)
+        return
+    if isinstance(obj, (np.ndarray, np.generic)) or (t.__module__.split(".")[0] in ("jax", "jaxlib")
+                                                       and hasattr(obj, "dtype") and hasattr(obj, "shape")):
+        try:
+            a = np.asarray(obj)
+        except Exception as exc:  # a tracer: no value to describe
+            raise _NotEncodable(t.__qualname__) from exc
+        if a.dtype.hasobject:
+            raise _NotEncodable("object array")
+        out.append(f"array:{t.__qualname__}:{a.dtype.str}:{a.shape}:".encode() + np.ascontiguousarray(a).tobytes())
+        return
+    if id(obj) in path:
+        raise _NotEncodable("a cycle")
+    path.add(id(obj))
+    try:
+        if isinstance(obj, enum.Enum):
+            out.append(f"enum:{_known(t)}:{obj.name};".encode())
+        elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+            out.append(f"dataclass:{_known(t)}(".encode())
+            for field in dataclasses.fields(obj):
+                out.append(f"{field.name}=".encode())
+                _encode(getattr(obj, field.name), out, path)
+            out.append(b")")
+        elif isinstance(obj, (tuple, list)):
+            out.append(f"{_known(t)}:{len(obj)}[".encode())
+            for item in obj:
+                _encode(item, out, path)
+            out.append(b"]")
+        elif isinstance(obj, dict):  # in order: an order can matter (a parameter vector's)
+            out.append(f"{_known(t)}:{len(obj)}{{".encode())
+            for key, value in obj.items():
+                _encode(key, out, path)
+                _encode(value, out, path)
+            out.append(b"}")
+        elif isinstance(obj, (set, frozenset)):
+            items = []
+            for item in obj:
+                sub: list = []
+                _encode(item, sub, path)
+                items.append(b"".join(sub))
+            out.append(f"{t.__name__}:{len(obj)}{{".encode() + b",".join(sorted(items)) + b"}")
+        elif isinstance(obj, types.FunctionType):  # its code is named; what it captures is encoded
+            out.append(f"function:{_known(obj)}(".encode())
+            for part in (obj.__defaults__, obj.__kwdefaults__,
+                         tuple(c.cell_contents for c in obj.__closure__ or ())):
+                _encode(part, out, path)
+            out.append(b")")
+        elif isinstance(obj, types.MethodType):
+            out.append(b"method(")
+            _encode(obj.__func__, out, path)
+            _encode(obj.__self__, out, path)
+            out.append(b")")
+        elif isinstance(obj, functools.partial):
+            out.append(b"partial(")
+            for part in (obj.func, obj.args, obj.keywords):
+                _encode(part, out, path)
+            out.append(b")")
+        elif isinstance(obj, (type, types.BuiltinFunctionType, np.ufunc)):
+            out.append(f"named:{_known(obj)};".encode())
+        else:
+            raise _NotEncodable(t.__qualname__)
+    finally:
+        path.discard(id(obj))
+
+
+def value_fingerprint(*values) -> str | None:
+    """SHA-256 of a canonical encoding of ``values``, or None where one of them holds something it cannot
+    describe completely.
+
+    It encodes scalars, strings, arrays (dtype, shape and bytes), tuples, lists, dicts (in order), sets,
+    enums, dataclasses (class and fields), and functions and classes of trackopt, JAX and NumPy by name
+    (with what a function captures: defaults and closure cells). A class or function from elsewhere (a
+    user's registered objective), a tracer, an object array or a cycle gives None. With
+    :func:`cached_program`'s key it names a traced program: equal fingerprints, equal programs (given the
+    trackopt sources and the versions that key records).
+    """
+    out: list = []
+    try:
+        for value in values:
+            _encode(value, out, set())
+    except _NotEncodable:
+        return None
+    return hashlib.sha256(b"".join(out)).hexdigest()
+
+
 def cached_program(fn, args, identity, compiler_options=None):
     """``jax.jit(fn, compiler_options=compiler_options)`` for arguments shaped like ``args``, traced and
     lowered once per machine.
 
     The lowered program (a :mod:`jax.export` artifact) is kept in :func:`program_cache_dir` under a key made
     of ``identity`` (a closed jaxpr, e.g. ``jax.make_jaxpr`` of the function ``fn`` differentiates, or a
-    string naming everything the program depends on), the argument shapes, the trackopt sources and the
-    JAX, jaxlib, NumPy and Python versions. A later process deserialises it instead of tracing,
+    string naming everything the program depends on, such as a :func:`value_fingerprint`), the argument
+    shapes, the options that change a trace (x64, matmul precision, rank and dtype promotion), the trackopt
+    sources and the JAX, jaxlib, NumPy and Python versions. A later process deserialises it instead of tracing,
     differentiating and lowering ``fn`` again (the ICE design problem's value and gradient: ~10 s), and the
     persistent compilation cache then supplies the executable. Without that cache, or where the program
     cannot be exported, it is ``jax.jit(fn)``. ``identity`` must determine ``fn`` (given the trackopt
@@ -116,8 +233,11 @@ def cached_program(fn, args, identity, compiler_options=None):
         return jax.jit(fn, compiler_options=compiler_options)
     shapes = shape_structs(args)
     ident = identity if isinstance(identity, str) else _jaxpr_fingerprint(identity)
+    # the options that change what a trace gives (a jaxpr identity shows their effect; a string does not)
+    flags = [getattr(jax.config, name, None) for name in ("jax_enable_x64", "jax_default_matmul_precision",
+                                                          "jax_numpy_rank_promotion", "jax_numpy_dtype_promotion")]
     key = hashlib.sha256(f"{ident} {jax.tree_util.tree_structure(shapes)} {jax.tree_util.tree_leaves(shapes)} "
-                         f"{jax.config.jax_enable_x64} {_source_fingerprint()}".encode()).hexdigest()
+                         f"{flags} {_source_fingerprint()}".encode()).hexdigest()
     path = os.path.join(directory, key + ".jax")
     try:
         from jax import export
@@ -140,6 +260,30 @@ def cached_program(fn, args, identity, compiler_options=None):
         return jax.jit(exported.call, compiler_options=compiler_options)
     except Exception:  # an unexportable program (a custom call JAX does not serialise), no flatbuffers, ...
         return jax.jit(fn, compiler_options=compiler_options)
+
+
+def identified_program(fn, identity: str | None, compiler_options=None):
+    """``jax.jit(fn, compiler_options=compiler_options)``, whose program for each argument shape comes from
+    :func:`cached_program` under ``identity`` (a string that determines ``fn``): traced once per machine.
+    Called with concrete arguments (the first call of a shape builds its program); plain ``jax.jit``
+    where ``identity`` is None."""
+    import jax
+
+    from ._numerics.staging import shape_structs
+
+    if identity is None:
+        return jax.jit(fn, compiler_options=compiler_options)
+    programs: dict = {}
+
+    @functools.wraps(fn)
+    def call(*args):
+        shapes = shape_structs(args)
+        key = (jax.tree_util.tree_structure(shapes), tuple(jax.tree_util.tree_leaves(shapes)))
+        if key not in programs:
+            programs[key] = cached_program(fn, args, identity, compiler_options=compiler_options)
+        return programs[key](*args)
+
+    return call
 
 
 def _new_file_mode() -> int:

@@ -34,7 +34,7 @@ import numpy as np
 
 from ._numerics.eig import RIGID_RTOL_COMPLEX, RIGID_RTOL_UNDAMPED, eig, eigenvalue_order, eigvals, gen_eigh
 from ._numerics.safe import check_n_massless, safe_div, safe_sqrt, sym
-from ._numerics.staging import jit_entry
+from ._numerics.staging import exportable, jit_entry
 from .state_space import dof_rows, state_space
 
 __all__ = [
@@ -234,6 +234,7 @@ def state_eigenvalues(A, *, rigid_rtol: float = RIGID_RTOL_COMPLEX, sort: bool =
     return lam[eigenvalue_order(lam)] if sort else lam
 
 
+@exportable
 class ComplexModes(NamedTuple):
     """Complex (damped) modes, all arrays of static shape ``(N,)`` with ``N = 2 n_massive + n_massless``.
 

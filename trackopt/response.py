@@ -26,6 +26,7 @@ import numpy as np
 
 from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from .frequency import track_frf
+from ._numerics.staging import exportable
 from .modal import complex_eigenvalues, damping_ratio
 from .network import matrices_of, network_of, with_speed
 from .outputs import OutputSet, outputs
@@ -102,6 +103,7 @@ def response_outputs(model, rep: ReportedResponse | None = None) -> OutputSet:
                    + [("force", e) for e in rep.ground])
 
 
+@exportable
 class ResponseSummary(NamedTuple):
     """The reported response at one design and speed (arrays; a pytree, so it batches under ``vmap``).
 

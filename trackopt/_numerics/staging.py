@@ -20,7 +20,7 @@ import numpy as np
 
 from .._xla import once_program_options
 
-__all__ = ["compile_now", "evaluate_now", "shape_structs", "jit_entry"]
+__all__ = ["compile_now", "evaluate_now", "shape_structs", "jit_entry", "exportable"]
 
 
 def jit_entry(*static_argnames: str):
@@ -67,3 +67,13 @@ def evaluate_now(fn, *args):
     ``args`` must be concrete (NumPy arrays, Python scalars or pytrees of them), never tracers."""
     args = jax.tree_util.tree_map(np.asarray, args)
     return jax.tree_util.tree_map(np.asarray, compile_now(fn, *args)(*args))
+
+
+def exportable(cls):
+    """Class decorator for a NamedTuple that programs take or return: :mod:`jax.export` can then serialise
+    those programs (:func:`trackopt.io.cached_program` keeps them), under the name ``module.qualname``."""
+    try:
+        jax.export.register_namedtuple_serialization(cls, serialized_name=f"{cls.__module__}.{cls.__qualname__}")
+    except ValueError:  # registered already (the module imported again)
+        pass
+    return cls

@@ -44,6 +44,7 @@ import optax
 
 from .. import interrupts
 from .._xla import hot_program_options, once_program_options
+from ..io import cached_program, value_fingerprint
 
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
 
@@ -324,6 +325,7 @@ def minimize(
     settings: Settings = Settings(),
     progress: Callable[[dict], None] | None = None,
     program_cache: bool = False,
+    identity: tuple[str, int] | None = None,
 ) -> Result:
     """Minimise ``f(θ)`` subject to ``g(θ) <= 0`` inside ``box``, from every start at once.
 
@@ -345,6 +347,11 @@ def minimize(
         Keep L-BFGS's compiled evaluation for later processes (:func:`trackopt.io.cached_program`, when the
         persistent compilation cache is on), keyed by the jaxpr of ``fun``: only for a ``fun`` whose custom
         derivative rules are all trackopt's or JAX's, as the design problems' are.
+    identity : (str, int), optional
+        With ``program_cache``: a string that determines ``fun`` (given the trackopt sources; e.g.
+        :attr:`~trackopt.design.Problem.program_identity`) and the number of constraints it returns. The
+        program is then keyed by it and the box instead of by the jaxpr, so that a later process does not
+        trace ``fun`` at all.
 
     Returns
     -------
@@ -372,8 +379,11 @@ def minimize(
 
     z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
     n_starts = z.shape[0]
-    forward = jax.make_jaxpr(fg)(z[0])  # traced once: the constraint count, and the program's identity
-    n_con = forward.out_avals[1].shape[0]
+    if program_cache and identity is not None:  # named by the caller: fun is not traced when its program is kept
+        forward, n_con = f"{identity[0]} box {value_fingerprint(box)}", int(identity[1])
+    else:
+        forward = jax.make_jaxpr(fg)(z[0])  # traced once: the constraint count, and the program's identity
+        n_con = forward.out_avals[1].shape[0]
     lam = jnp.zeros((n_starts, n_con))
     rho = jnp.full((n_starts,), settings.rho_initial)
     calls = [0]  # runs of the compiled program: the batched evaluation (L-BFGS) or the outer step (Adam)
@@ -384,8 +394,6 @@ def minimize(
         evaluation = jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg), has_aux=True))
         options = hot_program_options()
         if program_cache:
-            from ..io import cached_program
-
             value_and_grad = cached_program(evaluation, (z, lam, rho), forward, compiler_options=options)
         else:
             value_and_grad = jax.jit(evaluation, compiler_options=options)

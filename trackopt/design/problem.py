@@ -21,8 +21,10 @@ import numpy as np
 
 from .. import modal
 from ..errors import ConfigError
-from .._numerics.staging import compile_now
+from .._numerics.staging import compile_now, shape_structs
+from .._xla import once_program_options
 from ..frequency import track_frf, track_frf_points
+from ..io import cached_program, value_fingerprint
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
 from .case import GRAVITY, Case
@@ -53,6 +55,9 @@ class Problem:
         The baseline clipped into the bounds: the optimiser's first start.
     baseline_outside : tuple of str
         Variables whose baseline value lies outside their bounds (reports flag them).
+    identity : str or None
+        A fingerprint of everything the problem's programs are traced from; where it is not None they are
+        kept once per machine (:func:`trackopt.io.cached_program`) and a later process does not trace them.
     """
 
     def __init__(self, model, spec: DesignSpec):
@@ -292,10 +297,37 @@ class Problem:
 
     # ----- compiled pieces (built on first use) ----------------------------------------------------------
     @functools.cached_property
+    def identity(self) -> str | None:
+        """A fingerprint of everything this problem's programs are traced from: its attributes (the model,
+        the parsed ``design:`` section and what was derived from them) and the registered objective and
+        constraint types (:func:`trackopt.io.value_fingerprint`); None where one of them is not trackopt's
+        (a user's registered objective) or cannot be described. With it, a later process takes the
+        problem's programs from :func:`trackopt.io.cached_program` instead of tracing them (the ICE
+        problem's evaluation: ~1 s, and its lowering ~0.5 s)."""
+        from .constraints import CONSTRAINTS
+
+        derived = {k for c in type(self).__mro__ for k, v in vars(c).items() if isinstance(v, functools.cached_property)}
+        state = {k: v for k, v in vars(self).items() if k not in derived}
+        ident = value_fingerprint(type(self), state, OBJECTIVES, CONSTRAINTS)
+        return None if ident is None else f"trackopt.design.Problem {ident}"
+
+    @property
+    def program_identity(self) -> tuple[str, int] | None:
+        """(:attr:`identity` of :meth:`objective_and_constraints`, its number of constraints), the
+        ``identity`` :func:`~trackopt.design.optimizer.minimize` takes; None without an identity."""
+        ident = self.identity
+        return None if ident is None else (f"{ident} objective_and_constraints", int(self._applies.size))
+
+    @functools.cached_property
     def _raw_compiled(self):
         """:meth:`raw_evaluate` compiled ahead of time: it serves the baseline (also when that is first
-        asked for inside a traced objective) and every report, as one program."""
-        return compile_now(self.raw_evaluate, self.baseline_theta)
+        asked for inside a traced objective) and every report, as one program (traced once per machine
+        where the problem has an :attr:`identity`)."""
+        if self.identity is None:
+            return compile_now(self.raw_evaluate, self.baseline_theta)
+        program = cached_program(self.raw_evaluate, (self.baseline_theta,), f"{self.identity} raw_evaluate",
+                                 compiler_options=once_program_options())
+        return program.lower(*shape_structs((self.baseline_theta,))).compile()
 
     def _raw_now(self, theta) -> dict:
         """:meth:`raw_evaluate` at a concrete θ, as NumPy arrays."""

@@ -19,6 +19,7 @@ import numpy as np
 
 from .._xla import once_program_options
 from .problem import Problem, problem as build_problem
+from ..io import identified_program, value_fingerprint
 from ..model import Model
 from .optimizer import Box, Result, Settings, minimize, sample_starts
 from ..units import format_quantity
@@ -465,21 +466,33 @@ class _TradeOffTable:
         # Each per-case computation as one compiled program, reused for every case and both designs (run op
         # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run),
         # compiled to run a few times (once_program_options: the ICE's three in ~7 s rather than ~13 s)
+        # Where the problem has an identity, each program is traced once per machine (identified_program):
+        # the thread's tracing and lowering (~1 s for the ICE) held the GIL beside the optimiser.
         once = once_program_options()
-        self.modes_of = jax.jit(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
-                                compiler_options=once)
-        self.roots_of = jax.jit(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs],
-                                compiler_options=once)
-        self.summary_of = jax.jit(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs),
-                                  compiler_options=once)
+        ident = pr.identity and value_fingerprint(pr.identity, rep, outs, f, v, body_dofs)
+        self.modes_of = identified_program(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
+                                           ident and f"{ident} modes_of", compiler_options=once)
+        self.roots_of = identified_program(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs],
+                                           ident and f"{ident} roots_of", compiler_options=once)
+        self.statics_of = identified_program(self._statics, ident and f"{ident} statics_of", compiler_options=once)
+        self.summary_of = identified_program(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs),
+                                             ident and f"{ident} summary_of", compiler_options=once)
+
+    def _statics(self, p):
+        """What the static deflections need besides K: the gravity load and the output rows of the travels,
+        the settlements and the reported outputs (one program rather than each operation on its own)."""
+        from ..network import gravity_load
+        from .case import GRAVITY
+
+        net = self.pr.model.network
+        return (gravity_load(net, p, GRAVITY), self.travels.matrices(p).Cq,
+                None if self.settlements is None else self.settlements.matrices(p).Cq, self.outs.matrices(p).Cq)
 
     def entries(self, which: str, d: dict) -> tuple[list[tuple], list[str], set]:
         """The rows' values of design ``d`` (``which``: "baseline" or "optimized"), per load case:
         ``(entries, warnings, labels)``, entries ``(name, unit, better, which, case, value)`` in the order
         the table lists them, ``labels`` the other bodies' modes that appeared."""
-        from ..network import gravity_load
         from ..response import response_notes
-        from .case import GRAVITY
         from .constraints import rigid_roots
 
         pr, rep, outs, f, v = self.pr, self.rep, self.outs, self.f, self.v
@@ -509,17 +522,18 @@ class _TradeOffTable:
                 put("least damping ratio below 20 Hz", "-", "higher", which, case,
                     np.min(-lam.real[keep] / np.abs(lam[keep])))
             if self.vertical and not net.has_contacts:
-                q = np.linalg.solve(np.asarray(mats.K), np.asarray(gravity_load(net, p, GRAVITY)))
-                delta = np.abs(np.asarray(self.travels.matrices(p).Cq) @ q)
+                load, c_travel, c_settle, c_out = self.statics_of(p)
+                q = np.linalg.solve(np.asarray(mats.K), np.asarray(load))
+                delta = np.abs(np.asarray(c_travel) @ q)
                 for e, x in zip(self.suspension, delta):
                     put(f"static deflection {e}", "mm", None, which, case, 1e3 * x)
                 if self.settlements is not None:
-                    for b, x in zip(self.settled, np.abs(np.asarray(self.settlements.matrices(p).Cq) @ q)):
+                    for b, x in zip(self.settled, np.abs(np.asarray(c_settle) @ q)):
                         put(f"static settlement {b}", "mm", None, which, case, 1e3 * x)
                 n_w = len(rep.wheels)
                 if n_w:  # the static wheel loads Q0 (the wheel-force rows of the reported outputs)
                     first = 2 + len(rep.travel)
-                    q0 = np.abs(np.asarray(outs.matrices(p).Cq)[first:first + n_w] @ q)
+                    q0 = np.abs(np.asarray(c_out)[first:first + n_w] @ q)
             if not net.inputs or v is None:
                 continue
             s = self.summary_of(p)
@@ -629,7 +643,8 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     pr.baseline_terms  # noqa: B018  (the objective's normalisation: computed here, before the thread reads pr)
     prepared.start()
     try:
-        res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True)
+        res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True,
+                       identity=pr.program_identity)
     except BaseException:
         prepared.cancel()
         raise
