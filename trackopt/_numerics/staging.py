@@ -54,11 +54,18 @@ def shape_structs(args):
         lambda a: jax.ShapeDtypeStruct(np.shape(a), a.dtype if hasattr(a, "dtype") else np.result_type(a)), args)
 
 
-def compile_now(fn, *args):
+def compile_now(fn, *args, identity: str | None = None):
     """``fn`` compiled ahead of time for arguments shaped like ``args`` (concrete or ShapeDtypeStructs):
     an executable that can be called with concrete arguments, also from inside a trace. It computes
-    constants and reports, so it is compiled to run once (:func:`trackopt.once_program_options`)."""
-    return jax.jit(fn, compiler_options=once_program_options()).lower(*shape_structs(args)).compile()
+    constants and reports, so it is compiled to run once (:func:`trackopt.once_program_options`). With
+    ``identity``, a string that determines ``fn``, the program is traced once per machine
+    (:func:`trackopt.io.cached_program`)."""
+    from ..io import cached_program
+
+    options = once_program_options()
+    program = (jax.jit(fn, compiler_options=options) if identity is None
+               else cached_program(fn, args, identity, compiler_options=options))
+    return program.lower(*shape_structs(args)).compile()
 
 
 def evaluate_now(fn, *args):

@@ -379,8 +379,9 @@ def minimize(
 
     z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
     n_starts = z.shape[0]
-    if program_cache and identity is not None:  # named by the caller: fun is not traced when its program is kept
-        forward, n_con = f"{identity[0]} box {value_fingerprint(box)}", int(identity[1])
+    box_fp = value_fingerprint(box) if program_cache and identity is not None else None
+    if box_fp is not None:  # named by the caller: fun is not traced when its program is kept
+        forward, n_con = f"{identity[0]} box {box_fp}", int(identity[1])
     else:
         forward = jax.make_jaxpr(fg)(z[0])  # traced once: the constraint count, and the program's identity
         n_con = forward.out_avals[1].shape[0]

@@ -21,10 +21,9 @@ import numpy as np
 
 from .. import modal
 from ..errors import ConfigError
-from .._numerics.staging import compile_now, shape_structs
-from .._xla import once_program_options
+from .._numerics.staging import compile_now
 from ..frequency import track_frf, track_frf_points
-from ..io import cached_program, value_fingerprint
+from ..io import value_fingerprint
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
 from .case import GRAVITY, Case
@@ -323,11 +322,8 @@ class Problem:
         """:meth:`raw_evaluate` compiled ahead of time: it serves the baseline (also when that is first
         asked for inside a traced objective) and every report, as one program (traced once per machine
         where the problem has an :attr:`identity`)."""
-        if self.identity is None:
-            return compile_now(self.raw_evaluate, self.baseline_theta)
-        program = cached_program(self.raw_evaluate, (self.baseline_theta,), f"{self.identity} raw_evaluate",
-                                 compiler_options=once_program_options())
-        return program.lower(*shape_structs((self.baseline_theta,))).compile()
+        return compile_now(self.raw_evaluate, self.baseline_theta,
+                           identity=self.identity and f"{self.identity} raw_evaluate")
 
     def _raw_now(self, theta) -> dict:
         """:meth:`raw_evaluate` at a concrete θ, as NumPy arrays."""

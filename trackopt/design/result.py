@@ -19,7 +19,7 @@ import numpy as np
 
 from .._xla import once_program_options
 from .problem import Problem, problem as build_problem
-from ..io import identified_program, value_fingerprint
+from ..io import identified_program
 from ..model import Model
 from .optimizer import Box, Result, Settings, minimize, sample_starts
 from ..units import format_quantity
@@ -469,7 +469,7 @@ class _TradeOffTable:
         # Where the problem has an identity, each program is traced once per machine (identified_program):
         # the thread's tracing and lowering (~1 s for the ICE) held the GIL beside the optimiser.
         once = once_program_options()
-        ident = pr.identity and value_fingerprint(pr.identity, rep, outs, f, v, body_dofs)
+        ident = pr.identity  # what the programs close over (rep, outs, f, v) is derived from the problem
         self.modes_of = identified_program(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
                                            ident and f"{ident} modes_of", compiler_options=once)
         self.roots_of = identified_program(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs],
