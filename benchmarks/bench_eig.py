@@ -7,7 +7,9 @@ mass and geometry parameter scaled by an independent factor in [0.7, 1.3]) with
 * trackopt: ``jit(vmap(modal.complex_eigenvalues))`` from M, C, K (state matrix, eigenvalues, sorting),
   warm (compile excluded), ``block_until_ready``;
 * trackopt eigvals: ``jit(vmap(modal.state_eigenvalues))`` (unsorted) on the prebuilt A (the eigen-solve alone);
-* numpy: ``np.linalg.eigvals(A)`` on the stacked A.
+* numpy: ``np.linalg.eigvals(A)`` on the stacked A (the eigen-solve alone, the harder comparison);
+* numpy from M, C, K: the same work as trackopt's first column written in numpy (the state matrix by a
+  stacked ``np.linalg.solve``, ``eigvals``, the same order by ``np.lexsort``).
 
 Each timing is the best of ``--repeat`` interleaved runs, as wall-clock and as CPU time of this
 process (steadier on a shared machine). Prints one row per N. OpenBLAS runs on one thread
@@ -16,7 +18,10 @@ the CPU times of numpy's run meaningless.
 
 Usage::
 
-    python benchmarks/bench_eig.py [--sizes 1000 10000 100000] [--repeat 3] [--config configs/ice.yaml]
+    python benchmarks/bench_eig.py [--sizes 1000 10000 100000] [--repeat 3] [--config configs/ice.yaml ...]
+
+Several ``--config`` files run one after another (e.g. the 6-DOF bogie, the 10-DOF ICE and the 18-DOF
+track_pads vehicle on its track: state dimensions 12, 20 and 36).
 """
 
 from __future__ import annotations
@@ -62,10 +67,29 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--config", default=os.path.join(os.path.dirname(__file__), "..", "configs", "ice.yaml"))
+    parser.add_argument("--config", nargs="+",
+                        default=[os.path.join(os.path.dirname(__file__), "..", "configs", "ice.yaml")])
     args = parser.parse_args(argv)
+    for config in args.config:
+        run_config(config, args.sizes, args.repeat)
 
-    model = trackopt.load(args.config)
+
+def numpy_from_mck(M, C, K):
+    """What a numpy user writes for the sorted eigenvalues of M q'' + C q' + K q = 0 (no massless DOFs):
+    the state matrix [[0, I], [-M⁻¹K, -M⁻¹C]] by one stacked solve, eigvals, then trackopt's order
+    (|λ| ascending, Im λ descending, Re λ ascending)."""
+    n = M.shape[-1]
+    sol = np.linalg.solve(M, np.concatenate([K, C], axis=-1))
+    A = np.zeros(M.shape[:-2] + (2 * n, 2 * n))
+    A[..., :n, n:] = np.eye(n)
+    A[..., n:, :] = -sol
+    lam = np.linalg.eigvals(A)
+    order = np.lexsort((lam.real, -lam.imag, np.abs(lam)), axis=-1)
+    return np.take_along_axis(lam, order, axis=-1)
+
+
+def run_config(config, sizes, repeat) -> None:
+    model = trackopt.load(config)
     n_massless = model.n_massless
 
     @jax.jit
@@ -79,27 +103,37 @@ def main(argv=None) -> None:
 
     print(f"{model.name}: {model.n_dof} DOF, state dimension {2 * model.n_dof - n_massless}; "
           f"jax {jax.__version__} on {jax.devices()[0].platform}, numpy {np.__version__}")
-    print("seconds, best of", args.repeat, "(wall clock / CPU time of this process)")
+    print("seconds, best of", repeat, "(wall clock / CPU time of this process)")
     header = (f"{'designs':>9} {'trackopt s':>17} {'eigvals(A) s':>17} {'numpy s':>17} "
-              f"{'ratio':>11}")
+              f"{'ratio':>11} {'numpy s':>17} {'ratio':>11}")
     print(header)
     print(f"{'':>9} {'(from M, C, K)':>17} {'(trackopt, on A)':>17} {'(eigvals on A)':>17} "
-          f"{'trackopt/np':>11}")
+          f"{'trackopt/np':>11} {'(from M, C, K)':>17} {'trackopt/np':>11}")
     print("-" * len(header))
-    for n in args.sizes:
+    if n_massless:
+        print("(massless DOFs: numpy's from-M, C, K column is left out)")
+    for n in sizes:
         M, C, K = system(random_designs(model, n))
         A = state(M, C, K).block_until_ready()
         A_np = np.asarray(A)
         eig_mck(M, C, K).block_until_ready()  # compile
         eig_a(A).block_until_ready()
+        M_np, C_np, K_np = (np.asarray(x) for x in (M, C, K))
         check_same_spectra(np.asarray(eig_mck(M[:64], C[:64], K[:64])), np.linalg.eigvals(A_np[:64]))
-        t = best_times({"full": lambda: eig_mck(M, C, K).block_until_ready(),
-                        "a": lambda: eig_a(A).block_until_ready(),
-                        "np": lambda: np.linalg.eigvals(A_np)}, args.repeat)
-        cell = lambda k: f"{t[k][0]:>7.3f} / {t[k][1]:>7.3f}"  # noqa: E731
-        ratio = f"{t['full'][0] / t['np'][0]:.2f} / {t['full'][1] / t['np'][1]:.2f}"
-        print(f"{n:>9d} {cell('full'):>17} {cell('a'):>17} {cell('np'):>17} {ratio:>11}", flush=True)
-        del M, C, K, A, A_np
+        fns = {"full": lambda: eig_mck(M, C, K).block_until_ready(),
+               "a": lambda: eig_a(A).block_until_ready(),
+               "np": lambda: np.linalg.eigvals(A_np)}
+        if not n_massless:
+            check_same_spectra(np.asarray(eig_mck(M[:64], C[:64], K[:64])),
+                               numpy_from_mck(M_np[:64], C_np[:64], K_np[:64]))
+            fns["np_mck"] = lambda: numpy_from_mck(M_np, C_np, K_np)
+        t = best_times(fns, repeat)
+        cell = lambda k: f"{t[k][0]:>7.3f} / {t[k][1]:>7.3f}" if k in t else f"{'-':>17}"  # noqa: E731
+        ratio = lambda k: (f"{t['full'][0] / t[k][0]:.2f} / {t['full'][1] / t[k][1]:.2f}"  # noqa: E731
+                           if k in t else "-")
+        print(f"{n:>9d} {cell('full'):>17} {cell('a'):>17} {cell('np'):>17} {ratio('np'):>11} "
+              f"{cell('np_mck'):>17} {ratio('np_mck'):>11}", flush=True)
+        del M, C, K, A, A_np, M_np, C_np, K_np
 
 
 def check_same_spectra(lam_trackopt, lam_numpy):

@@ -1,0 +1,221 @@
+"""Where the test suite's time goes: for each test file and test, the seconds spent in JAX's tracing,
+lowering, XLA's compilation, reads of the compilation cache, and the subprocesses the tests start (the CLIs).
+
+Runs the README's test command (``python -m pytest -q``; further arguments are passed on) with this file
+as a pytest plugin in every xdist worker. The JAX times come from ``jax.monitoring``'s event spans, as
+in ``profile_main_job.py``, each instant counted once and in the first of: subprocess, cache read,
+compile, lower, trace (a program compiled while another is traced counts as compiling). A span belongs
+to the test that is running when it ends. "other" is the rest of a test's time (setup, call and
+teardown): running the compiled programs, NumPy, SciPy and Python. Times are summed over the workers,
+so on two workers the suite's wall time is about half the total plus the collection.
+
+    python benchmarks/profile_suite.py [--cold] [--top 20] [pytest arguments ...]
+
+``--cold`` profiles a first run, as CI's fresh clone makes it: the suite's compilation cache
+(``.cache/jax``, git-ignored) is moved aside for the run and put back afterwards.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+OUT_ENV = "TRACKOPT_PROFILE_SUITE_OUT"
+KINDS = ("subprocess", "cache reads", "compile", "lower", "trace")  # the order _exclusive gives instants to
+
+# ----- the plugin (in each pytest process) ---------------------------------------------------------------
+_spans: list = []  # (kind, start, end, nodeid)
+_tests: dict = defaultdict(float)  # nodeid -> seconds (setup + call + teardown)
+_programs: list = []  # (seconds, name, nodeid) of each compile span
+
+
+def _current_test() -> str:
+    return os.environ.get("PYTEST_CURRENT_TEST", "").rpartition(" (")[0] or "(collection)"
+
+
+def _profiling(config) -> bool:
+    """Whether this process records: a profiled run's xdist worker, or the one process of ``-n 0`` (the
+    xdist controller runs no tests, only starts the workers)."""
+    workers = getattr(config.option, "numprocesses", None)
+    return bool(os.environ.get(OUT_ENV)) and (bool(os.environ.get("PYTEST_XDIST_WORKER")) or not workers)
+
+
+def pytest_configure(config):
+    if not _profiling(config):
+        return
+    import jax.monitoring as monitoring
+
+    from profile_main_job import EVENTS, RETRIEVAL
+
+    by_event = {v: k for k, v in EVENTS.items()}
+
+    def on_span(event, start, end, **kw):
+        kind = by_event.get(event)
+        if kind is not None:
+            test = _current_test()
+            _spans.append((kind, start, end, test))
+            if kind == "compile":
+                _programs.append((end - start, kw.get("fun_name", "?"), test))
+
+    def on_duration(event, duration, **kw):
+        if event == RETRIEVAL:
+            now = time.time()
+            _spans.append(("cache reads", now - duration, now, _current_test()))
+
+    monitoring.register_event_time_span_listener(on_span)
+    monitoring.register_event_duration_secs_listener(on_duration)
+
+    init, wait, communicate = subprocess.Popen.__init__, subprocess.Popen.wait, subprocess.Popen.communicate
+
+    def record(proc):
+        start = getattr(proc, "_profile_start", None)
+        if start is not None and proc.returncode is not None:
+            _spans.append(("subprocess", start, time.time(), _current_test()))
+            proc._profile_start = None
+
+    def timed_init(self, *args, **kwargs):
+        self._profile_start = time.time()
+        init(self, *args, **kwargs)
+
+    def timed_wait(self, *args, **kwargs):
+        try:
+            return wait(self, *args, **kwargs)
+        finally:
+            record(self)
+
+    def timed_communicate(self, *args, **kwargs):
+        try:
+            return communicate(self, *args, **kwargs)
+        finally:
+            record(self)
+
+    subprocess.Popen.__init__ = timed_init
+    subprocess.Popen.wait = timed_wait
+    subprocess.Popen.communicate = timed_communicate
+
+
+def pytest_runtest_logreport(report):
+    _tests[report.nodeid] += report.duration  # in the controller too (the workers' reports): not written
+
+
+def pytest_unconfigure(config):
+    if not _profiling(config):
+        return
+    with open(os.path.join(os.environ[OUT_ENV], f"{os.getpid()}.json"), "w") as fh:
+        json.dump({"spans": _spans, "tests": _tests, "programs": _programs}, fh)
+
+
+# ----- the report (in the process that started pytest) ---------------------------------------------------
+def _exclusive_sweep(spans: list) -> dict:
+    """{kind: seconds} covered by ``spans`` [(kind, start, end)], each instant given to the first kind of
+    :data:`KINDS` that covers it (``profile_main_job._exclusive`` by a sweep: a test file's import can hold
+    thousands of spans)."""
+    rank = {k: i for i, k in enumerate(KINDS)}
+    events = sorted([(s, 1, rank[k]) for k, s, _ in spans] + [(e, -1, rank[k]) for k, _, e in spans])
+    active = [0] * len(KINDS)
+    out = dict.fromkeys(KINDS, 0.0)
+    last = None
+    for t, step, r in events:
+        if last is not None and t > last:
+            first = next((i for i, a in enumerate(active) if a), None)
+            if first is not None:
+                out[KINDS[first]] += t - last
+        active[r] += step
+        last = t
+    return out
+
+
+def _per_test(spans: list) -> dict:
+    """nodeid -> {kind: exclusive seconds}, from the spans that ended during that test."""
+    by_test: dict = defaultdict(list)
+    for kind, start, end, test in spans:
+        by_test[test].append((kind, start, end))
+    return {test: _exclusive_sweep(v) for test, v in by_test.items()}
+
+
+def _row(label: str, n: int, total: float, parts: dict) -> str:
+    other = total - sum(parts.get(k, 0.0) for k in KINDS)
+    return (f"{total:8.1f} {n:6d} " + "".join(f"{parts.get(k, 0.0):>12.1f}" for k in KINDS)
+            + f"{other:>9.1f}  {label}")
+
+
+def report(folder: str, top: int) -> None:
+    spans, tests, programs = [], {}, []
+    for name in os.listdir(folder):
+        with open(os.path.join(folder, name)) as fh:
+            data = json.load(fh)
+        spans += data["spans"]
+        tests.update(data["tests"])
+        programs += data["programs"]
+    per_test = _per_test(spans)
+    header = f"{'seconds':>8} {'tests':>6} " + "".join(f"{k:>12}" for k in KINDS) + f"{'other':>9}"
+    collection = per_test.pop("(collection)", {})
+    total = {k: sum(p.get(k, 0.0) for p in per_test.values()) for k in KINDS}
+    n_sub = sum(1 for s in spans if s[0] == "subprocess")
+    print(f"\n{len(tests)} tests, {sum(tests.values()):.1f} s summed over the workers; {len(programs)} programs "
+          f"compiled or read from the cache; {n_sub} subprocesses")
+    print(header)
+    print(_row("all", len(tests), sum(tests.values()), total))
+    print("  and while collecting (imports, models built by test modules), all workers: "
+          + ", ".join(f"{k} {v:.1f} s" for k, v in collection.items() if v))
+    files: dict = defaultdict(lambda: [0, 0.0, defaultdict(float)])
+    for test, seconds in tests.items():
+        f = files[test.split("::")[0]]
+        f[0] += 1
+        f[1] += seconds
+        for k, v in per_test.get(test, {}).items():
+            f[2][k] += v
+    print(f"\nby file (the {top} longest)\n{header}")
+    for name, (n, seconds, parts) in sorted(files.items(), key=lambda kv: -kv[1][1])[:top]:
+        print(_row(name, n, seconds, parts))
+    print(f"\nthe {top} longest tests\n{header}")
+    for test, seconds in sorted(tests.items(), key=lambda kv: -kv[1])[:top]:
+        print(_row(test, 1, seconds, per_test.get(test, {})))
+    sizes = [(0.05, "< 0.05 s"), (0.2, "0.05-0.2 s"), (1.0, "0.2-1 s"), (float("inf"), ">= 1 s")]
+    print("\nprograms by compile time (XLA, or a cache read)")
+    for i, (hi, label) in enumerate(sizes):
+        lo = sizes[i - 1][0] if i else 0.0
+        sel = [d for d, _, _ in programs if lo <= d < hi]
+        print(f"  {label:>11}: {len(sel):6d} programs, {sum(sel):7.1f} s")
+    print(f"  the longest: " + ", ".join(f"{name} {d:.1f} s" for d, name, _ in sorted(programs, reverse=True)[:8]))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cold", action="store_true", help="run on an empty compilation cache (put back after)")
+    parser.add_argument("--top", type=int, default=20)
+    args, pytest_args = parser.parse_known_args(argv)
+    cache = os.path.join(ROOT, ".cache", "jax")
+    saved = f"{cache}-before-profile-{os.getpid()}"
+    if args.cold and os.path.exists(cache):
+        os.rename(cache, saved)
+    env = dict(os.environ, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join(filter(None, [os.path.dirname(os.path.abspath(__file__)),
+                                                        os.environ.get("PYTHONPATH")])))
+    with tempfile.TemporaryDirectory(prefix="trackopt-profile-suite-") as folder:
+        env[OUT_ENV] = folder
+        try:
+            t0 = time.time()
+            rc = subprocess.call([sys.executable, "-m", "pytest", "-q", "-p", "profile_suite", *pytest_args],
+                                 cwd=ROOT, env=env)
+            print(f"\npytest exit {rc}, {time.time() - t0:.1f} s wall"
+                  + (" (empty compilation cache)" if args.cold else ""))
+        finally:
+            if args.cold:
+                shutil.rmtree(cache, ignore_errors=True)
+                if os.path.exists(saved):
+                    os.rename(saved, cache)
+        report(folder, args.top)
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
