@@ -119,13 +119,13 @@ def run_config(config, sizes, repeat) -> None:
         eig_mck(M, C, K).block_until_ready()  # compile
         eig_a(A).block_until_ready()
         M_np, C_np, K_np = (np.asarray(x) for x in (M, C, K))
-        check_same_spectra(np.asarray(eig_mck(M[:64], C[:64], K[:64])), np.linalg.eigvals(A_np[:64]))
+        lam = np.asarray(eig_mck(M[:64], C[:64], K[:64]))
+        check_same_spectra(lam, np.linalg.eigvals(A_np[:64]))
         fns = {"full": lambda: eig_mck(M, C, K).block_until_ready(),
                "a": lambda: eig_a(A).block_until_ready(),
                "np": lambda: np.linalg.eigvals(A_np)}
         if not n_massless:
-            check_same_spectra(np.asarray(eig_mck(M[:64], C[:64], K[:64])),
-                               numpy_from_mck(M_np[:64], C_np[:64], K_np[:64]))
+            check_same_spectra(lam, numpy_from_mck(M_np[:64], C_np[:64], K_np[:64]))
             fns["np_mck"] = lambda: numpy_from_mck(M_np, C_np, K_np)
         t = best_times(fns, repeat)
         cell = lambda k: f"{t[k][0]:>7.3f} / {t[k][1]:>7.3f}" if k in t else f"{'-':>17}"  # noqa: E731

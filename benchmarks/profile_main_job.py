@@ -35,17 +35,23 @@ EVENTS = {"trace": "/jax/core/compile/jaxpr_trace_duration",
 RETRIEVAL = "/jax/compilation_cache/cache_retrieval_time_sec"
 
 
-def _exclusive(spans: dict, lo: float, hi: float) -> dict:
-    """Seconds of [lo, hi] inside each kind of span, each instant counted once, for the first kind in the
-    order of ``spans`` that covers it (a program compiled while another is traced counts as compiling)."""
-    cuts = sorted({lo, hi} | {t for v in spans.values() for a, b in v for t in (a, b) if lo < t < hi})
-    out = dict.fromkeys(spans, 0.0)
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        mid = 0.5 * (a + b)
-        for kind, v in spans.items():
-            if any(s <= mid <= e for s, e in v):
-                out[kind] += b - a
-                break
+def exclusive(spans: dict, lo: float, hi: float) -> dict:
+    """Seconds of [lo, hi] inside each kind of span (``spans``: kind -> [(start, end)]), each instant counted
+    once, for the first kind in the order of ``spans`` that covers it (a program compiled while another is
+    traced counts as compiling). A sweep over the span ends: a test file's import can hold thousands."""
+    kinds = list(spans)
+    events = sorted((t, step, r) for r, k in enumerate(kinds) for s, e in spans[k]
+                    if min(e, hi) > max(s, lo) for t, step in ((max(s, lo), 1), (min(e, hi), -1)))
+    active = [0] * len(kinds)
+    out = dict.fromkeys(kinds, 0.0)
+    last = None
+    for t, step, r in events:
+        if last is not None and t > last:
+            first = next((i for i, a in enumerate(active) if a), None)
+            if first is not None:
+                out[kinds[first]] += t - last
+        active[r] += step
+        last = t
     return out
 
 
@@ -100,7 +106,7 @@ def child(config: str, out: str) -> None:
     for (name, lo), (_, hi) in zip(marks[:-1], marks[1:]):
         row = {"phase": name, "wall": hi - lo}
         # cache reads are part of the compile spans; compiling inside a trace counts as compiling
-        row.update(_exclusive({"cache reads": reads, "compile": spans["compile"], "lower": spans["lower"],
+        row.update(exclusive({"cache reads": reads, "compile": spans["compile"], "lower": spans["lower"],
                                "trace": spans["trace"]}, lo, hi))
         phases.append(row)
     r = result.result

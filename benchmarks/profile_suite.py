@@ -29,7 +29,7 @@ from collections import defaultdict
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_ENV = "TRACKOPT_PROFILE_SUITE_OUT"
-KINDS = ("subprocess", "cache reads", "compile", "lower", "trace")  # the order _exclusive gives instants to
+KINDS = ("subprocess", "cache reads", "compile", "lower", "trace")  # profile_main_job.exclusive's priority
 
 # ----- the plugin (in each pytest process) ---------------------------------------------------------------
 _spans: list = []  # (kind, start, end, nodeid)
@@ -114,31 +114,16 @@ def pytest_unconfigure(config):
 
 
 # ----- the report (in the process that started pytest) ---------------------------------------------------
-def _exclusive_sweep(spans: list) -> dict:
-    """{kind: seconds} covered by ``spans`` [(kind, start, end)], each instant given to the first kind of
-    :data:`KINDS` that covers it (``profile_main_job._exclusive`` by a sweep: a test file's import can hold
-    thousands of spans)."""
-    rank = {k: i for i, k in enumerate(KINDS)}
-    events = sorted([(s, 1, rank[k]) for k, s, _ in spans] + [(e, -1, rank[k]) for k, _, e in spans])
-    active = [0] * len(KINDS)
-    out = dict.fromkeys(KINDS, 0.0)
-    last = None
-    for t, step, r in events:
-        if last is not None and t > last:
-            first = next((i for i, a in enumerate(active) if a), None)
-            if first is not None:
-                out[KINDS[first]] += t - last
-        active[r] += step
-        last = t
-    return out
-
-
 def _per_test(spans: list) -> dict:
     """nodeid -> {kind: exclusive seconds}, from the spans that ended during that test."""
-    by_test: dict = defaultdict(list)
+    from profile_main_job import exclusive
+
+    by_test: dict = defaultdict(lambda: {k: [] for k in KINDS})  # in KINDS' order: exclusive's priority
     for kind, start, end, test in spans:
-        by_test[test].append((kind, start, end))
-    return {test: _exclusive_sweep(v) for test, v in by_test.items()}
+        by_test[test][kind].append((start, end))
+    return {test: exclusive(kinds, min(s for v in kinds.values() for s, _ in v),
+                            max(e for v in kinds.values() for _, e in v))
+            for test, kinds in by_test.items()}
 
 
 def _row(label: str, n: int, total: float, parts: dict) -> str:

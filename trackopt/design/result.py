@@ -21,6 +21,8 @@ from .._xla import once_program_options
 from .problem import Problem, problem as build_problem
 from ..io import identified_program
 from ..model import Model
+from ..network import gravity_load
+from .case import GRAVITY
 from .optimizer import Box, Result, Settings, minimize, sample_starts
 from ..units import format_quantity
 
@@ -481,9 +483,6 @@ class _TradeOffTable:
     def _statics(self, p):
         """What the static deflections need besides K: the gravity load and the output rows of the travels,
         the settlements and the reported outputs (one program rather than each operation on its own)."""
-        from ..network import gravity_load
-        from .case import GRAVITY
-
         net = self.pr.model.network
         return (gravity_load(net, p, GRAVITY), self.travels.matrices(p).Cq,
                 None if self.settlements is None else self.settlements.matrices(p).Cq, self.outs.matrices(p).Cq)
