@@ -1,18 +1,22 @@
-"""Batched complex eigenvalues: trackopt (jit + vmap) against numpy's stacked ``np.linalg.eigvals``.
+"""Batched complex eigenvalues: trackopt (its batch route, and jit + vmap) against numpy's stacked ``np.linalg.eigvals``.
 
 Builds the ICE3 10-DOF pitch-plane model's state matrices for N random designs (every suspension,
 mass and geometry parameter scaled by an independent factor in [0.7, 1.3]) with
 ``vmap(model.matrices)`` + ``vmap(state_space.state_space)``, then times on the same (N, 20, 20) matrices:
 
-* trackopt: ``jit(vmap(modal.complex_eigenvalues))`` from M, C, K (state matrix, eigenvalues, sorting),
-  warm (compile excluded), ``block_until_ready``;
+* trackopt batch: ``modal.complex_eigenvalues_batch`` from M, C, K (state matrix, eigenvalues, sorting;
+  chunks of ``modal.EIG_BATCH_CHUNK``, each LAPACK call the first operation of its own program), checked
+  bit for bit against the next column;
+* trackopt vmap: ``jit(vmap(modal.complex_eigenvalues))`` from M, C, K, what a user's own jitted program
+  does, warm (compile excluded), ``block_until_ready``;
 * trackopt eigvals: ``jit(vmap(modal.state_eigenvalues))`` (unsorted) on the prebuilt A (the eigen-solve alone);
 * numpy: ``np.linalg.eigvals(A)`` on the stacked A (the eigen-solve alone, the harder comparison);
-* numpy from M, C, K: the same work as trackopt's first column written in numpy (the state matrix by a
+* numpy from M, C, K: the same work as trackopt's first two columns written in numpy (the state matrix by a
   stacked ``np.linalg.solve``, ``eigvals``, the same order by ``np.lexsort``).
 
 Each timing is the best of ``--repeat`` interleaved runs, as wall-clock and as CPU time of this
-process (steadier on a shared machine). Prints one row per N. OpenBLAS runs on one thread
+process (steadier on a shared machine; the batch route's CPU time exceeds its wall clock when it runs
+on several cores). Prints one row per N. OpenBLAS runs on one thread
 (``OPENBLAS_NUM_THREADS=1`` unless set): its threads do not speed up 20×20 problems, and they make
 the CPU times of numpy's run meaningless.
 
@@ -102,13 +106,13 @@ def run_config(config, sizes, repeat) -> None:
     eig_a = jax.jit(jax.vmap(lambda A: modal.state_eigenvalues(A, sort=False)))
 
     print(f"{model.name}: {model.n_dof} DOF, state dimension {2 * model.n_dof - n_massless}; "
-          f"jax {jax.__version__} on {jax.devices()[0].platform}, numpy {np.__version__}")
-    print("seconds, best of", repeat, "(wall clock / CPU time of this process)")
-    header = (f"{'designs':>9} {'trackopt s':>17} {'eigvals(A) s':>17} {'numpy s':>17} "
-              f"{'ratio':>11} {'numpy s':>17} {'ratio':>11}")
+          f"jax {jax.__version__} on {jax.devices()[0].platform}, numpy {np.__version__}, {os.cpu_count()} cores")
+    print("seconds, best of", repeat, "(wall clock / CPU time of this process); ratios of wall clock")
+    cols = [("batch", "batch (M, C, K)"), ("full", "vmap (M, C, K)"), ("a", "vmap eigvals(A)"),
+            ("np", "numpy eigvals(A)"), ("np_mck", "numpy (M, C, K)")]
+    header = f"{'designs':>9} " + " ".join(f"{label:>17}" for _, label in cols) + (
+        f" {'batch/np(A)':>11} {'batch/np(MCK)':>13} {'vmap/np(A)':>10}")
     print(header)
-    print(f"{'':>9} {'(from M, C, K)':>17} {'(trackopt, on A)':>17} {'(eigvals on A)':>17} "
-          f"{'trackopt/np':>11} {'(from M, C, K)':>17} {'trackopt/np':>11}")
     print("-" * len(header))
     if n_massless:
         print("(massless DOFs: numpy's from-M, C, K column is left out)")
@@ -118,10 +122,15 @@ def run_config(config, sizes, repeat) -> None:
         A_np = np.asarray(A)
         eig_mck(M, C, K).block_until_ready()  # compile
         eig_a(A).block_until_ready()
+        modal.complex_eigenvalues_batch(M, C, K, n_massless).block_until_ready()
         M_np, C_np, K_np = (np.asarray(x) for x in (M, C, K))
         lam = np.asarray(eig_mck(M[:64], C[:64], K[:64]))
         check_same_spectra(lam, np.linalg.eigvals(A_np[:64]))
-        fns = {"full": lambda: eig_mck(M, C, K).block_until_ready(),
+        if not np.array_equal(np.asarray(modal.complex_eigenvalues_batch(M, C, K, n_massless)),
+                              np.asarray(eig_mck(M, C, K))):
+            raise AssertionError("complex_eigenvalues_batch differs from vmap(complex_eigenvalues)")
+        fns = {"batch": lambda: modal.complex_eigenvalues_batch(M, C, K, n_massless).block_until_ready(),
+               "full": lambda: eig_mck(M, C, K).block_until_ready(),
                "a": lambda: eig_a(A).block_until_ready(),
                "np": lambda: np.linalg.eigvals(A_np)}
         if not n_massless:
@@ -129,10 +138,9 @@ def run_config(config, sizes, repeat) -> None:
             fns["np_mck"] = lambda: numpy_from_mck(M_np, C_np, K_np)
         t = best_times(fns, repeat)
         cell = lambda k: f"{t[k][0]:>7.3f} / {t[k][1]:>7.3f}" if k in t else f"{'-':>17}"  # noqa: E731
-        ratio = lambda k: (f"{t['full'][0] / t[k][0]:.2f} / {t['full'][1] / t[k][1]:.2f}"  # noqa: E731
-                           if k in t else "-")
-        print(f"{n:>9d} {cell('full'):>17} {cell('a'):>17} {cell('np'):>17} {ratio('np'):>11} "
-              f"{cell('np_mck'):>17} {ratio('np_mck'):>11}", flush=True)
+        ratio = lambda a, b: f"{t[a][0] / t[b][0]:.2f}" if a in t and b in t else "-"  # noqa: E731
+        print(f"{n:>9d} " + " ".join(f"{cell(k):>17}" for k, _ in cols)
+              + f" {ratio('batch', 'np'):>11} {ratio('batch', 'np_mck'):>13} {ratio('full', 'np'):>10}", flush=True)
         del M, C, K, A, A_np, M_np, C_np, K_np
 
 

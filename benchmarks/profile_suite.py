@@ -35,6 +35,7 @@ KINDS = ("subprocess", "cache reads", "compile", "lower", "trace")  # profile_ma
 _spans: list = []  # (kind, start, end, nodeid)
 _tests: dict = defaultdict(float)  # nodeid -> seconds (setup + call + teardown)
 _programs: list = []  # (seconds, name, nodeid) of each compile span
+_window: list = []  # [when this process started profiling, when its last test ended]
 
 
 def _current_test() -> str:
@@ -53,6 +54,7 @@ def pytest_configure(config):
         return
     import jax.monitoring as monitoring
 
+    _window[:] = [time.time(), time.time()]
     from profile_main_job import EVENTS, RETRIEVAL
 
     by_event = {v: k for k, v in EVENTS.items()}
@@ -104,13 +106,15 @@ def pytest_configure(config):
 
 def pytest_runtest_logreport(report):
     _tests[report.nodeid] += report.duration  # in the controller too (the workers' reports): not written
+    if _window:
+        _window[1] = time.time()
 
 
 def pytest_unconfigure(config):
     if not _profiling(config):
         return
     with open(os.path.join(os.environ[OUT_ENV], f"{os.getpid()}.json"), "w") as fh:
-        json.dump({"spans": _spans, "tests": _tests, "programs": _programs}, fh)
+        json.dump({"spans": _spans, "tests": _tests, "programs": _programs, "window": _window}, fh)
 
 
 # ----- the report (in the process that started pytest) ---------------------------------------------------
@@ -132,14 +136,15 @@ def _row(label: str, n: int, total: float, parts: dict) -> str:
             + f"{other:>9.1f}  {label}")
 
 
-def report(folder: str, top: int) -> None:
-    spans, tests, programs = [], {}, []
-    for name in os.listdir(folder):
+def report(folder: str, top: int, programs_top: int = 0) -> None:
+    spans, tests, programs, workers = [], {}, [], []
+    for name in sorted(os.listdir(folder)):
         with open(os.path.join(folder, name)) as fh:
             data = json.load(fh)
         spans += data["spans"]
         tests.update(data["tests"])
         programs += data["programs"]
+        workers.append((len(data["tests"]), sum(data["tests"].values()), data["window"]))
     per_test = _per_test(spans)
     header = f"{'seconds':>8} {'tests':>6} " + "".join(f"{k:>12}" for k in KINDS) + f"{'other':>9}"
     collection = per_test.pop("(collection)", {})
@@ -149,6 +154,10 @@ def report(folder: str, top: int) -> None:
           f"compiled or read from the cache; {n_sub} subprocesses")
     print(header)
     print(_row("all", len(tests), sum(tests.values()), total))
+    t0 = min(w[2][0] for w in workers)
+    for i, (n, busy, (start, end)) in enumerate(workers):
+        print(f"  worker {i}: {n} tests, {busy:.1f} s in them; profiling from {start - t0:.1f} s to its last "
+              f"test's end at {end - t0:.1f} s")
     print("  and while collecting (imports, models built by test modules), all workers: "
           + ", ".join(f"{k} {v:.1f} s" for k, v in collection.items() if v))
     files: dict = defaultdict(lambda: [0, 0.0, defaultdict(float)])
@@ -171,12 +180,18 @@ def report(folder: str, top: int) -> None:
         sel = [d for d, _, _ in programs if lo <= d < hi]
         print(f"  {label:>11}: {len(sel):6d} programs, {sum(sel):7.1f} s")
     print(f"  the longest: " + ", ".join(f"{name} {d:.1f} s" for d, name, _ in sorted(programs, reverse=True)[:8]))
+    if programs_top:
+        print(f"\nthe {programs_top} longest compilations (seconds, program, test)")
+        for d, name, test in sorted(programs, reverse=True)[:programs_top]:
+            print(f"{d:8.2f}  {name:<28} {test}")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cold", action="store_true", help="run on an empty compilation cache (put back after)")
     parser.add_argument("--top", type=int, default=20)
+    parser.add_argument("--programs", type=int, default=0, metavar="N",
+                        help="also list the N longest compilations with the test that made each")
     args, pytest_args = parser.parse_known_args(argv)
     cache = os.path.join(ROOT, ".cache", "jax")
     saved = f"{cache}-before-profile-{os.getpid()}"
@@ -198,7 +213,7 @@ def main(argv=None) -> int:
                 shutil.rmtree(cache, ignore_errors=True)
                 if os.path.exists(saved):
                     os.rename(saved, cache)
-        report(folder, args.top)
+        report(folder, args.top, args.programs)
     return rc
 
 

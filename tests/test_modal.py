@@ -504,6 +504,51 @@ def test_jit_vmap_over_designs_equals_loop(ice):
 
 
 # ----- 6. smooth aggregates and bands ---------------------------------------------------------------
+def _stacked_systems(n_designs, n_massive, n_massless, seed):
+    """(N, n, n) stacks of random non-symmetric systems, the last n_massless DOFs massless."""
+    systems = [random_system(n_massive + n_massless, seed + i, symmetric=False) for i in range(n_designs)]
+    M, C, K = (np.stack(x) for x in zip(*systems))
+    M[:, n_massive:, :] = 0.0
+    M[:, :, n_massive:] = 0.0
+    return M, C, K
+
+
+@pytest.mark.parametrize("n_massless", [0, 2])
+def test_batch_route_is_the_vmapped_function_bit_for_bit_and_each_design_matches_scipy(n_massless):
+    """complex_eigenvalues_batch over 37 designs in chunks of 8 (five programs; the last chunk overlaps its
+    predecessor by 3 designs): the array of jax.vmap(complex_eigenvalues), bit for bit, and each design's
+    spectrum the finite QZ roots of its pencil (scipy), to 1e-9 relative."""
+    M, C, K = _stacked_systems(37, 4, n_massless, seed=700)
+    lam = np.asarray(modal.complex_eigenvalues_batch(M, C, K, n_massless, chunk_size=8))
+    vmapped = jax.jit(jax.vmap(lambda M, C, K: modal.complex_eigenvalues(M, C, K, n_massless)))(M, C, K)
+    assert lam.shape == (37, 8 + n_massless)
+    np.testing.assert_array_equal(lam, np.asarray(vmapped))
+    for i in range(37):
+        assert_same_spectrum(lam[i], pencil_eigenvalues(M[i], C[i], K[i]), rtol=1e-9)
+
+
+def test_batch_route_under_jit_grad_or_on_one_core_is_the_vmapped_function(monkeypatch):
+    """Under a trace the batch route is jax.vmap(complex_eigenvalues) itself (the same values, its
+    derivatives: a gradient equal to the vmapped one's), and so it is on a single core."""
+    M, C, K = _stacked_systems(5, 3, 0, seed=800)
+    vmapped = jax.vmap(modal.complex_eigenvalues)
+    ref = np.asarray(vmapped(M, C, K))
+    np.testing.assert_array_equal(np.asarray(jax.jit(modal.complex_eigenvalues_batch)(M, C, K)), ref)
+    objective = lambda f: lambda k: jnp.sum(f(M, C, K * k).real ** 2)  # noqa: E731
+    np.testing.assert_allclose(jax.grad(objective(modal.complex_eigenvalues_batch))(1.1),
+                               jax.grad(objective(vmapped))(1.1), rtol=1e-12)
+    monkeypatch.setattr(modal, "_cores", lambda: 1)
+    np.testing.assert_array_equal(np.asarray(modal.complex_eigenvalues_batch(M, C, K, chunk_size=2)), ref)
+
+
+def test_batch_route_refuses_mismatched_stacks_in_one_line():
+    M, C, K = _stacked_systems(3, 2, 0, seed=900)
+    with pytest.raises(ValueError, match=r"M, C and K must all have shape \(N, n, n\)"):
+        modal.complex_eigenvalues_batch(M, C[:2], K)
+    with pytest.raises(ValueError, match="chunk_size must be a positive integer"):
+        modal.complex_eigenvalues_batch(M, C, K, chunk_size=0)
+
+
 def test_soft_min_and_soft_max_bounds_and_permutation_invariance():
     """min x − T ln n ≤ soft_min ≤ min x;  max x ≤ soft_max ≤ max x + T ln n; any order gives the same."""
     rng = np.random.default_rng(0)

@@ -26,6 +26,8 @@ Ordering conventions
 
 from __future__ import annotations
 
+import os
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -44,6 +46,8 @@ __all__ = [
     "undamped_modes",
     "undamped_modes_condensed",
     "complex_eigenvalues",
+    "complex_eigenvalues_batch",
+    "EIG_BATCH_CHUNK",
     "state_eigenvalues",
     "complex_modes",
     "damping_ratio",
@@ -217,6 +221,87 @@ def complex_eigenvalues(M, C, K, n_massless: int = 0, *, rigid_rtol: float = RIG
     A = state_space(M, C, K, n_massless)
     lam = eigvals(A, rigid_rtol)
     return lam[eigenvalue_order(lam)]
+
+
+#: Designs per LAPACK call in :func:`complex_eigenvalues_batch` (measured best on the 6-, 10- and 18-DOF
+#: vehicles between 128 and 4096: ``benchmarks/bench_eig.py``; larger chunks were slower on the 18-DOF one).
+EIG_BATCH_CHUNK = 256
+
+
+def complex_eigenvalues_batch(M, C, K, n_massless: int = 0, *, chunk_size: int = EIG_BATCH_CHUNK):
+    """:func:`complex_eigenvalues` of many designs at once: ``M``, ``C``, ``K`` of shape ``(N, n, n)``.
+
+    The same numbers as ``jax.vmap(complex_eigenvalues)`` (bit for bit), computed faster when called
+    outside ``jit`` on a machine with several cores: the designs go in chunks of ``chunk_size``, and each
+    chunk's LAPACK call (``geev``) is the first operation of a program of its own, which jaxlib's CPU
+    kernel splits over XLA's threads: 1.4–1.9× numpy's stacked ``eigvals`` on a 2-core machine. After
+    another operation of the same program, or in ``jax.vmap``'s chunked loop, it mostly runs on one core
+    (jaxlib 0.10: ``benchmarks/bench_eig.py``). Memory is bounded by one chunk.
+
+    Under a trace (``jit``, ``vmap``, ``grad``) and on a single core this is ``jax.vmap`` of
+    :func:`complex_eigenvalues`, with its derivatives; use that inside your own programs.
+
+    Parameters
+    ----------
+    M, C, K : (N, n, n) arrays
+        System matrices of N designs (SI).
+    n_massless : int
+        Number of trailing massless DOFs (see :func:`trackopt.state_space.state_space`).
+    chunk_size : int
+        Designs per LAPACK call.
+
+    Returns
+    -------
+    (N, 2 n_massive + n_massless) complex array
+        Each design's eigenvalues in the order of :func:`complex_eigenvalues`.
+
+    Examples
+    --------
+    >>> import jax.numpy as jnp
+    >>> M, K = jnp.ones((3, 1, 1)), jnp.ones((3, 1, 1))
+    >>> C = jnp.array([0.2, 0.4, 0.6])[:, None, None]
+    >>> complex_eigenvalues_batch(M, C, K)[:, 0]
+    Array([-0.1+0.99498744j, -0.2+0.9797959j , -0.3+0.9539392j ], dtype=complex128)
+    """
+    M, C, K = (x if isinstance(x, jax.core.Tracer) else jnp.asarray(x) for x in (M, C, K))
+    if M.ndim != 3 or M.shape[1] != M.shape[2] or C.shape != M.shape or K.shape != M.shape:
+        raise ValueError(f"M, C and K must all have shape (N, n, n), got {M.shape}, {C.shape} and {K.shape}")
+    n_massless = check_n_massless(M.shape[-1], n_massless)
+    chunk_size = int(chunk_size)
+    if chunk_size < 1:
+        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size}")
+    n = M.shape[0]
+    if n == 0 or any(isinstance(x, jax.core.Tracer) for x in (M, C, K)) or _cores() < 2:
+        return jax.vmap(lambda M, C, K: complex_eigenvalues(M, C, K, n_massless))(M, C, K)
+    chunks = -(-n // chunk_size)
+    size = -(-n // chunks)  # equal chunks; the last one starts at n - size and overlaps its predecessor
+    starts = [min(i * size, n - size) for i in range(chunks)]
+    lam = [_sorted_eigvals(_state_chunk(M, C, K, start, size, n_massless)) for start in starts]
+    if chunks == 1:
+        return lam[0]
+    return jnp.concatenate(lam[:-1] + [lam[-1][chunks * size - n:]])
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+@partial(jax.jit, static_argnums=(4, 5))
+def _state_chunk(M, C, K, start, size, n_massless):
+    """The state matrices of designs ``start .. start + size`` (a traced start: one program per size)."""
+    rows = [jax.lax.dynamic_slice_in_dim(x, start, size) for x in (M, C, K)]
+    return jax.vmap(lambda M, C, K: state_space(M, C, K, n_massless))(*rows)
+
+
+@jax.jit
+def _sorted_eigvals(A):
+    """Eigenvalues of a stack of state matrices, in :func:`complex_eigenvalues`' order. The LAPACK call
+    takes the program's argument directly: after another operation it runs on one core."""
+    lam = jnp.linalg.eigvals(A)
+    return jax.vmap(lambda lam: lam[eigenvalue_order(lam)])(lam)
 
 
 @jit_entry("rigid_rtol", "sort")
