@@ -513,17 +513,23 @@ def _stacked_systems(n_designs, n_massive, n_massless, seed):
     return M, C, K
 
 
-@pytest.mark.parametrize("n_massless", [0, 2])
-def test_batch_route_is_the_vmapped_function_bit_for_bit_and_each_design_matches_scipy(n_massless):
-    """complex_eigenvalues_batch over 37 designs in chunks of 8 (five programs; the last chunk overlaps its
-    predecessor by 3 designs): the array of jax.vmap(complex_eigenvalues), bit for bit, and each design's
-    spectrum the finite QZ roots of its pencil (scipy), to 1e-9 relative."""
-    M, C, K = _stacked_systems(37, 4, n_massless, seed=700)
+@pytest.mark.parametrize("n_designs, n_massless, chunks", [(37, 0, 5), (37, 2, 5), (3, 0, 1)])
+def test_batch_route_is_the_vmapped_function_bit_for_bit_and_each_design_matches_scipy(
+        monkeypatch, n_designs, n_massless, chunks):
+    """complex_eigenvalues_batch in chunks of 8 on two cores (37 designs: five chunks, the last overlapping
+    its predecessor by 3 designs; 3 designs: one chunk of 3): the array of jax.vmap(complex_eigenvalues),
+    bit for bit, and each design's spectrum the finite QZ roots of its pencil (scipy), to 1e-9 relative."""
+    monkeypatch.setattr(modal, "_cores", lambda: 2)  # the chunked route, whatever this machine has
+    calls = []
+    sorted_eigvals = modal._sorted_eigvals
+    monkeypatch.setattr(modal, "_sorted_eigvals", lambda A: calls.append(A.shape) or sorted_eigvals(A))
+    M, C, K = _stacked_systems(n_designs, 4, n_massless, seed=700)
     lam = np.asarray(modal.complex_eigenvalues_batch(M, C, K, n_massless, chunk_size=8))
+    assert calls == [(min(n_designs, 8),) + (8 + n_massless,) * 2] * chunks
     vmapped = jax.jit(jax.vmap(lambda M, C, K: modal.complex_eigenvalues(M, C, K, n_massless)))(M, C, K)
-    assert lam.shape == (37, 8 + n_massless)
+    assert lam.shape == (n_designs, 8 + n_massless)
     np.testing.assert_array_equal(lam, np.asarray(vmapped))
-    for i in range(37):
+    for i in range(n_designs):
         assert_same_spectrum(lam[i], pencil_eigenvalues(M[i], C[i], K[i]), rtol=1e-9)
 
 
@@ -545,8 +551,9 @@ def test_batch_route_refuses_mismatched_stacks_in_one_line():
     M, C, K = _stacked_systems(3, 2, 0, seed=900)
     with pytest.raises(ValueError, match=r"M, C and K must all have shape \(N, n, n\)"):
         modal.complex_eigenvalues_batch(M, C[:2], K)
-    with pytest.raises(ValueError, match="chunk_size must be a positive integer"):
-        modal.complex_eigenvalues_batch(M, C, K, chunk_size=0)
+    for bad in (0, 2.7, "4", None):
+        with pytest.raises(ValueError, match=f"chunk_size must be a positive integer, got {bad!r}"):
+            modal.complex_eigenvalues_batch(M, C, K, chunk_size=bad)
 
 
 def test_soft_min_and_soft_max_bounds_and_permutation_invariance():

@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._numerics.eig import RIGID_RTOL_COMPLEX, RIGID_RTOL_UNDAMPED, eig, eigenvalue_order, eigvals, gen_eigh
-from ._numerics.safe import check_n_massless, safe_div, safe_sqrt, sym
+from ._numerics.safe import check_n_massless, is_concrete, safe_div, safe_sqrt, sym
 from ._numerics.staging import exportable, jit_entry
 from .state_space import dof_rows, state_space
 
@@ -234,9 +234,11 @@ def complex_eigenvalues_batch(M, C, K, n_massless: int = 0, *, chunk_size: int =
     The same numbers as ``jax.vmap(complex_eigenvalues)`` (bit for bit), computed faster when called
     outside ``jit`` on a machine with several cores: the designs go in chunks of ``chunk_size``, and each
     chunk's LAPACK call (``geev``) is the first operation of a program of its own, which jaxlib's CPU
-    kernel splits over XLA's threads: 1.4–1.9× numpy's stacked ``eigvals`` on a 2-core machine. After
-    another operation of the same program, or in ``jax.vmap``'s chunked loop, it mostly runs on one core
-    (jaxlib 0.10: ``benchmarks/bench_eig.py``). Memory is bounded by one chunk.
+    kernel splits over XLA's threads: 1.4–1.7× faster than numpy's stacked ``eigvals`` on the prebuilt
+    state matrices, on a 2-core machine. After another operation of the same program, or in ``jax.vmap``'s
+    chunked loop, it mostly runs on one core (jaxlib 0.10: ``benchmarks/bench_eig.py``). Beyond the inputs
+    (numpy inputs are copied to JAX arrays) and the result, which is held twice while the chunks' results
+    are joined, memory is bounded by one chunk.
 
     Under a trace (``jit``, ``vmap``, ``grad``) and on a single core this is ``jax.vmap`` of
     :func:`complex_eigenvalues`, with its derivatives; use that inside your own programs.
@@ -263,15 +265,16 @@ def complex_eigenvalues_batch(M, C, K, n_massless: int = 0, *, chunk_size: int =
     >>> complex_eigenvalues_batch(M, C, K)[:, 0]
     Array([-0.1+0.99498744j, -0.2+0.9797959j , -0.3+0.9539392j ], dtype=complex128)
     """
-    M, C, K = (x if isinstance(x, jax.core.Tracer) else jnp.asarray(x) for x in (M, C, K))
+    concrete = is_concrete((M, C, K))
+    M, C, K = (jnp.asarray(x) if concrete else x for x in (M, C, K))
     if M.ndim != 3 or M.shape[1] != M.shape[2] or C.shape != M.shape or K.shape != M.shape:
         raise ValueError(f"M, C and K must all have shape (N, n, n), got {M.shape}, {C.shape} and {K.shape}")
     n_massless = check_n_massless(M.shape[-1], n_massless)
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     chunk_size = int(chunk_size)
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size}")
     n = M.shape[0]
-    if n == 0 or any(isinstance(x, jax.core.Tracer) for x in (M, C, K)) or _cores() < 2:
+    if n == 0 or not concrete or _cores() < 2:
         return jax.vmap(lambda M, C, K: complex_eigenvalues(M, C, K, n_massless))(M, C, K)
     chunks = -(-n // chunk_size)
     size = -(-n // chunks)  # equal chunks; the last one starts at n - size and overlaps its predecessor
