@@ -1,8 +1,9 @@
 """Batched complex eigenvalues: trackopt (its batch route, and jit + vmap) against numpy's stacked ``np.linalg.eigvals``.
 
-Builds the ICE3 10-DOF pitch-plane model's state matrices for N random designs (every suspension,
-mass and geometry parameter scaled by an independent factor in [0.7, 1.3]) with
-``vmap(model.matrices)`` + ``vmap(state_space.state_space)``, then times on the same (N, 20, 20) matrices:
+Builds each config's state matrices (by default the ICE3 10-DOF pitch-plane model's, (N, 20, 20)) for N
+random designs (every suspension, mass and geometry parameter scaled by an independent factor in
+[0.7, 1.3]) with ``vmap(model.matrices)`` + ``vmap(state_space.state_space)``, then times on the same
+matrices:
 
 * trackopt batch: ``modal.complex_eigenvalues_batch`` from M, C, K (state matrix, eigenvalues, sorting;
   chunks of ``modal.EIG_BATCH_CHUNK``, each LAPACK call the first operation of its own program), checked
@@ -120,15 +121,13 @@ def run_config(config, sizes, repeat) -> None:
         M, C, K = system(random_designs(model, n))
         A = state(M, C, K).block_until_ready()
         A_np = np.asarray(A)
-        eig_mck(M, C, K).block_until_ready()  # compile
-        eig_a(A).block_until_ready()
-        modal.complex_eigenvalues_batch(M, C, K, n_massless).block_until_ready()
-        M_np, C_np, K_np = (np.asarray(x) for x in (M, C, K))
-        lam = np.asarray(eig_mck(M[:64], C[:64], K[:64]))
-        check_same_spectra(lam, np.linalg.eigvals(A_np[:64]))
-        if not np.array_equal(np.asarray(modal.complex_eigenvalues_batch(M, C, K, n_massless)),
-                              np.asarray(eig_mck(M, C, K))):
+        eig_a(A).block_until_ready()  # compile (the next two compile in their first, checked, runs)
+        lam_all = np.asarray(eig_mck(M, C, K))
+        if not np.array_equal(np.asarray(modal.complex_eigenvalues_batch(M, C, K, n_massless)), lam_all):
             raise AssertionError("complex_eigenvalues_batch differs from vmap(complex_eigenvalues)")
+        M_np, C_np, K_np = (np.asarray(x) for x in (M, C, K))
+        lam = lam_all[:64]
+        check_same_spectra(lam, np.linalg.eigvals(A_np[:64]))
         fns = {"batch": lambda: modal.complex_eigenvalues_batch(M, C, K, n_massless).block_until_ready(),
                "full": lambda: eig_mck(M, C, K).block_until_ready(),
                "a": lambda: eig_a(A).block_until_ready(),
@@ -141,7 +140,7 @@ def run_config(config, sizes, repeat) -> None:
         ratio = lambda a, b: f"{t[a][0] / t[b][0]:.2f}" if a in t and b in t else "-"  # noqa: E731
         print(f"{n:>9d} " + " ".join(f"{cell(k):>17}" for k, _ in cols)
               + f" {ratio('batch', 'np'):>11} {ratio('batch', 'np_mck'):>13} {ratio('full', 'np'):>10}", flush=True)
-        del M, C, K, A, A_np, M_np, C_np, K_np
+        del M, C, K, A, A_np, M_np, C_np, K_np, lam_all
 
 
 def check_same_spectra(lam_trackopt, lam_numpy):

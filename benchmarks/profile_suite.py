@@ -9,7 +9,10 @@ to the test that is running when it ends. "other" is the rest of a test's time (
 teardown): running the compiled programs, NumPy, SciPy and Python. Times are summed over the workers,
 so on two workers the suite's wall time is about half the total plus the collection.
 
-    python benchmarks/profile_suite.py [--cold] [--top 20] [pytest arguments ...]
+    python benchmarks/profile_suite.py [--cold] [--top 20] [--programs N] [pytest arguments ...]
+
+``--programs N`` also lists the N longest compilations with the test that made each; every worker's
+busy time and the end of its last test are printed, to show whether the split between workers is even.
 
 ``--cold`` profiles a first run, as CI's fresh clone makes it: the suite's compilation cache
 (``.cache/jax``, git-ignored) is moved aside for the run and put back afterwards.

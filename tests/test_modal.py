@@ -503,7 +503,6 @@ def test_jit_vmap_over_designs_equals_loop(ice):
             np.testing.assert_allclose(grads[k][i], g[k], rtol=1e-9, atol=1e-300)
 
 
-# ----- 6. smooth aggregates and bands ---------------------------------------------------------------
 def _stacked_systems(n_designs, n_massive, n_massless, seed):
     """(N, n, n) stacks of random non-symmetric systems, the last n_massless DOFs massless."""
     systems = [random_system(n_massive + n_massless, seed + i, symmetric=False) for i in range(n_designs)]
@@ -556,6 +555,7 @@ def test_batch_route_refuses_mismatched_stacks_in_one_line():
             modal.complex_eigenvalues_batch(M, C, K, chunk_size=bad)
 
 
+# ----- 6. smooth aggregates and bands ---------------------------------------------------------------
 def test_soft_min_and_soft_max_bounds_and_permutation_invariance():
     """min x − T ln n ≤ soft_min ≤ min x;  max x ≤ soft_max ≤ max x + T ln n; any order gives the same."""
     rng = np.random.default_rng(0)
