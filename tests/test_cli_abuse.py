@@ -37,6 +37,8 @@ def _files(tmp):
         "mass_zero.yaml": ("study:\n  config: " + WAGON + "\n  design:\n    type: grid\n    parameters:\n"
                            "      M_w: {min: 0 t, max: 40 t, scale: linear, points: 3}\n  outputs: [frequencies]\n"),
     }
+    files["biglist.yaml"] = "[" + ",".join(["1"] * 1_900_000) + "]\n" + open(WAGON, encoding="utf-8").read()
+    os.mkfifo(tmp / "fifo.yaml")  # open() would block until a writer comes
     (tmp / "nonutf8.yaml").write_bytes(b"name: caf\xe9\nvehicle: {}\n")
     for name, text in files.items():
         (tmp / name).write_text(text, encoding="utf-8")
@@ -47,7 +49,7 @@ def _cases(tmp):
     t = str(tmp)
     c = [
         ("alias bomb", "analyze", [f"{t}/bomb.yaml"], 2, "expand to more than"),
-        ("endless device", "analyze", ["/dev/zero"], 2, "larger than 4 MiB"),
+        ("endless device", "analyze", ["/dev/zero"], 2, "not a regular file"),
         ("not a config", "analyze", [f"{t}/passwd"], 2, "expected a mapping"),
         ("not UTF-8", "analyze", [f"{t}/nonutf8.yaml"], 2, "not UTF-8"),
         ("escape codes in name", "analyze", [f"{t}/ansi.yaml"], 2, "name: expected one line of printable text"),
@@ -55,6 +57,10 @@ def _cases(tmp):
         ("--out /proc", "analyze", [WAGON, "--out", "/proc/x/y"], 2, "--out"),
         ("seed beyond 64 bits", "optimize", [WAGON, "--seed", "1" + "0" * 24], 2, "--seed"),
         ("no starts", "optimize", [WAGON, "--starts", "0"], 2, "--starts"),
+        ("starts beyond the cap", "optimize", [WAGON, "--starts", "5000"], 2, "--starts must be from 1 to 4096"),
+        ("a 1.9 M-item list under 4 MiB", "analyze", [f"{t}/biglist.yaml"], 2, "more than 100,000 values"),
+        ("a FIFO as the config", "analyze", [f"{t}/fifo.yaml"], 2, "not a regular file"),
+        ("a config given as a study", "study", [WAGON, "--out", f"{t}/t6"], 2, "this is a vehicle config, not a study"),
         ("a million seconds", "simulate", [WAGON, "--duration", "1e6 s", "--out", f"{t}/s1"], 2, "--dt"),
         ("a nanosecond step", "simulate", [WAGON, "--dt", "1 ns", "--out", f"{t}/s2"], 2, "--dt"),
         ("random dx 0", "simulate", [WAGON, "--input", "random:dx=0 m", "--out", f"{t}/s3"], 2, "dx"),

@@ -253,6 +253,57 @@ def test_imported_modal_data_errors_name_the_field(tmp_path):
     assert model.params["f_bend"] == 9.0 and model.params["L_c"] == 26.0  # the data's defaults
 
 
+def _beam_data(stations, scale=1.0, **mode):
+    """The 24.8 m beam's two modes at ``stations`` (m), the stations then written × ``scale``."""
+    from trackopt.flexible import beam_modal_data, modal_data_to_dict
+
+    raw = modal_data_to_dict(beam_modal_data(24.8, 10.0, 47800.0, 2, list(stations)))
+    raw["stations"] = [float(x) * scale for x in raw["stations"]]
+    raw["modes"][0].update(mode)
+    return raw
+
+
+@pytest.mark.parametrize("stations, scale, message", [
+    # a modal test that stops short of the bogie pivots (±8.69 m): the shapes would be held flat beyond
+    (np.linspace(-5.0, 5.0, 5), 1.0, r"element 'secondary_1' attaches to 'car' at x = 8.6875 m, outside the stations "
+                                r"\[-5, 5\] m: the shapes are not extrapolated"),
+    # stations in mm written without a unit (bare numbers are metres): a 24.8 km body
+    (np.linspace(-12.4, 12.4, 9), 1000.0, r"the stations span 24800 m, longer than any car body \(60 m at most\): "
+                                        r"numbers without a unit are metres; were they written in mm\?"),
+    (np.linspace(-12.4, 12.4, 9), 1e-9, r"outside the stations"),
+])
+def test_modal_data_stations_must_cover_the_attachments_and_fit_a_car_body(stations, scale, message):
+    from trackopt.config import from_dict
+    from trackopt.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=message):
+        from_dict(_ice_flexible(modal_data=_beam_data(stations, scale)))
+
+
+def test_an_output_outside_the_modal_stations_is_refused():
+    from trackopt.config import from_dict
+    from trackopt.outputs import outputs
+
+    model = from_dict(_ice_flexible(modal_data=_beam_data(np.linspace(-12.4, 12.4, 9))))
+    outputs(model, [("acceleration", "car", 12.4)])  # the last station: exact
+    with pytest.raises(ValueError, match=r"x = 13 m lies outside the modal data's stations \[-12.4, 12.4\] m"):
+        outputs(model, [("acceleration", "car", 13.0)])
+
+
+@pytest.mark.parametrize("mode, message", [
+    ({"damping": 1e6}, r"a damping ratio in \[0, 1\)"),
+    ({"shape": [1e300] * 9}, r"modal mass 47800 kg does not fit its shape"),
+    ({"shape": [0.0] * 9}, r"expected a mode shape, got zero at every station"),
+    ({"modal_mass": 1.0}, r"modal mass 1 kg does not fit its shape"),  # a mass-normalised mode with unit shapes
+])
+def test_modal_data_values_must_be_those_of_a_vibration_mode(mode, message):
+    from trackopt.config import from_dict
+    from trackopt.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=message):
+        from_dict(_ice_flexible(modal_data=_beam_data(np.linspace(-12.4, 12.4, 9), **mode)))
+
+
 def test_the_7dof_body_bends_at_the_beam_frequency():
     """Reference: a free–free uniform beam on suspensions of 1 N/m: its bending frequency is f_bend and the
     second 2.756 f_bend ((β₂/β₁)²), to the suspension's share (1e-6)."""

@@ -244,3 +244,21 @@ def test_a_program_returning_complex_modes_is_kept_and_loaded_bit_for_bit(tmp_pa
         assert isinstance(got, modal.ComplexModes)
         for x, y in zip(got, expected):
             np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_a_program_file_that_is_not_its_keys_is_not_used(tmp_path, monkeypatch):
+    # Two kept programs with their files swapped (a copied cache, a hand edit): each file names the key it
+    # was written under, so neither is run for the other's key; both are traced again and give their values.
+    import numpy as np
+
+    monkeypatch.setattr(tio, "program_cache_dir", lambda: str(tmp_path))
+    x = np.array([0.5, -1.0, 2.0])
+    f1, f2 = _scaled(np.array([1.0, 2.0, 3.0])), _scaled(np.array([1.0, 2.0, 4.0]))
+    assert float(tio.cached_program(f1, (x,), "program one")(x)) == 15.25
+    assert float(tio.cached_program(f2, (x,), "program two")(x)) == 19.25
+    (a, b) = sorted(tmp_path.glob("*.jax"))
+    da, db = a.read_bytes(), b.read_bytes()
+    a.write_bytes(db)
+    b.write_bytes(da)
+    assert float(tio.cached_program(f1, (x,), "program one")(x)) == 15.25  # by hand: Σ c x² + 1
+    assert float(tio.cached_program(f2, (x,), "program two")(x)) == 19.25

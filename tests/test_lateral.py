@@ -194,7 +194,7 @@ def test_speed_defaults_to_the_scenarios_nominal_speed(wheelset):
 
 
 @pytest.mark.parametrize("key, value, message", [
-    ("conicity", -0.1, "vehicle.parameters.conicity: expected a positive dimensionless"),
+    ("conicity", -0.1, "vehicle.parameters.conicity: expected a positive value"),
     ("f11", "10 kN/m", "vehicle.parameters.f11: expected a force"),
     ("r0", "0 m", "vehicle.parameters.r0: expected a positive length"),
 ])
@@ -249,10 +249,12 @@ def test_shipped_bogie_design_checks_every_conicity_and_a_failed_yaw_damper(bogi
 
 def test_load_case_factor_is_refused_on_a_mass_at_zero_and_with_an_override(bogie):
     base = {k: v for k, v in bogie.design.items() if k != "load_cases"}
-    with pytest.raises(ConfigError, match=r"design.load_cases.0.factors.m_f: expected a factor >= 0 \(> 0 for a mass\)"):
+    with pytest.raises(ConfigError, match=r"design.load_cases.0.factors.m_f: expected a factor > 0 and <= 1e\+06 \(a mass\)"):
         problem(bogie, dict(base, load_cases=[{"name": "x", "factors": {"m_f": 0}}]))
-    with pytest.raises(ConfigError, match="design.load_cases.0.factors.c_yd: a parameter takes an override or a factor"):
-        problem(bogie, dict(base, load_cases=[{"name": "x", "parameters": {"c_yd": "1 kN*s/m"}, "factors": {"c_yd": 0.5}}]))
+    with pytest.raises(ConfigError, match="design.load_cases.0.factors.m_f: a parameter takes an override or a factor"):
+        problem(bogie, dict(base, load_cases=[{"name": "x", "parameters": {"m_f": "2 t"}, "factors": {"m_f": 0.5}}]))
+    with pytest.raises(ConfigError, match="design.load_cases.0.parameters.c_yd: 'c_yd' is set by the design variable"):
+        problem(bogie, dict(base, load_cases=[{"name": "x", "parameters": {"c_yd": "1 kN*s/m"}}]))
 
 
 def test_critical_speed_constraint_needs_contacts(wagon):

@@ -239,3 +239,39 @@ def test_report_prepared_beside_the_optimiser_equals_the_one_computed_in_turn(wa
     for row in baseline["constraints"]:
         row["active"] = False  # as optimize() marks the baseline's rows
     assert json.dumps(baseline, sort_keys=True) == json.dumps(res.baseline, sort_keys=True)
+
+
+# ----- --check-gradients: a verdict ------------------------------------------------------------------------
+@jax.custom_jvp
+def _identity_with_doubled_slope(x):
+    return x
+
+
+@_identity_with_doubled_slope.defjvp
+def _doubled(primals, tangents):
+    return primals[0], 2.0 * tangents[0]  # deliberately wrong: the derivative of x is 1
+
+
+@pytest.mark.slow
+def test_check_gradients_passes_on_the_wagon_and_fails_on_a_wrong_derivative(tmp_path, capsys):
+    # Reference: central (and one-sided) finite differences of the same functions; the wagon's objective
+    # is the max over load cases, tied at the baseline, so its terms are checked one by one.
+    assert main_wrapper(optimize_main, [config_path("paper_wagon.yaml"), "--check-gradients"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1] == "PASS" and not any(line.endswith("FAIL") for line in out)
+
+    @design.register_objective("test_wrong_gradient", spectrum=True)
+    def wrong(term, case):
+        return _identity_with_doubled_slope(case.rms(term.outs, term.speeds)[0])
+
+    try:
+        data = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+        data["design"]["objective"] = [{"type": "test_wrong_gradient", "output": {"acceleration": "car"}}]
+        path = tmp_path / "wrong.yaml"
+        path.write_text(yaml.safe_dump(data, allow_unicode=True))
+        assert main_wrapper(optimize_main, [str(path), "--check-gradients"]) == 1
+        out = capsys.readouterr().out.strip().splitlines()
+        assert out[-1] == "FAIL"
+        assert any("disagree beyond 0.0001" in line and "objective term test_wrong_gradient" in line for line in out)
+    finally:
+        design.OBJECTIVES.pop("test_wrong_gradient")

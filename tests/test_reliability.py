@@ -145,15 +145,18 @@ def test_a_seed_beyond_64_bits_is_a_usage_error(capsys):
     assert exc.value.code == 2 and "--seed must be a 64-bit integer" in capsys.readouterr().err
 
 
-def test_gradient_summary_counts_non_finite_rows_instead_of_dropping_them():
+def test_gradient_summary_counts_non_finite_and_disagreeing_rows_and_ends_in_a_verdict():
     rows = [{"function": "f", "variable": "k", "analytic": float("nan"), "fd": 1.0, "rel_error": float("nan")},
             {"function": "g", "variable": "k", "analytic": 2.0, "fd": 2.0 + 2e-8, "rel_error": 1e-8}]
     lines, ok = gradient_summary(rows)
-    assert not ok
+    assert not ok and lines[-1] == "FAIL"
     assert lines[0].startswith("1 of 2 rows are not finite (NaN or inf), first: f / k")
-    assert "largest relative error: 1.00e-08" in lines[1]
-    lines, ok = gradient_summary(rows[:1])
-    assert not ok and lines[-1] == "no finite row above 1e-9 to compare"
+    assert "largest relative error of the smooth rows: 1.00e-08" in lines[1]
+    lines, ok = gradient_summary(rows[1:])
+    assert ok and lines[-1] == "PASS"
+    wrong = [{"function": "h", "variable": "c", "analytic": 2.0, "fd": 1.0, "rel_error": 0.5, "verdict": "FAIL"}]
+    lines, ok = gradient_summary(rows[1:] + wrong)
+    assert not ok and lines[-1] == "FAIL" and lines[0].startswith("1 of 2 compared rows disagree beyond 0.0001")
 
 
 # ----- L10: a saved set is consistent -------------------------------------------------------------------------
@@ -201,8 +204,22 @@ def test_a_config_larger_than_the_limit_or_an_endless_device_is_refused(tmp_path
     with pytest.raises(ConfigError, match="larger than 4 MiB"):
         load(path)
     if os.path.exists("/dev/zero"):
-        with pytest.raises(ConfigError, match="larger than 4 MiB"):
+        with pytest.raises(ConfigError, match="not a regular file"):
             load("/dev/zero")
+
+
+def test_a_fifo_as_config_or_modal_data_is_refused_without_blocking(tmp_path):
+    # open() of a FIFO blocks until a writer comes: only regular files are opened
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    with pytest.raises(ConfigError, match="fifo.yaml: cannot read config: not a regular file"):
+        load(fifo)
+    data = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    data.pop("design")
+    data["vehicle"]["options"] = {"track": "elastic", "body": "flexible"}
+    data["vehicle"]["modal_data"] = "fifo.yaml"
+    with pytest.raises(ConfigError, match="vehicle.modal_data .fifo.yaml.: cannot read modal data: not a regular"):
+        from_dict(data, base_dir=str(tmp_path))
 
 
 def test_a_file_that_is_not_a_config_is_not_echoed(tmp_path):

@@ -359,3 +359,22 @@ def test_kvaerno5_is_suggested_only_for_a_stiff_model_and_an_explicit_solver(sol
     code, err = run_cli([WAGON, "--duration", "4 s", "--out", str(tmp_path / "o")], capsys)
     assert_one_line_error(code, err, "--duration: the solver needed more than", tmp_path / "o")
     assert "kvaerno5" not in err[-1] and err[-1].endswith("; simulate a shorter --duration")
+
+
+# ----- a random profile keeps the config's band rule ---------------------------------------------------------
+@pytest.mark.parametrize("spec, band_m, rule", [
+    ("random:spectrum=german_low,length=3 km,dx=0.2 m", (0.5, 150.0), "the config's range"),
+    ("random:length=3 km,dx=0.2 m", (0.5, 150.0), "the config's range"),
+    ("random:spectrum=german_low,wavelength_max=80 m,length=3 km,dx=0.2 m", (0.5, 80.0), "this input's range"),
+])
+def test_a_random_profile_named_on_the_command_line_keeps_the_configs_wavelength_range(ice, spec, band_m, rule):
+    # configs/ice.yaml extends german_low to 150 m (scenario.track_spectrum.wavelength_max), as the frequency
+    # domain uses it. Reference: the closed-form variance of the spectrum over that band, which the
+    # synthesised profile's mean square equals (Parseval).
+    from trackopt.track import band_from_wavelengths, track_spectrum, variance
+
+    notes = []
+    profile, _ = cli_mod.parse_input(spec, ice, 83.3, notes=notes)
+    assert notes == [f"random profile: german_low, wavelengths {band_m[0]:g}–{band_m[1]:g} m ({rule})"]
+    expected = float(variance(track_spectrum("german_low"), *band_from_wavelengths(*band_m)))
+    assert float(np.mean(np.asarray(profile.z_m) ** 2)) == pytest.approx(expected, rel=1e-9)

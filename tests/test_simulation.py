@@ -332,7 +332,8 @@ def test_cli_writes_outputs_and_reads_a_measured_csv(tmp_path):
                         "--duration", "3 s", "--output", "acceleration:car", "--out", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert {p.name for p in out.iterdir()} == {"time_history.csv", "simulation.json", "time_history.png"}
+    assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == {
+        "time_history.csv", "simulation.json", "time_history.png"}
     data = np.loadtxt(out / "time_history.csv", delimiter=",", skiprows=1)
     assert data.shape == (601, 3)  # t, car acceleration, wheel input
     np.testing.assert_allclose(data[:, 2], 0.005 * np.sin(2 * np.pi * 33.333333 * data[:, 0] / 20), atol=2e-6)
@@ -409,7 +410,8 @@ def test_lateral_bogie_above_its_critical_speed_hunts(tmp_path):
 def test_simulation_save_writes_csv_json_and_figure(wagon, tmp_path):
     """Simulation.save (the writer the CLI uses) writes time_history.csv (t, outputs, wheel inputs; the
     CSV reproduces the trajectory to its 9 printed digits), simulation.json (to_json without the time
-    histories) and time_history.png, atomically (no temporary files left), and reports each path."""
+    histories, listing the set's files: the set's commit mark, written last) and time_history.png, as one
+    result set (no temporary files left), and reports each path."""
     import json
 
     t = np.linspace(0.0, 1.0, 101)
@@ -418,14 +420,16 @@ def test_simulation_save_writes_csv_json_and_figure(wagon, tmp_path):
     said = []
     out = tmp_path / "sim"
     paths = sim.save(str(out), progress=said.append)
-    assert [p.rsplit("/", 1)[1] for p in paths] == ["time_history.csv", "simulation.json", "time_history.png"]
-    assert sorted(p.name for p in out.iterdir()) == ["simulation.json", "time_history.csv", "time_history.png"]
+    assert [p.rsplit("/", 1)[1] for p in paths] == ["time_history.csv", "time_history.png", "simulation.json"]
+    assert sorted(p.name for p in out.iterdir() if p.name != ".lock") == [
+        "simulation.json", "time_history.csv", "time_history.png"]
     assert said == [f"wrote {p}" for p in paths]
     data = np.loadtxt(out / "time_history.csv", delimiter=",", skiprows=1)
     ref = np.column_stack([t, np.asarray(sim.trajectory.y), np.asarray(sim.trajectory.u)])
     np.testing.assert_allclose(data, ref, rtol=1e-8, atol=1e-300)
     expected = sim.to_json()
     del expected["t_s"], expected["outputs"]
+    expected["files"] = ["time_history.csv", "time_history.png", "simulation.json"]
     assert json.loads((out / "simulation.json").read_text()) == expected
 
 

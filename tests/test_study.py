@@ -22,7 +22,6 @@ import yaml
 import trackopt
 from trackopt import study as st
 from trackopt.study import Axis, Design
-from trackopt.study.runner import KILL_ENV
 from trackopt.errors import ConfigError
 
 from conftest import ROOT, TEST_OPT_LEVEL, config_path, write_study
@@ -49,7 +48,6 @@ def _write_study(tmp_path, name="s.yaml", **over):
 
 def _cli(args, env_extra=None, check=True, timeout=180):
     env = dict(os.environ)
-    env.pop(KILL_ENV, None)
     env.update(env_extra or {})
     env.setdefault("MPLBACKEND", "Agg")
     proc = subprocess.run([sys.executable, "-m", "trackopt.study", *args], cwd=ROOT, env=env,
@@ -214,7 +212,11 @@ def test_killed_study_resumes_to_the_uninterrupted_result_bit_for_bit(reference_
     path, ref_out = reference_run
     out = str(tmp_path / "out")
     # SIGKILL right after chunk 2 is on disk and before its CSV rows: a crash at the worst moment
-    killed = _cli([path, "--out", out, "--quiet"], {KILL_ENV: "2"}, check=False)
+    code = ("import os, signal, sys\nfrom trackopt import study as st\n"
+            "st.run(st.load_study(sys.argv[1]), sys.argv[2], "
+            "chunk_saved=lambda i: i + 1 >= 2 and os.kill(os.getpid(), signal.SIGKILL))")
+    killed = subprocess.run([sys.executable, "-c", code, path, out], cwd=ROOT, capture_output=True, text=True,
+                            timeout=180, env=dict(os.environ, MPLBACKEND="Agg"))
     assert killed.returncode == -signal.SIGKILL
     assert sorted(os.listdir(os.path.join(out, "chunks"))) == ["chunk-000000.npy", "chunk-000001.npy"]
     resumed = _cli([path, "--out", out])
@@ -259,7 +261,6 @@ def test_ctrl_c_exits_130_with_how_to_resume(tmp_path):
         "parameters": {"K_w": {"min": "750 kN/m", "max": "3000 kN/m"}}})
     out = tmp_path / "out"
     env = dict(os.environ, MPLBACKEND="Agg")
-    env.pop(KILL_ENV, None)
     proc = subprocess.Popen([sys.executable, "-m", "trackopt.study", path, "--out", str(out), "--quiet"], cwd=ROOT,
                             env=env, stderr=subprocess.PIPE, text=True)
     first = out / "chunks" / "chunk-000000.npy"
@@ -387,3 +388,40 @@ def test_a_second_run_into_a_folder_in_use_is_refused_and_user_files_survive(tmp
     res = st.run(study, str(out), restart=True)
     assert res["status"] == "complete"
     assert (out / "chunks" / "notes.txt").read_text() == "mine" and (out / "README.txt").read_text() == "mine too"
+
+
+@pytest.mark.slow
+def test_a_study_whose_modal_data_file_changed_is_not_resumed_with_mixed_rows(tmp_path):
+    # The config names a modal-data file; editing it between two runs into one folder must not give a
+    # "complete" table of rows from both versions: the fingerprint holds the model as read.
+    from conftest import config_variant
+    from trackopt.flexible import beam_modal_data, modal_data_to_dict
+
+    modes = tmp_path / "modes.yaml"
+    modes.write_text(yaml.safe_dump(modal_data_to_dict(beam_modal_data(24.8, 10.0, 47800.0, 2,
+                                                                       list(np.linspace(-12.4, 12.4, 9))))))
+    cfg = config_variant("ice.yaml", body="flexible")
+    cfg["vehicle"]["modal_data"] = "modes.yaml"
+    (tmp_path / "cfg.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
+    path = write_study(tmp_path, "st.yaml", {
+        "config": "cfg.yaml", "outputs": ["frequencies"], "chunk_size": 4, "format": "csv",
+        "design": {"type": "grid", "parameters": {"k_s": {"min": "0.4 MN/m", "max": "1.2 MN/m", "scale": "linear",
+                                                          "points": 8}}}})
+    out = str(tmp_path / "out")
+    assert st.run(st.load_study(path), out, max_chunks=1)["status"] == "partial"
+    modes.write_text(modes.read_text().replace("frequency: 10.0", "frequency: 7.0", 1))
+    with pytest.raises(ConfigError, match="holds results of a different study: .* a file the config reads"):
+        st.run(st.load_study(path), out)
+    assert st.run(st.load_study(path), out, restart=True)["status"] == "complete"
+
+
+def test_the_study_fingerprint_holds_the_model_and_the_trackopt_version(monkeypatch):
+    from trackopt.study import store
+
+    model = trackopt.load(config_path("paper_wagon.yaml"))
+    other = trackopt.load(config_path("ice.yaml"))
+    base = store.fingerprint({"a": 1}, "text", model)
+    assert base == store.fingerprint({"a": 1}, "text", model)
+    assert base != store.fingerprint({"a": 1}, "text", other)
+    monkeypatch.setattr(trackopt, "__version__", "999")
+    assert base != store.fingerprint({"a": 1}, "text", model)

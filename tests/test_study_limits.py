@@ -29,7 +29,6 @@ from trackopt.errors import ConfigError
 from trackopt.study import Axis, Design, store
 from trackopt.study import doe
 from trackopt.study.__main__ import main
-from trackopt.study.runner import KILL_ENV
 
 from conftest import ROOT, config_path, write_study
 
@@ -235,7 +234,7 @@ NON_PHYSICAL = [  # (config, parameter, axis, message); the same value is refuse
     ("paper_wagon.yaml", "D_b", {"min": "-5 kN*s/m", "max": "10 kN*s/m", "scale": "linear"},
      "D_b.min: expected a non-negative damping"),
     ("bogie.yaml", "conicity", {"min": 0, "max": 0.3, "scale": "linear"},
-     "conicity.min: expected a positive dimensionless"),
+     "conicity.min: expected a positive value"),
     ("bogie.yaml", "f11", {"min": "-1 MN", "max": "10 MN", "scale": "linear"}, "f11.min: expected a positive force"),
     ("bogie.yaml", "r0", {"min": "0 m", "max": "0.5 m", "scale": "linear"}, "r0.min: expected a positive length"),
 ]
@@ -321,8 +320,9 @@ def test_log_axis_ends_are_the_bounds_exactly():
 
 
 # ----- L13: full disk, interrupts, folders --------------------------------------------------------------
-def _fail_writes_to(monkeypatch, suffix, nth=1, half=True):
-    """Make the ``nth`` write to a file whose name ends in ``suffix`` write half its bytes, then ENOSPC."""
+def _fail_writes_to(monkeypatch, suffix, nth=1, half=True, code=errno.ENOSPC):
+    """Make the ``nth`` write to a file whose name ends in ``suffix`` write half its bytes, then fail with
+    ``code`` (ENOSPC: a full disk; EFBIG: a file-size limit, ``ulimit -f``)."""
     real = store._write
     seen = [0]
 
@@ -332,7 +332,7 @@ def _fail_writes_to(monkeypatch, suffix, nth=1, half=True):
             if seen[0] == nth:
                 if half:
                     real(fd, memoryview(data)[: len(data) // 2])
-                raise OSError(errno.ENOSPC, "No space left on device")
+                raise OSError(code, os.strerror(code))
         return real(fd, data)
 
     monkeypatch.setattr(store, "_write", write)
@@ -350,6 +350,21 @@ def test_a_full_disk_appending_rows_is_one_line_keeps_whole_rows_and_resumes_bit
     text = (out / "results.csv").read_text()
     assert text.endswith("\n") and len(text.splitlines()) == 1 + 2  # the header and chunk 0's rows, whole
     assert len(st.load_results(str(out)).data) == 2
+    monkeypatch.undo()
+    rc, lines = _cli([path, "--out", out], capsys)
+    assert rc == 0
+    for name in ("results.csv", "results.npy"):
+        assert _same_bytes(out / name, os.path.join(ref, name)), name
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc")
+def test_a_file_size_limit_appending_rows_is_one_line_and_resumes(tmp_path, capsys, monkeypatch, small_reference):
+    path, ref = small_reference
+    out = tmp_path / "out"
+    _fail_writes_to(monkeypatch, os.sep + "results.csv", nth=2, code=errno.EFBIG)
+    rc, lines = _cli([path, "--out", out], capsys)
+    assert rc == 2 and _errors(lines) == [f"error: file size limit reached writing {out / 'results.csv'}; raise "
+                                          "the limit (ulimit -f) and rerun to resume"], lines
     monkeypatch.undo()
     rc, lines = _cli([path, "--out", out], capsys)
     assert rc == 0
@@ -479,7 +494,6 @@ def test_an_unreachable_coordinator_is_a_one_line_error_after_the_timeout(tmp_pa
 def test_a_coordinator_whose_peers_never_come_gives_up_with_one_line(tmp_path, small_reference):
     """Process 0 of 2 with no process 1: jax.distributed would abort (a C++ check) after its timeout."""
     env = dict(os.environ, MPLBACKEND="Agg")
-    env.pop(KILL_ENV, None)
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "trackopt.study", small_reference[0], "--out", str(out), "--quiet",
                            "--distributed", "--coordinator", f"127.0.0.1:{_free_port()}", "--num-processes", "2",

@@ -13,7 +13,14 @@ ballast), ``flexible`` (bending modes of a free–free beam), ``profiles``, ``si
 ``response``), and the analysis, design and study layers (``analysis``, ``design``, ``study``).
 """
 
-from ._xla import configure_xla_cpu, cpu_devices_one_at_a_time, hot_program_options, once_program_options
+import sys as _sys
+
+if _sys.argv[:1] == ["-m"]:  # ``python -m trackopt.X`` is importing its package: an interrupt during the imports
+    from . import interrupts as _interrupts  # ends it quietly (the command installs its own handler)
+
+    _interrupts.install_early()
+
+from ._xla import configure_xla_cpu, cpu_devices_one_at_a_time, hot_program_options, once_program_options  # noqa: E402
 
 configure_xla_cpu()
 

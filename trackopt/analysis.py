@@ -418,6 +418,10 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
         )
 
     cm = modal.complex_modes(M, C, K, n_massless)
+    if not np.all(np.isfinite(np.asarray(cm.eigenvalues))):
+        raise ValueError("the complex eigenvalues are not finite: the model is undefined at these parameters "
+                         "(a massless node without damping, or a singular matrix)")
+    modal.check_resolved(cm, M, C, K, model.dof_names)
     rows = modal.modes_table(cm)
     shown = np.flatnonzero(np.asarray(cm.show))
     cshapes = np.asarray(cm.shapes)

@@ -29,11 +29,13 @@ def main(argv: list[str] | None = None) -> int:
 
     enable_compilation_cache()  # before the config: loading it compiles the model's matrices
     model = load(args.config)
+    from . import interrupts
     from .analysis import analyze
 
     if args.out:
         check_out_dir(args.out)
-    result = analyze(model)
+    with interrupts.abandonable("interrupted: nothing written"):
+        result = analyze(model)
     if args.json:
         print(json.dumps(json_safe(result.to_json()), indent=2, allow_nan=False))
     else:

@@ -7,17 +7,24 @@ and the compilation cache are in :mod:`trackopt.io`.
 
 from __future__ import annotations
 
-import os
+import errno
+import signal
 import sys
 import time
 from typing import Callable
 
 from .errors import ConfigError
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "main_wrapper", "run", "say", "ProgressBar"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_WRITE_FAILED", "WRITE_ERRNOS", "main_wrapper", "run", "say",
+           "ProgressBar"]
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+EXIT_WRITE_FAILED = 2  # as the study's full-disk message (a ConfigError) has always exited
+#: errno values of an output that cannot be written: a full disk, a quota, a file-size limit, a read-only
+#: file system, permissions (the CLIs say so in one line instead of a traceback).
+WRITE_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM} | (
+    {errno.EDQUOT} if hasattr(errno, "EDQUOT") else set())
 
 
 def say(msg: str) -> None:
@@ -26,22 +33,30 @@ def say(msg: str) -> None:
 
 
 def main_wrapper(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
-    """Run ``main(argv)``; bad input (ConfigError, ValueError) → one line on stderr, exit 2; Ctrl-C → 130."""
+    """Run ``main(argv)``; bad input (ConfigError, ValueError) → one line on stderr, exit 2; Ctrl-C or
+    SIGTERM → exit 130 or 143 (128 + the signal number); an output that cannot be written (a full disk, a
+    file-size limit, a read-only folder) → one line naming the file, exit 2."""
     from . import interrupts
 
-    prog = os.path.basename(sys.argv[0]) if sys.argv else "trackopt"
+    prog = interrupts.program_name()
     try:
         rc = int(main(argv) or 0)
         if interrupts.requested() and rc == 0:  # a Ctrl-C that Python swallowed (in a GC callback) still counts
             print(f"{prog}: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            return interrupts.exit_status()
         return rc
     except (ConfigError, ValueError) as exc:
         print(f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return interrupts.exit_status()
+    except OSError as exc:  # writing an output: the disk, a quota, a file-size limit, permissions
+        if exc.errno not in WRITE_ERRNOS:
+            raise
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"error: cannot write the output: {exc.strerror or exc}{where}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
 
 
 def run(main: Callable[[list[str] | None], int]) -> None:
@@ -51,7 +66,11 @@ def run(main: Callable[[list[str] | None], int]) -> None:
 
     configure_xla_cpu()
     interrupts.install()
-    sys.exit(main_wrapper(main))
+    rc = main_wrapper(main)
+    # the run has said how it ended: a late signal must not turn its exit status into a death by signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sys.exit(rc)
 
 
 class ProgressBar:

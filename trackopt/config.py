@@ -55,16 +55,20 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import stat
 from typing import Any
 
+import numpy as np
 import yaml
 
 from .errors import ConfigError, shown, suggest
 from .model import Excitation, Model, ParamSpec, Scenario
-from .network import (DIRECTIONS, DOFS, GROUND, ROTATIONS, SPEED_PARAM, Body, Element, End, Expr, Network,
-                      TrackInput, WheelRailContact, parse_expr)
+from .network import (AIR_SPRING_KEYS, CONTACT_KINDS, DIRECTIONS, DOFS, GROUND, ROT_KIND, ROTATIONS, SPEED_PARAM,
+                      TRANS_KIND, Body, Element, End, Expr, Network, TrackInput, WheelRailContact, parse_expr)
+from .airspring import stiffness_limits
+from .rules import violation
 from .templates import TEMPLATES, expand
-from .schema import MAX_HARMONICS, check_choices, check_keys, check_value, join
+from .schema import MAX_HARMONICS, check_choices, check_keys, check_value, join, kind_words
 from .units import parse_quantity
 
 __all__ = ['load', 'from_dict', 'load_yaml', 'ELEMENT_TYPES', 'TOP_KEYS']
@@ -73,7 +77,6 @@ TOP_KEYS = ("name", "description", "vehicle", "scenario", "design", "study")
 VEHICLE_TEMPLATE_KEYS = ("template", "options", "parameters", "allow_rigid_modes", "convention", "modal_data")
 VEHICLE_NETWORK_KEYS = ("parameters", "bodies", "inputs", "elements", "contacts", "allow_rigid_modes", "convention")
 CONTACT_KEYS = ("body", "f11", "f22", "conicity", "r0", "b", "label")
-CONTACT_KINDS = {"f11": "force", "f22": "force", "conicity": "dimensionless", "r0": "length", "b": "length"}
 SCENARIO_KEYS = ("speed", "excitations", "track_spectrum")
 SPEED_KEYS = ("nominal", "min", "max")
 EXCITATION_KEYS = ("name", "wavelength", "harmonics")
@@ -81,10 +84,6 @@ TRACK_SPECTRUM_KEYS = ("name", "wavelength_min", "wavelength_max")
 BODY_KEYS = ("dofs", "mass", "inertia", "label", "points")
 INPUT_KEYS = ("x", "direction", "label")
 POINT_KEYS = ("x", "y", "z")
-#: An air spring's keys (``type: air_spring``; trackopt.airspring), with their kinds; inertance optional.
-AIR_SPRING_KEYS = {"area": "area", "area_slope": "length", "bag_volume": "volume", "reservoir_volume": "volume",
-                   "resistance": "flow_resistance", "inertance": "flow_inertance", "polytropic": "dimensionless",
-                   "load": "force"}
 ELEMENT_KEYS = ("type", "from", "to", "direction", "k", "c", "b", "label") + tuple(AIR_SPRING_KEYS)
 ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "series", "air_spring")
 
@@ -93,6 +92,10 @@ ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "se
 #: (a "billion laughs" file of a few hundred bytes expands to 10⁹): see the README, Limits.
 MAX_FILE_BYTES = 4 * 1024 * 1024
 MAX_EXPANDED_NODES = 1_000_000
+#: The largest number of YAML nodes (scalars, lists, mappings) a file may hold before aliases are expanded:
+#: a config has a few hundred and a file of imported modes a few thousand. Counted with a fast parse first,
+#: so that a 4 MiB list of numbers is refused in a fraction of a second rather than composed for minutes.
+MAX_NODES = 100_000
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
@@ -143,8 +146,26 @@ def _unique_mapping(loader, node, deep=False):
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
 
 
+def _count_nodes(text) -> None:
+    """Refuse a document of more than :data:`MAX_NODES` nodes, counted on the parser's events (libyaml's
+    C parser where PyYAML has it), stopping at the limit."""
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    n = 0
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            n += 1
+            if n > MAX_NODES:
+                raise yaml.composer.ComposerError(
+                    None, None, f"more than {MAX_NODES:,} values (a config holds a few hundred: see the README, "
+                                "Limits)", event.start_mark)
+
+
 def load_yaml(text):
-    """Parse YAML text (or a file object) like ``yaml.safe_load``, refusing duplicate keys."""
+    """Parse YAML text (or a file object) like ``yaml.safe_load``, refusing duplicate keys, more than
+    :data:`MAX_NODES` values and aliases that expand past :data:`MAX_EXPANDED_NODES`."""
+    if hasattr(text, "read"):
+        text = text.read()
+    _count_nodes(text)
     return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
 
 
@@ -153,6 +174,9 @@ def read_text(path: str, what: str = "config", source: str | None = None) -> str
     /dev/zero is cut there); a one-line ConfigError otherwise."""
     source = os.path.basename(path) if source is None else source
     try:
+        # only a regular file: a FIFO would block open() until a writer comes, a device never ends
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise ConfigError("", f"cannot read {what}: not a regular file", source)
         with open(path, "rb") as fh:
             data = fh.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
@@ -234,6 +258,8 @@ def from_dict(data: Any, source: str = "", base_dir: str | None = None) -> Model
         source=source,
         template=template,
     )
+    _check_modal_data(model)
+    _check_rules(model)
     allow = vehicle.get("allow_rigid_modes", False)
     if not isinstance(allow, bool):
         raise ConfigError("vehicle.allow_rigid_modes", f"expected true or false, got {allow!r}")
@@ -273,6 +299,73 @@ def _modal_bending(network, specs, raw, base_dir):
     return dataclasses.replace(network, bodies=bodies), specs
 
 
+def _check_rules(model: Model) -> None:
+    """The physical rules of :mod:`trackopt.rules` on the config's values (a value an expression of
+    several parameters makes, an air spring's load or polytropic index), and a positive stiffness of every
+    air spring (a negative effective-area slope can outweigh the gas)."""
+    bad = violation(model, model.params)
+    if bad is not None:
+        rule, value = bad
+        raise ConfigError("vehicle.parameters" if model.template else "vehicle",
+                          f"{rule.label} is {value:g}; expected {rule.expected()}")
+    for e in model.network.elements:
+        if e.air is None:
+            continue
+        k0, kinf = (float(k) for k in stiffness_limits(e.air.coefficients(model.params)))
+        if not (k0 > 0 and kinf > 0):
+            where = "vehicle.parameters" if model.template else f"vehicle.elements.{e.name}"
+            raise ConfigError(where, f"air spring '{e.name}': its stiffness is not positive (K(0) = "
+                              f"{k0:.4g} N/m, K(∞) = {kinf:.4g} N/m): its area_slope outweighs the gas; check it "
+                              "(dA/dz is about 0.01-0.1 m for a railway air spring)")
+
+
+#: The longest car body whose imported modes are accepted (m): a single railway vehicle body is at most
+#: ~30 m long; stations spanning more were most likely written in mm without a unit (bare numbers are m).
+MAX_BODY_SPAN_M = 60.0
+#: The modal mass of a mode against its shape: m_k / (m_body · mean φ_k²) must lie within this factor of 1
+#: (it is 1 for a uniform body; a real body's mass distribution moves it by tens of per cent, never by 100×).
+MODAL_MASS_FACTOR = 100.0
+
+
+def _check_modal_data(model: Model) -> None:
+    """Imported modes against the vehicle's geometry: the stations span at most :data:`MAX_BODY_SPAN_M`;
+    every element attached to the flexible body attaches within the stations (a shape is interpolated
+    between them and not extrapolated beyond); each mode's modal mass fits its shape and the body's mass
+    (:data:`MODAL_MASS_FACTOR`)."""
+    net, params = model.network, model.params
+    for body in net.bodies:
+        for bend in body.bendings:
+            data = getattr(bend, "data", None)
+            if data is None:
+                continue
+            lo, hi = data.stations_m[0], data.stations_m[-1]
+            span = hi - lo
+            if span > MAX_BODY_SPAN_M:
+                raise ConfigError("vehicle.modal_data", f"the stations span {span:g} m, longer than any car body "
+                                  f"({MAX_BODY_SPAN_M:g} m at most): numbers without a unit are metres; were they "
+                                  "written in mm? (give the unit: '12400 mm')")
+            tol = 1e-6 * span
+            for e in net.elements:
+                for end in (e.a, e.b):
+                    if end.kind != "body" or end.name != body.name:
+                        continue
+                    x = float(end.x(params))
+                    if not lo - tol <= x <= hi + tol:
+                        raise ConfigError("vehicle.modal_data", f"element '{e.name}' attaches to '{body.name}' at "
+                                          f"x = {x:g} m, outside the stations [{lo:g}, {hi:g}] m: the shapes are not "
+                                          "extrapolated; give them at stations that cover every attachment point")
+            mass = float(body.mass(params))
+            for k, (mk, shape) in enumerate(zip(data.modal_masses_kg, data.shapes), 1):
+                with np.errstate(over="ignore", divide="ignore"):
+                    mean_square = float(np.mean(np.square(shape)))
+                    ratio = mk / (mass * mean_square)
+                if not 1 / MODAL_MASS_FACTOR <= ratio <= MODAL_MASS_FACTOR:
+                    raise ConfigError(f"vehicle.modal_data.modes.{k - 1}", f"modal mass {mk:g} kg does not fit its "
+                                      f"shape (mean square {mean_square:.3g}) on a {mass:g} kg "
+                                      f"body: the two imply a body {ratio:.3g} times its mass; give the shape and "
+                                      "modal mass in one normalisation")
+
+
 def _template_vehicle(vehicle: dict, base_dir: str | None = None):
     for key in vehicle:
         if key not in VEHICLE_TEMPLATE_KEYS:
@@ -295,6 +388,13 @@ def _template_vehicle(vehicle: dict, base_dir: str | None = None):
     if vehicle.get("modal_data") is not None:
         network, specs = _modal_bending(network, specs, vehicle["modal_data"], base_dir)
     given = vehicle.get("parameters") or {}
+    if options and isinstance(given, dict):  # a parameter the chosen options replace (k_s under secondary: air)
+        plain = expand(name, {})[1]
+        for key in given:
+            if key not in specs and key in plain:
+                chosen = ", ".join(f"{k}: {v}" for k, v in options.items())
+                raise ConfigError(f"vehicle.parameters.{key}", f"not a parameter of {name} with {chosen}: those "
+                                  f"options replace it (its parameters: {', '.join(sorted(set(specs) - set(plain)))})")
     check_keys(given, tuple(specs), "vehicle.parameters")
     params: dict[str, float] = {}
     # defaults first, then groups, then individual values
@@ -309,7 +409,7 @@ def _template_vehicle(vehicle: dict, base_dir: str | None = None):
         check_value(value, spec.kind, f"vehicle.parameters.{pname}")
         if spec.positive and not value > 0:
             raise ConfigError(f"vehicle.parameters.{pname}",
-                              f"expected a positive {spec.kind.replace('_', ' ')}, got {value:g}")
+                              f"expected a positive {kind_words(spec.kind)}, got {value:g}")
         for t in spec.members or (pname,):
             params[t] = value
     for pname, spec in specs.items():
@@ -368,8 +468,6 @@ class _Values:
         return Expr(0.0, ((owner, 1.0),))
 
 
-ROT_KIND = {"k": "rotational_stiffness", "c": "rotational_damping", "b": "rotational_inertance"}
-TRANS_KIND = {"k": "stiffness", "c": "damping", "b": "inertance"}
 
 
 def _network_vehicle(vehicle: dict):
@@ -510,6 +608,11 @@ def _network_vehicle(vehicle: dict):
         if e.kind == "series" and not float(e.c(params)) > 0:
             raise ConfigError(f"vehicle.elements.{e.name}.c", "a series spring-damper needs c > 0 (with c = 0 its "
                               "internal node has no equation); use a spring, or a small c")
+        if e.air is not None and not (float(e.air.resistance(params)) > 0
+                                      or e.air.inertance is not None and float(e.air.inertance(params)) > 0):
+            raise ConfigError(f"vehicle.elements.{e.name}.resistance", "an air spring needs resistance > 0 or a pipe "
+                              "inertance > 0 (with neither its orifice node has no equation, as a series element "
+                              "with c = 0); give the orifice's resistance")
     return net, params, specs
 
 
@@ -558,7 +661,7 @@ def _contacts(raw, vals: "_Values", bodies: dict) -> tuple:
             fields[f] = vals.value(craw[f], kind, f"{path}.{f}", f"{cname}.{f}")
             owner = f"{cname}.{f}"
             if owner in vals.literals and not vals.literals[owner][0] > 0:
-                raise ConfigError(f"{path}.{f}", f"expected a positive {kind.replace('_', ' ')}, got {craw[f]!r}")
+                raise ConfigError(f"{path}.{f}", f"expected a positive {kind_words(kind)}, got {craw[f]!r}")
         vals.use(SPEED_PARAM, "speed", path)
         out.append(WheelRailContact(str(cname), str(body), fields["f11"], fields["f22"], fields["conicity"],
                                     fields["r0"], fields["b"], label=str(craw.get("label", cname))))

@@ -170,8 +170,9 @@ def modal_data_from_dict(raw, path: str = "modal_data", max_modes: int = 3) -> M
         f.append(parse_quantity(mode["frequency"], "frequency", f"{mp}.frequency"))
         m.append(parse_quantity(mode["modal_mass"], "mass", f"{mp}.modal_mass"))
         z.append(parse_quantity(mode.get("damping", 0.02), "dimensionless", f"{mp}.damping"))
-        if not (f[-1] > 0 and m[-1] > 0 and z[-1] >= 0):
-            raise ConfigError(mp, "expected a positive frequency and modal mass and a damping ratio >= 0")
+        if not (f[-1] > 0 and m[-1] > 0 and 0 <= z[-1] < 1):
+            raise ConfigError(mp, "expected a positive frequency and modal mass and a damping ratio in [0, 1) (a "
+                                  "measured bending mode oscillates: ζ of a car body's is 0.01-0.05)")
         sh = mode["shape"]
         if not isinstance(sh, list) or len(sh) != len(x):
             raise ConfigError(f"{mp}.shape", f"expected {len(x)} values, one per station")
@@ -181,6 +182,8 @@ def modal_data_from_dict(raw, path: str = "modal_data", max_modes: int = 3) -> M
             raise ConfigError(f"{mp}.shape", "expected numbers") from None
         if not all(math.isfinite(v) for v in values):
             raise ConfigError(f"{mp}.shape", "expected finite numbers")
+        if not any(values):
+            raise ConfigError(f"{mp}.shape", "expected a mode shape, got zero at every station")
         shapes.append(values)
     if any(b < a for a, b in zip(f, f[1:])):
         raise ConfigError(at("modes"), "expected the modes in ascending frequency")
@@ -197,6 +200,8 @@ def read_modal_data(path: str, max_modes: int = 3) -> ModalData:
     text = read_text(path, "modal data", "")
     try:
         raw = load_yaml(text)
-    except yaml.YAMLError:
-        raise ConfigError("", "invalid YAML") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ConfigError("", f"invalid YAML: {getattr(exc, 'problem', None) or exc}{where}") from None
     return modal_data_from_dict(raw, "", max_modes)

@@ -8,6 +8,7 @@ nothing half-written; they get the mode of any new file (``0o666 & ~umask``), no
 from __future__ import annotations
 
 import contextlib
+import errno
 import functools
 import hashlib
 import json
@@ -19,7 +20,7 @@ import tempfile
 from typing import Callable
 
 __all__ = ["enable_compilation_cache", "cached_program", "identified_program", "program_cache_dir", "value_fingerprint", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure",
-           "locked", "remove_temporaries", "write_set", "TEMP_PREFIX"]
+           "locked", "remove_temporaries", "write_set", "TEMP_PREFIX", "SET_PREFIX"]
 
 #: Prefix of the temporary files the atomic writers create next to their target.
 TEMP_PREFIX = ".tmp-"
@@ -29,9 +30,16 @@ def enable_compilation_cache() -> None:
     """Use JAX's persistent compilation cache (``$TRACKOPT_CACHE`` or ~/.cache/trackopt/jax)."""
     import jax
 
-    path = os.environ.get("TRACKOPT_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "trackopt", "jax")
+    path = os.environ.get("TRACKOPT_CACHE")
+    if not path:
+        home = os.path.expanduser("~")
+        if not os.path.isdir(home):  # HOME names no folder (a service account): no cache, nothing created
+            return
+        path = os.path.join(home, ".cache", "trackopt", "jax")
     try:
         os.makedirs(path, exist_ok=True)
+        if not os.access(path, os.W_OK | os.X_OK):  # read-only: JAX would warn at every program it cannot keep
+            return
         jax.config.update("jax_compilation_cache_dir", path)
         # every program, however small: an op run eagerly outside jit is compiled on its own (~50 ms each on
         # a 2-core machine; an analysis runs some 300 of them), which a later process then loads instead
@@ -244,10 +252,13 @@ def cached_program(fn, args, identity, compiler_options=None):
 
         try:
             with open(path, "rb") as fh:
-                exported = export.deserialize(bytearray(fh.read()))
+                head, _, body = fh.read().partition(b"\n")
+            if head != key.encode():  # a file that is not this key's (copied, swapped, cut): not used
+                raise ValueError("program file does not match its key")
+            exported = export.deserialize(bytearray(body))
         except Exception:  # not there yet, or unreadable: trace, lower and keep it
             exported = export.export(jax.jit(fn))(*shapes)
-            data = exported.serialize()
+            data = key.encode() + b"\n" + exported.serialize()
 
             def write(tmp):
                 with open(tmp, "wb") as fh:
@@ -327,17 +338,32 @@ def remove_temporaries(folder: str) -> list[str]:
     return removed
 
 
+#: Output folders this process holds locked (realpath -> depth): :func:`locked` is re-entrant, so a CLI can
+#: take a folder's lock before its work and the result's save take it again.
+_HELD: dict = {}
+
+
 @contextlib.contextmanager
-def locked(out: str, what: str = "run", lock_name: str = ".lock"):
+def locked(out: str, what: str = "run", lock_name: str = ".lock", reentrant: bool = False):
     """Hold an exclusive lock on the output folder ``out`` (``out/.lock``) while a run writes into it.
 
     A second run into the same folder is refused at once with a ConfigError naming ``--out``. The lock is
     an advisory ``flock`` that goes with the process, so a killed run never leaves the folder locked.
-    Where ``fcntl`` is missing (Windows) runs are not locked.
+    ``reentrant``: join a lock this process already holds on ``out`` (a CLI locks the folder before its
+    work, the result's save then locks it again) instead of being refused by it. Where ``fcntl`` is
+    missing (Windows) runs are not locked.
     """
     from .errors import ConfigError
 
     os.makedirs(out, exist_ok=True)
+    key = os.path.realpath(out)
+    if reentrant and key in _HELD:
+        _HELD[key] += 1
+        try:
+            yield
+        finally:
+            _HELD[key] -= 1
+        return
     try:
         import fcntl
     except ImportError:  # pragma: no cover
@@ -356,50 +382,201 @@ def locked(out: str, what: str = "run", lock_name: str = ".lock"):
         fh.truncate()
         fh.write(f"pid {os.getpid()}")
         fh.flush()
-        yield
+        _HELD[key] = 1
+        try:
+            yield
+        finally:
+            _HELD.pop(key, None)
     finally:
         fh.close()
 
 
-def write_set(out: str, files: dict, marker: str, marker_obj: dict, what: str = "run") -> list[str]:
-    """Write a result set into ``out``: ``files`` ({name: writer(path)}, each atomic), then the JSON
-    ``marker`` (e.g. ``result.json``) last, listing the set's file names under ``files``.
+#: Prefix of the folder a result set is written into before it replaces the output folder (beside it).
+SET_PREFIX = ".tmp-set-"
 
-    The marker is the set's commit mark: an older one is removed before anything is written, so a run
-    killed while saving leaves no marker beside a mix of new and old files; files the older marker listed
-    that the new set does not write are removed (plain names in ``out`` only, never a user's other
-    files), and temporary files a killed run left are cleared. Holds :func:`locked` on ``out``.
-    Returns the paths written, the marker last.
-    """
-    import json
 
-    with locked(out, what):
-        remove_temporaries(out)
-        marker_path = os.path.join(out, marker)
-        old = []
+def _exchange(a: str, b: str) -> bool:
+    """Swap the folders ``a`` and ``b`` in one step (Linux ``renameat2(RENAME_EXCHANGE)``); False where the
+    system or its file system has no such call."""
+    import ctypes
+
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    at_fdcwd, rename_exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP if hasattr(errno, "ENOTSUP") else errno.EINVAL):
+        return False
+    raise OSError(err, os.strerror(err), b)
+
+
+def _set_names(folder: str, marker: str) -> set:
+    """The files of the result set in ``folder``: its marker and the names the marker lists."""
+    try:
+        with open(os.path.join(folder, marker), encoding="utf-8") as fh:
+            listed = json.load(fh).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        listed = []
+    names = {marker}
+    for name in listed if isinstance(listed, list) else []:
+        if isinstance(name, str) and name and os.path.basename(name) == name and not name.startswith("."):
+            names.add(name)
+    return names
+
+
+def _staging_folders(out: str) -> list[str]:
+    """The staging folders of :func:`write_set` for ``out`` (``.tmp-set-<name>-XXXXXXXX``, and ``-old``)."""
+    parent, base = os.path.split(out)
+    pattern = re.compile(rf"{re.escape(SET_PREFIX + base)}-[a-z0-9_]{{8}}(-old)?")
+    try:
+        names = os.listdir(parent or ".")
+    except OSError:
+        return []
+    return [os.path.join(parent, n) for n in sorted(names) if pattern.fullmatch(n)
+            and os.path.isdir(os.path.join(parent, n)) and not os.path.islink(os.path.join(parent, n))]
+
+
+def _recover(out: str, marker: str) -> None:
+    """Clear what a run killed while switching result sets left beside ``out``: a staging folder holds a
+    new set not yet switched in, or the old set switched out, with the user's folders of ``out`` that were
+    not yet moved back. Those folders go back into ``out``; the rest is removed. An ``out`` without a set
+    (a first run killed before its switch, or the fallback killed between its two renames) takes a
+    staging folder's complete set."""
+    import shutil
+
+    for folder in _staging_folders(out):
+        if not os.path.exists(os.path.join(out, marker)) and os.path.exists(os.path.join(folder, marker)):
+            for name in sorted(_set_names(folder, marker) - {marker}):
+                if os.path.lexists(os.path.join(folder, name)):
+                    os.replace(os.path.join(folder, name), os.path.join(out, name))
+            os.replace(os.path.join(folder, marker), os.path.join(out, marker))
+        for entry in os.scandir(folder):
+            if entry.is_dir(follow_symlinks=False) and not os.path.lexists(os.path.join(out, entry.name)):
+                os.rename(entry.path, os.path.join(out, entry.name))
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _carry(out: str, staged: str, skip: set) -> list[str] | None:
+    """Hard-link the entries of ``out`` that belong to no result set (the lock file, a user's files) into
+    ``staged``; returns the names of the user's folders (moved after the switch), or None when a file cannot
+    be linked (another file system, links refused): then the set is written in place."""
+    folders = []
+    for entry in os.scandir(out):
+        if entry.name in skip or entry.name.startswith(TEMP_PREFIX):
+            continue
+        if entry.is_dir(follow_symlinks=False):
+            folders.append(entry.name)
+            continue
         try:
-            with open(marker_path, encoding="utf-8") as fh:
-                old = json.load(fh).get("files", [])
-        except (OSError, ValueError, AttributeError):
-            pass
+            os.link(entry.path, os.path.join(staged, entry.name), follow_symlinks=False)
+        except OSError:
+            return None
+    return folders
+
+
+def write_set(out: str, files: dict, marker: str, marker_obj: dict, what: str = "run") -> list[str]:
+    """Write a result set into the folder ``out`` so that it always holds one complete set, the old or the new.
+
+    ``files`` are ``{name: writer(path)}``; the JSON ``marker`` (e.g. ``result.json``, with ``marker_obj``
+    and the set's file names under ``files``) is written last. The set is written into a folder beside
+    ``out`` (``.tmp-set-<name>-*``), which then takes ``out``'s place in one step (Linux
+    ``renameat2(RENAME_EXCHANGE)``; elsewhere two renames, a gap a rerun repairs); entries of ``out`` that
+    belong to no result set (a user's files and folders) stay. Files of the previous set that the new one
+    does not write go with it. SIGINT and SIGTERM wait until the switch is done (:func:`trackopt.interrupts
+    .deferred`), so only a kill -9 or a power cut can stop a save midway, and then the old set stays
+    whole; a rerun clears what is left beside ``out``. Where no folder can be made beside ``out`` (its
+    parent is read-only, ``out`` is a mount point or on a file system without hard links), the set is
+    written into ``out`` itself: every file first under a temporary name, then renamed into place with the
+    marker last, so only a kill in those milliseconds can mix the sets. Holds :func:`locked` on ``out``.
+    Returns the paths of the set in ``out``, the marker last.
+    """
+    import shutil
+
+    from . import interrupts
+
+    out_real = os.path.realpath(out)  # a folder reached by a link: its target is replaced, not the link
+    os.makedirs(out_real, exist_ok=True)
+    names = list(files) + [marker]
+    with locked(out_real, what, reentrant=True):
+        remove_temporaries(out_real)
+        _recover(out_real, marker)
+        old = _set_names(out_real, marker)
+        with interrupts.deferred():
+            staged = None
+            try:
+                staged = tempfile.mkdtemp(prefix=f"{SET_PREFIX}{os.path.basename(out_real)}-",
+                                          dir=os.path.dirname(out_real))
+            except OSError:
+                pass
+            switched = False
+            try:
+                folders = None if staged is None else _carry(out_real, staged, old | set(names))
+                if folders is None:
+                    _write_in_place(out_real, files, marker, marker_obj, old)
+                else:
+                    os.chmod(staged, os.stat(out_real).st_mode & 0o7777)
+                    for name, write in files.items():
+                        write(os.path.join(staged, name))
+                    write_json(os.path.join(staged, marker), {**marker_obj, "files": names})
+                    try:
+                        switched = _switch(staged, out_real)
+                    except OSError as exc:
+                        if exc.errno not in (errno.EXDEV, errno.EBUSY):
+                            raise
+                    if switched:  # staged now holds the previous set and the user's folders
+                        for name in folders:
+                            os.rename(os.path.join(staged, name), os.path.join(out_real, name))
+                    else:  # out is a mount point: write in place
+                        _write_in_place(out_real, files, marker, marker_obj, old)
+            finally:
+                if staged is not None and os.path.isdir(staged):
+                    shutil.rmtree(staged, ignore_errors=True)
+    return [os.path.join(out, name) for name in names]
+
+
+def _switch(staged: str, out: str) -> bool:
+    """Put the folder ``staged`` in place of ``out``; ``staged`` then holds what ``out`` held."""
+    if _exchange(staged, out):
+        return True
+    parked = staged + "-old"
+    os.rename(out, parked)
+    try:
+        os.rename(staged, out)
+    except OSError:
+        os.rename(parked, out)
+        raise
+    os.rename(parked, staged)
+    return True
+
+
+def _write_in_place(out: str, files: dict, marker: str, marker_obj: dict, old: set) -> None:
+    """The fallback of :func:`write_set`: every file under a temporary name first, then each renamed into
+    place, the files of the previous set it does not write removed, and the marker last."""
+    names = list(files) + [marker]
+    temps = {}
+    try:
+        for name, write in files.items():
+            temps[name] = os.path.join(out, f"{TEMP_PREFIX}set-{name}")
+            write(temps[name])
+        marker_path = os.path.join(out, marker)
         if os.path.exists(marker_path):
             os.unlink(marker_path)
-        written = []
-        for name, write in files.items():
-            path = os.path.join(out, name)
-            write(path)
-            written.append(path)
-        names = list(files) + [marker]
-        for name in old if isinstance(old, list) else []:
-            if (isinstance(name, str) and name and os.path.basename(name) == name and not name.startswith(".")
-                    and name not in names):
-                try:
-                    os.unlink(os.path.join(out, name))
-                except OSError:
-                    pass
+        for name, tmp in temps.items():
+            os.replace(tmp, os.path.join(out, name))
+        for name in old - set(names):
+            try:
+                os.unlink(os.path.join(out, name))
+            except OSError:
+                pass
         write_json(marker_path, {**marker_obj, "files": names})
-        written.append(marker_path)
-    return written
+    finally:
+        for tmp in temps.values():
+            if os.path.exists(tmp):
+                os.unlink(tmp)
 
 
 def write_text(path: str, text: str) -> None:

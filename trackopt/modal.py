@@ -52,6 +52,8 @@ __all__ = [
     "complex_modes",
     "damping_ratio",
     "modes_table",
+    "rigid_root_count",
+    "check_resolved",
 ]
 
 
@@ -484,3 +486,53 @@ def modes_table(modes: ComplexModes) -> list[dict]:
             }
         )
     return rows
+
+
+#: Singular values of K (and of K and C stacked) below this fraction of the largest count as null: well
+#: below the softest support :meth:`trackopt.model.Model.check_supported` admits (1e-9 of the stiffest).
+NULL_RTOL = 1e-12
+
+
+def rigid_root_count(M, C, K) -> int:
+    """How many state-space roots are rigid-body (zero) roots by the structure of ``K`` and ``C``
+    (concrete, NumPy; not jittable): one per null vector of ``K``, and a second for each that ``C`` also
+    annihilates (an undamped rigid motion is a double root).
+
+    >>> import numpy as np
+    >>> rigid_root_count(np.eye(1), np.zeros((1, 1)), np.zeros((1, 1)))    # a free mass: λ = 0, 0
+    2
+    >>> rigid_root_count(np.eye(1), np.eye(1), np.zeros((1, 1)))           # with a damper to ground: 0, −1
+    1
+    """
+    K, C = (np.asarray(a, float) for a in (K, C))
+
+    def nullity(A):
+        s = np.linalg.svd(A, compute_uv=False)
+        top = s.max() if s.size else 0.0
+        return int(A.shape[1]) if not top > 0 else int(np.count_nonzero(s <= NULL_RTOL * top))
+
+    sk = np.abs(K).max() if K.size else 0.0
+    sc = np.abs(C).max() if C.size else 0.0
+    both = np.vstack([K / sk if sk > 0 else K, C / sc if sc > 0 else C])
+    return nullity(K) + nullity(both)
+
+
+def check_resolved(modes: ComplexModes, M, C, K, dof_names=None) -> None:
+    """Raise ValueError when the rigid-root tolerance (``|λ| <= rigid_rtol · max|λ|``) takes more roots for
+    rigid than the structure of K and C has (:func:`rigid_root_count`): then the largest root (a damper far
+    stiffer than its mass, or a series element's small damping, k/c) lies so far above the modes that
+    the ones below ``rigid_rtol · max|λ|`` are reported as 0 Hz. Concrete, one system; not jittable."""
+    rigid = np.asarray(modes.is_rigid)
+    n_structural = rigid_root_count(M, C, K)
+    if int(np.count_nonzero(rigid)) <= n_structural:
+        return
+    mag = np.asarray(modes.natural_frequencies)
+    top = int(np.argmax(mag))
+    where = ""
+    if dof_names is not None:
+        shape = np.abs(np.asarray(modes.shapes)[:, top])
+        where = f", mostly in {dof_names[int(np.argmax(shape))]}"
+    raise ValueError(
+        f"the largest root, |λ| = {mag[top]:.3g} rad/s{where}, is over {1 / RIGID_RTOL_COMPLEX:.0e} times above "
+        f"{int(np.count_nonzero(rigid)) - n_structural} mode(s), which then read as rigid (0 Hz): a damping far "
+        "above critical or a series element with a tiny c; check those values")

@@ -246,9 +246,9 @@ class Model:
         return words
 
     # ----- validation --------------------------------------------------------------------------
-    def check_supported(self, path: str = "vehicle") -> None:
-        """Raise ConfigError if K is singular at the default parameters (a body left unsupported)."""
-        K = np.asarray(self.matrices().K)
+    def check_supported(self, path: str = "vehicle", params: Mapping | None = None) -> None:
+        """Raise ConfigError if K is singular at ``params`` (default: the model's; a body left unsupported)."""
+        K = np.asarray(self.matrices(params).K)
         scale = np.max(np.abs(np.diag(K))) if K.size else 0.0
         if K.size == 0:
             return

@@ -67,6 +67,10 @@ from .airspring import P_ATM, air_spring_coefficients
 from .flexible import free_free_beta, mode_shape
 
 __all__ = [
+    'TRANS_KIND',
+    'ROT_KIND',
+    'CONTACT_KINDS',
+    'AIR_SPRING_KEYS',
     'DOFS',
     'TRANSLATIONS',
     'ROTATIONS',
@@ -118,6 +122,15 @@ SPEED_PARAM = "speed"
 DOF_WORDS = {"x": "longitudinal", "y": "lateral", "z": "bounce", "roll": "roll", "pitch": "pitch", "yaw": "yaw",
              "bend1": "1st vertical bending", "bend2": "2nd vertical bending", "bend3": "3rd vertical bending",
              "lbend1": "1st lateral bending", "lbend2": "2nd lateral bending", "lbend3": "3rd lateral bending"}
+#: The physical kind of each value of an element (``k``, ``c``, ``b``) along a translation or a rotation.
+TRANS_KIND = {"k": "stiffness", "c": "damping", "b": "inertance"}
+ROT_KIND = {"k": "rotational_stiffness", "c": "rotational_damping", "b": "rotational_inertance"}
+#: The values of a wheel–rail contact, with their kinds (:class:`WheelRailContact`).
+CONTACT_KINDS = {"f11": "force", "f22": "force", "conicity": "dimensionless", "r0": "length", "b": "length"}
+#: An air spring's values (:class:`AirSpring`, :mod:`trackopt.airspring`), with their kinds; inertance optional.
+AIR_SPRING_KEYS = {"area": "area", "area_slope": "length", "bag_volume": "volume", "reservoir_volume": "volume",
+                   "resistance": "flow_resistance", "inertance": "flow_inertance", "polytropic": "dimensionless",
+                   "load": "force"}
 #: At most this many vertical bending modes per flexible body.
 MAX_BENDING_MODES = 3
 

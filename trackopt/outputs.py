@@ -228,7 +228,22 @@ def outputs(model, specs: Sequence) -> OutputSet:
             raise ValueError(f"output {o.quantity}: unknown name '{o.target}'{suggest(o.target, valid)}")
         if o.quantity in POINT_QUANTITIES and o.direction not in TRANSLATIONS + ROTATIONS:
             raise ValueError(f"output direction must be x, y, z, roll, pitch or yaw, got '{o.direction}'")
+        if o.quantity in POINT_QUANTITIES and hasattr(model, "params"):
+            _check_stations(net.body(o.target), at(o.target, o.x).x(model.params), o.label)
     return OutputSet(net, outs)
+
+
+def _check_stations(body, x, label) -> None:
+    """An output point on a body with imported modes lies within the stations (shapes are not extrapolated)."""
+    for bend in body.bendings:
+        data = getattr(bend, "data", None)
+        if data is None:
+            continue
+        lo, hi = data.stations_m[0], data.stations_m[-1]
+        tol = 1e-6 * (hi - lo)
+        if not lo - tol <= float(x) <= hi + tol:
+            raise ValueError(f"output {label}: x = {float(x):g} m lies outside the modal data's stations [{lo:g}, "
+                             f"{hi:g}] m of body '{body.name}' (its shapes are not extrapolated)")
 
 
 def output_coefficients(Cq, Cv, Ca, w):

@@ -8,6 +8,7 @@ numerical core, which raises ``ValueError``.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 
 import numpy as np
 
@@ -24,6 +25,7 @@ __all__ = [
     "check_choices",
     "check_choice",
     "check_value",
+    "kind_words",
     "number",
     "ParameterRange",
     "parameter_range",
@@ -53,7 +55,17 @@ def as_list(value, path: str) -> list:
 
 
 def check_keys(mapping, allowed, path: str, required=()) -> None:
-    """Unknown keys (with the nearest valid one suggested) and missing required keys."""
+    """Unknown keys (with the nearest valid one suggested) and missing required keys.
+
+    At the top of a file (``path`` empty) a value that is not a mapping, or a mapping with none of the
+    allowed keys nor a near miss of one, is named by its kind alone: it is not a trackopt file, and its text (which can be any
+    file's, such as a password file's) is not shown."""
+    if not path and (not isinstance(mapping, dict) or mapping and not any(
+            difflib.get_close_matches(str(k), list(allowed), n=1, cutoff=0.6) for k in mapping)):
+        kind = "a mapping" if isinstance(mapping, dict) else "a list" if isinstance(mapping, list) else \
+            "a text" if isinstance(mapping, str) else type(mapping).__name__
+        raise ConfigError(path, f"not a trackopt file: expected a mapping with {', '.join(required or allowed)}, "
+                                f"got {kind} without any of them")
     if not isinstance(mapping, dict):
         raise ConfigError(path, f"expected a mapping, got {shown(mapping)}")
     for key in mapping:
@@ -84,10 +96,15 @@ def check_choice(value, valid, what: str) -> None:
         raise ValueError(f"{what} must be one of {', '.join(map(repr, valid))}, got {value!r}")
 
 
+def kind_words(kind: str) -> str:
+    """A physical kind in words for a message: ``rotational stiffness``; ``value`` for a dimensionless one."""
+    return "value" if kind == "dimensionless" else kind.replace("_", " ")
+
+
 def check_value(value: float, kind: str, path: str) -> None:
     """Masses and inertias must be positive; stiffness, damping and inertance non-negative."""
     if kind in POSITIVE_KINDS and not value > 0:
-        raise ConfigError(path, f"expected a positive {kind}, got {value:g}")
+        raise ConfigError(path, f"expected a positive {kind_words(kind)}, got {value:g}")
     if kind in NON_NEGATIVE_KINDS and value < 0:
         raise ConfigError(path, f"expected a non-negative {kind.replace('_', ' ')}, got {value:g}")
 

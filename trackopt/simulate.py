@@ -10,6 +10,8 @@ position. A thin shell over :func:`trackopt.simulation.simulate` (importable fro
     ramp:height=10 mm,length=5 m,at=10 m      a ramp
     harmonic:amplitude=5 mm,omega=1.6 rad/s   (or wavelength=20 m, or frequency=1 Hz)
     random:spectrum=german_low,seed=0,length=2 km,dx=0.2 m
+                                              (the config's wavelength range unless
+                                              wavelength_min= / wavelength_max= are given)
     profile.csv                               measured profile: columns position (m), height (m)
     csv:path=profile.csv,scale=0.001          heights in mm, scaled to m
     free:car.z=10 mm,bogie.z=0 m              free vibration from initial displacements
@@ -26,11 +28,13 @@ import argparse
 import dataclasses
 import math
 import os
+import stat
 import sys
 from array import array
 
 import numpy as np
 
+from .limits import MEMORY_FRACTION, memory_limit
 from .cli import run, say
 from .io import check_out_dir, enable_compilation_cache
 from .errors import ConfigError
@@ -41,11 +45,6 @@ __all__ = ["simulate", "parse_input", "read_profile_csv", "main", "MemoryBudget"
            "output_bytes", "PROFILE_POINT_BYTES", "MEMORY_FRACTION"]
 
 # ----- resource guard ------------------------------------------------------------------------------------
-#: A run is refused when its estimated memory exceeds this fraction of the physical memory
-#: (``os.sysconf('SC_PHYS_PAGES') * os.sysconf('SC_PAGE_SIZE')``).
-MEMORY_FRACTION = 0.5
-#: The cap where the physical memory cannot be read (no ``os.sysconf``), bytes.
-MEMORY_FALLBACK_BYTES = 8e9
 #: Bytes per point of a sampled profile (random or CSV): the samples, the synthesis (FFT, phases,
 #: amplitudes) and the spline's slopes and intervals evaluated at each solver stage (measured: about
 #: 175-300 B/point on the 2-DOF wagon).
@@ -55,17 +54,6 @@ _ARRAY_VALUE_BYTES = 16.0
 #: Bytes per written value: its CSV text, the row strings, the figure's copy (measured with the arrays:
 #: 500-900 B per output time on the 2-DOF wagon).
 _WRITTEN_VALUE_BYTES = 80.0
-
-
-def memory_limit() -> tuple[float, str]:
-    """The memory a simulate run may use, bytes, and where that number comes from (for messages)."""
-    try:
-        phys = float(os.sysconf("SC_PHYS_PAGES")) * float(os.sysconf("SC_PAGE_SIZE"))
-    except (AttributeError, ValueError, OSError):
-        phys = -1.0
-    if phys > 0:
-        return MEMORY_FRACTION * phys, f"half the {_gb(phys)} of physical memory"
-    return MEMORY_FALLBACK_BYTES, f"the {_gb(MEMORY_FALLBACK_BYTES)} cap used where the physical memory is unknown"
 
 
 def _gb(nbytes: float) -> str:
@@ -111,7 +99,8 @@ _FIELDS = {
     "ramp": {"height": "length", "length": "length", "at": "length"},
     "harmonic": {"amplitude": "length", "omega": "angular_frequency", "frequency": "frequency",
                  "wavelength": "length", "phase": "dimensionless"},
-    "random": {"spectrum": None, "seed": None, "length": "length", "dx": "length"},
+    "random": {"spectrum": None, "seed": None, "length": "length", "dx": "length", "wavelength_min": "length",
+               "wavelength_max": "length"},
     "csv": {"path": None, "scale": "dimensionless"},
 }
 
@@ -130,6 +119,8 @@ def read_profile_csv(path: str, scale: float = 1.0, where: str = "--input", memo
     max_rows = memory.points_left() if memory is not None else None
     s_m, z_m = array("d"), array("d")
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):  # a FIFO would block open(), a device never end
+            raise ConfigError(where, f"{name}: not a regular file")
         with open(path, encoding="utf-8") as fh:
             for i, line in enumerate(fh, 1):
                 text = line.strip()
@@ -202,11 +193,14 @@ def _q(fields, key, kind, where, default=None):
     return parse_quantity(fields[key], _FIELDS[kind][key], f"{where} {kind}.{key}")
 
 
-def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memory: MemoryBudget | None = None):
+def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memory: MemoryBudget | None = None,
+                notes: list | None = None):
     """Turn an input spec (see the module docstring) into ``(profile, x0)``; ``x0`` is None or (q0, v0).
 
     With ``memory`` a sampled profile (random, CSV) is refused before it is built when its points would
-    not fit in what is left of the budget."""
+    not fit in what is left of the budget. A random profile keeps the config's band rule (the wavelength
+    range of ``scenario.track_spectrum``) also for a spectrum named in the spec, unless the spec gives
+    ``wavelength_min`` / ``wavelength_max``; ``notes`` (a list) gets a line saying which range was used."""
     from . import profiles
 
     spec = spec.strip()
@@ -224,6 +218,8 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memo
         L = _q(f, "wavelength", kind, where, 20.0)
         depth = _q(f, "depth", kind, where, 0.005)
         ell = _q(f, "length", kind, where, 1.0)
+        if not L > 0:
+            raise ConfigError(f"{where} dips.wavelength", f"expected a positive joint spacing, got {L:g} m")
         if not 0 < ell < L:
             raise ConfigError(f"{where} dips.length", f"expected 0 < length < wavelength ({L:g} m), got {ell:g} m")
         return profiles.JointDips(L, depth, ell, _q(f, "first", kind, where, 5.0),
@@ -253,12 +249,32 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memo
     if kind == "random":
         from .track import track_spectrum
 
-        scenario_spec = model.scenario.spectrum() if model.scenario is not None else None
-        try:  # the scenario's spectrum keeps its configured wavelength range, as in the frequency domain
+        sc = model.scenario
+        scenario_spec = sc.spectrum() if sc is not None else None
+        try:
             spec_obj = (track_spectrum(f["spectrum"]) if f.get("spectrum")
                         else scenario_spec or track_spectrum("german_low"))
         except (KeyError, ValueError) as exc:
             raise ConfigError(f"{where} random.spectrum", str(exc).strip("'\"")) from None
+        # the band rule: the config's wavelength range (scenario.track_spectrum's wavelength_min/max) holds
+        # for a spectrum named here too, as in the frequency domain, unless this input gives its own
+        rule = "the spectrum's stated range"
+        if sc is not None and sc.track_wavelengths_m is not None:
+            lo, hi = sc.track_wavelengths_m
+            spec_obj = dataclasses.replace(spec_obj, wavelength_min_m=float(lo), wavelength_max_m=float(hi))
+            rule = "the config's range"
+        given = {k: _q(f, k, kind, where) for k in ("wavelength_min", "wavelength_max") if k in f}
+        if given:
+            lo = given.get("wavelength_min", spec_obj.wavelength_min_m)
+            hi = given.get("wavelength_max", spec_obj.wavelength_max_m)
+            if not 0 < lo < hi:
+                raise ConfigError(f"{where} random.wavelength_min", f"expected 0 < wavelength_min < wavelength_max, "
+                                                                    f"got {lo:g} m and {hi:g} m")
+            spec_obj = dataclasses.replace(spec_obj, wavelength_min_m=float(lo), wavelength_max_m=float(hi))
+            rule = "this input's range"
+        if notes is not None:
+            notes.append(f"random profile: {spec_obj.name}, wavelengths {spec_obj.wavelength_min_m:g}–"
+                         f"{spec_obj.wavelength_max_m:g} m ({rule})")
         try:
             seed = int(f.get("seed", "0"))
         except ValueError:
@@ -275,8 +291,10 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memo
                         "use a shorter length= or a larger dx=")
         try:
             prof = profiles.random_profile(spec_obj, seed, length, dx)
-        except ValueError as exc:
-            raise ConfigError(f"{where} random", str(exc)) from None
+        except ValueError as exc:  # named by the spec's own fields (length=, dx=), not the function's
+            text = (str(exc).replace("use length_m >= ", "use length=").replace("use dx_m <= ", "use dx=")
+                    .replace("dx_m too coarse", "dx too coarse"))
+            raise ConfigError(f"{where} random", text) from None
         return prof, None
     if kind == "csv":
         if "path" not in f:
@@ -372,7 +390,10 @@ def main(argv: list[str] | None = None) -> int:
     memory.take(output_bytes(n_times, model.n_dof, n_state, n_inputs, n_outputs), "--duration/--dt",
                 f"{n_times:.4g} output times ({duration:g} s every {dt:g} s) of {1 + n_outputs + n_inputs} columns",
                 "use a larger --dt or a shorter --duration")
-    profile, x0 = parse_input(args.input, model, speed, memory=memory)
+    notes: list = []
+    profile, x0 = parse_input(args.input, model, speed, memory=memory, notes=notes)
+    for line in notes:
+        say(line)
     from .profiles import Flat
 
     if not isinstance(profile, Flat) and not model.network.inputs:
@@ -390,8 +411,11 @@ def main(argv: list[str] | None = None) -> int:
     check_out_dir(out)
     max_steps = max(200_000, int(30_000 * duration))
     # diffrax's failure channel (throw=False): the solve is the same, a failure comes back in the result
-    sim = simulate(model, profile=profile, t_s=t_s, speed_m_s=speed, outputs=specs, x0=x0, solver=args.solver,
-                   max_steps=max_steps, throw=False)
+    from . import interrupts
+
+    with interrupts.abandonable("interrupted: nothing written"):
+        sim = simulate(model, profile=profile, t_s=t_s, speed_m_s=speed, outputs=specs, x0=x0, solver=args.solver,
+                       max_steps=max_steps, throw=False)
     _check_solver_result(sim.trajectory.result, max_steps, sim=sim, model=model, solver=args.solver)
     print(sim.table())
     _warn_lift_off(model, sim)

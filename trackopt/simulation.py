@@ -51,7 +51,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import os
 import re
 from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
@@ -563,15 +562,16 @@ class Simulation:
         return float(np.asarray(tr.t)[first[0]]), first[1]
 
     def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
-        """Write ``time_history.csv``, ``simulation.json`` and ``time_history.png`` into ``out`` (each
-        atomically); returns the paths written. ``progress`` gets a "wrote PATH" line per file.
+        """Write ``time_history.csv``, ``time_history.png`` and ``simulation.json`` into ``out`` as one result
+        set (:func:`trackopt.io.write_set`); returns the paths written. ``progress`` gets a "wrote PATH" line
+        per file.
 
         The CSV has the time, every output and every wheel input (one row per output time); the JSON is
         :meth:`to_json` without the time histories (they are in the CSV). A trajectory with a non-finite
         value (an overflow, a failed integration returned with ``throw=False``) raises ValueError and
         writes nothing.
         """
-        from .io import save_figure, write_json, write_text
+        from .io import save_figure, write_set, write_text
 
         bad = self.first_non_finite()
         if bad is not None:
@@ -583,15 +583,15 @@ class Simulation:
                  [f"input {n} [m]" for n in self.input_names]
         data = np.column_stack([np.asarray(tr.t), np.asarray(tr.y), np.asarray(tr.u)])
         lines = [",".join(f'"{h}"' for h in header)] + [",".join(f"{v:.9g}" for v in row) for row in data]
-        paths = [os.path.join(out, "time_history.csv"), os.path.join(out, "simulation.json"),
-                 os.path.join(out, "time_history.png")]
-        write_text(paths[0], "\n".join(lines) + "\n")
-        say(f"wrote {paths[0]}")
-        write_json(paths[1], self.to_json(histories=False))
-        say(f"wrote {paths[1]}")
-        save_figure(self.plot(), paths[2])
-        say(f"wrote {paths[2]}")
-        return paths
+        figure = self.plot()
+        files = {"time_history.csv": lambda path: write_text(path, "\n".join(lines) + "\n"),
+                 "time_history.png": lambda path: save_figure(figure, path)}
+        # simulation.json last, as the set's commit mark (trackopt.io.write_set: the folder always holds one
+        # complete set)
+        written = write_set(out, files, "simulation.json", self.to_json(histories=False), "simulate run")
+        for path in written:
+            say(f"wrote {path}")
+        return written
 
 
 def default_outputs(model) -> list:

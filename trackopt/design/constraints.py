@@ -236,6 +236,8 @@ class FrequencyWindow:
         hi = parse_quantity(raw["max"], "frequency", join(path, "max")) if "max" in raw else math.inf
         if not (lo >= 0 and hi > lo):
             raise ConfigError(path, f"expected 0 <= min < max, got min {raw.get('min')!r}, max {raw.get('max')!r}")
+        if lo == 0 and not math.isfinite(hi):
+            raise ConfigError(join(path, "min"), "a window from 0 Hz with no max limits nothing: give min > 0 or a max")
         labels = []
         for d in dofs:
             label = model.network.dof_label(model.dof_names[d])
@@ -285,6 +287,9 @@ class FrequencyRatio:
             raise ConfigError(join(path, "mode"), f"expected a DOF name or label, got {raw['mode']!r}")
         (dof,) = _mode_dofs(model, raw, "mode", path)
         others = _mode_dofs(model, raw, "above", path)
+        if dof in others:
+            raise ConfigError(join(path, "above"), f"the mode '{raw['mode']}' is in its own above list (a mode "
+                                                   "cannot be a multiple of itself)")
         ratio = number(_required(raw, "min", path), join(path, "min"), positive=True)
         label = model.network.dof_label(model.dof_names[dof])
         labels = tuple(f"{label} f_d >= {ratio:g} x {model.network.dof_label(model.dof_names[o])} f_d" for o in others)
@@ -426,6 +431,10 @@ class RmsTravel:
         return (rms / self.limit - 1.0)[None], rms[None], jnp.asarray([self.limit])
 
 
+#: The largest multiple of the RMS travel an envelope may take (a Gaussian response exceeds 6σ once in 10⁹).
+MAX_SIGMAS = 10.0
+
+
 @register_constraint
 @dataclasses.dataclass(frozen=True)
 class TravelEnvelope:
@@ -466,8 +475,9 @@ class TravelEnvelope:
         if model.scenario is None or model.scenario.track_spectrum is None:
             raise ConfigError(join(path, "type"), "travel_envelope needs scenario.track_spectrum")
         k = number(raw.get("k", 3.0), join(path, "k"))
-        if not k >= 0:
-            raise ConfigError(join(path, "k"), f"expected a non-negative multiple of the RMS, got {raw['k']!r}")
+        if not 0 <= k <= MAX_SIGMAS:
+            raise ConfigError(join(path, "k"), f"expected a multiple of the RMS from 0 to {MAX_SIGMAS:g} (3 is "
+                                               f"usual: 99.7 % of a Gaussian response), got {raw['k']!r}")
         a_q = parse_quantity(raw.get("lateral_acceleration", 0.0), "acceleration", join(path, "lateral_acceleration"))
         if a_q < 0:
             raise ConfigError(join(path, "lateral_acceleration"), f"expected a non-negative acceleration, got {a_q!r}")

@@ -443,26 +443,29 @@ def minimize(
             # (z, λ, ρ) and the history at the last completed outer iteration.
             z_new, lam_new, fz, gz, it, evals = jax.block_until_ready(
                 step(z, lam, jnp.broadcast_to(rho, (n_starts,))))
-            violation = jnp.max(jnp.maximum(gz, 0.0), axis=1) if n_con else jnp.zeros(n_starts)
-            done = (np.asarray(z_new), np.asarray(fz), np.asarray(violation), np.asarray(lam_new), np.asarray(it),
-                    np.asarray(gz).reshape(n_starts, n_con))
-            z, lam, last = z_new, lam_new, done
-            # Raise ρ where the violation did not at least quarter (standard AL safeguard).
-            rho = jnp.where(violation > 0.25 * prev_violation, jnp.minimum(rho * settings.rho_growth,
-                                                                          settings.rho_max), rho)
-            prev_violation = violation
-            total_it += last[4]
-            total_evals += int(np.sum(np.asarray(evals)))
-            best = _pick(last[1], last[2], settings.feasibility_tol)
-            entry = {
-                "outer": k + 1,
-                "elapsed_s": time.perf_counter() - t_start,  # since minimize began (the first includes compiling)
-                "objective": float(last[1][best]),
-                "max_violation": float(last[2][best]),
-                "feasible_starts": int(np.sum(last[2] <= settings.feasibility_tol)),
-                "inner_iterations": int(last[4][best]),
-            }
-            history.append(entry)
+            # The iteration's bookkeeping is one step for an interrupt: it lands before or after it, so a
+            # design is never recorded without its iterations, evaluations and history entry.
+            with interrupts.deferred():
+                violation = jnp.max(jnp.maximum(gz, 0.0), axis=1) if n_con else jnp.zeros(n_starts)
+                done = (np.asarray(z_new), np.asarray(fz), np.asarray(violation), np.asarray(lam_new), np.asarray(it),
+                        np.asarray(gz).reshape(n_starts, n_con))
+                z, lam, last = z_new, lam_new, done
+                # Raise ρ where the violation did not at least quarter (standard AL safeguard).
+                rho = jnp.where(violation > 0.25 * prev_violation, jnp.minimum(rho * settings.rho_growth,
+                                                                              settings.rho_max), rho)
+                prev_violation = violation
+                total_it += last[4]
+                total_evals += int(np.sum(np.asarray(evals)))
+                best = _pick(last[1], last[2], settings.feasibility_tol)
+                entry = {
+                    "outer": k + 1,
+                    "elapsed_s": time.perf_counter() - t_start,  # since minimize began (the first includes compiling)
+                    "objective": float(last[1][best]),
+                    "max_violation": float(last[2][best]),
+                    "feasible_starts": int(np.sum(last[2] <= settings.feasibility_tol)),
+                    "inner_iterations": int(last[4][best]),
+                }
+                history.append(entry)
             if progress is not None:
                 progress(entry)
             f_best = entry["objective"]

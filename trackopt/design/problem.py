@@ -20,12 +20,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import modal
+from .._numerics.eig import RIGID_RTOL_COMPLEX
 from ..errors import ConfigError
 from .._numerics.staging import compile_now
 from ..frequency import track_frf, track_frf_points
 from ..io import value_fingerprint
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
+from ..response import UNDAMPED_ZETA
 from .case import GRAVITY, Case
 from .objectives import OBJECTIVES, Term
 from .spec import DesignSpec, Variable, parse
@@ -237,6 +239,17 @@ class Problem:
             return self.model.matrices(with_speed(net, p, self.model.scenario.speed_max_m_s))
         return self.model.matrices(p)
 
+    def _has_undamped_modes(self, mats) -> bool:
+        """Whether the matrices have an oscillatory, non-rigid root with |ζ| <= :data:`~trackopt.response
+        .UNDAMPED_ZETA` inside the problem's frequency grid (concrete)."""
+        lam = np.asarray(modal.complex_eigenvalues(mats.M, mats.C, mats.K, self.model.n_massless))
+        size = np.abs(lam)
+        rigid = size <= RIGID_RTOL_COMPLEX * (size.max() if size.size else 0.0)
+        zeta = -lam.real / np.where(size > 0, size, 1.0)
+        f = lam.imag / (2 * np.pi)
+        hit = (lam.imag > 0) & ~rigid & (np.abs(zeta) <= UNDAMPED_ZETA) & (f >= self.f_hz[0]) & (f <= self.f_hz[-1])
+        return bool(np.any(hit))
+
     def _reference_params(self, name, p):
         """The parameters of load case ``name`` with the design variables of ``p``."""
         i = self.case_names.index(name)
@@ -343,14 +356,41 @@ class Problem:
         return self._baseline_raw["terms"]
 
     @property
-    def _term_scale(self) -> np.ndarray:
+    def term_scale(self) -> np.ndarray:
         raw = self.baseline_terms
         return np.where(np.abs(raw) > 0, np.abs(raw), 1.0)
+
+    def check_baseline(self) -> None:
+        """Refuse a problem that is undefined at its baseline (one-line ConfigError naming the entries): a
+        NaN objective term or constraint (a massless node without damping, a singular matrix), or modes
+        the eigenvalues cannot tell from rigid motion (:func:`trackopt.modal.check_resolved`). The
+        optimiser would otherwise start from NaN and report "infeasible" as if it were a design result."""
+        raw = self._baseline_raw
+        ev = self._normalise({k: jnp.asarray(v) for k, v in raw.items()})
+        bad = [f"{t.label} [{case}]" for ci, case in enumerate(self.case_names) for j, t in enumerate(self.terms)
+               if np.isnan(raw["terms"][ci, j])]
+        g = np.asarray(ev["g"]).ravel()
+        bad += [lab for lab, x, on in zip(self.constraint_labels, g, self.applied) if on and np.isnan(x)]
+        src = self.model.source or None
+        if bad:
+            raise ConfigError("design", source=src, message=f"the baseline design gives NaN for {', '.join(bad[:3])}"
+                                        f"{f' and {len(bad) - 3} more' if len(bad) > 3 else ''}: the model is "
+                                        "undefined there (a massless node without damping, a singular matrix)")
+        p_all = self.params(self.baseline_theta)
+        for ci, case in enumerate(self.case_names):
+            mats = self.case_matrices({k: v[ci] for k, v in p_all.items()})
+            M, C, K = (np.asarray(a) for a in (mats.M, mats.C, mats.K))
+            try:
+                modal.check_resolved(modal.complex_modes(M, C, K, self.model.n_massless), M, C, K,
+                                     self.model.dof_names)
+            except ValueError as exc:
+                where = "design" if self.n_cases == 1 else f"design.load_cases ({case})"
+                raise ConfigError(where, str(exc), src) from None
 
     # ----- what the optimiser sees ---------------------------------------------------------------------
     def _aggregate(self, terms):
         weights = jnp.asarray([t.weight for t in self.terms])
-        per_case = jnp.sum(weights * terms / jnp.asarray(self._term_scale), axis=1)
+        per_case = jnp.sum(weights * terms / jnp.asarray(self.term_scale), axis=1)
         return jnp.max(per_case) if self.case_objective == "max" else jnp.mean(per_case)
 
     def objective(self, theta):
@@ -386,14 +426,26 @@ class Problem:
         """
         theta = np.asarray(theta, float)
         ev = jax.tree_util.tree_map(np.asarray, self._normalise(self._raw_now(theta)))
-        obj = float(self._aggregate(jnp.asarray(ev["terms"])))
-        freqs = []
+        freqs, undamped = [], []
         p_all = self.params(theta)
         for c in range(self.n_cases):
             pc = {k: v[c] for k, v in p_all.items()}
             mats = self.model.matrices(pc)
             om = modal.undamped_modes_condensed(mats.M, mats.C, mats.K, self.model.n_massless).omega_rad_s
             freqs.append([float(x) / (2 * math.pi) for x in np.asarray(om)])
+            undamped.append(self._has_undamped_modes(self.case_matrices(pc)))
+        if any(undamped):
+            # The response integrals of a case with an undamped mode in the grid are unbounded; the values
+            # the optimiser saw are the grid's (finite) sums, which must not be read as the response.
+            ev = {k: np.array(v, float) for k, v in ev.items()}
+            band_terms = np.array([_band_driven(t) for t in self.terms], bool)
+            band_entries = np.array([_band_driven(c) for c in self.constraint_specs for _ in c.labels], bool)
+            for ci, flag in enumerate(undamped):
+                if flag:
+                    ev["terms"][ci, band_terms] = np.inf
+                    ev["value"][ci, band_entries] = np.inf
+                    ev["g"][ci, band_entries & self._applies[ci]] = np.inf
+        obj = float(self._aggregate(jnp.asarray(ev["terms"])))
         rows = []
         g = ev["g"]
         n_entries = g.shape[1]
@@ -429,6 +481,18 @@ class Problem:
             "natural_frequencies_hz_by_case": dict(zip(self.case_names, freqs)),
             "constraints": rows,
         }
+
+
+def _band_driven(item) -> bool:
+    """Whether an objective term (or a constraint) is an integral or peak of the response over the band, which
+    an undamped mode makes unbounded: a spectrum term, a transmissibility peak, a travel or wheel-load
+    constraint on the spectrum, a cap on such a term."""
+    term = getattr(item, "term", None)
+    if term is not None:  # max_ratio: a cap on a term
+        return _band_driven(term)
+    if isinstance(item, Term):
+        return bool(OBJECTIVES[item.type].spectrum) or item.type == "peak_transmissibility"
+    return "frf" in item.needs
 
 
 def problem(model, design: Mapping | None = None) -> Problem:

@@ -26,7 +26,8 @@ from .case import GRAVITY
 from .optimizer import Box, Result, Settings, minimize, sample_starts
 from ..units import format_quantity
 
-__all__ = ["OptimizationResult", "optimize", "check_gradients", "settings_of"]
+__all__ = ["OptimizationResult", "optimize", "check_gradients", "gradient_summary", "settings_of", "GRADIENT_RTOL",
+           "GRADIENT_FLOOR"]
 
 
 @dataclasses.dataclass
@@ -254,12 +255,18 @@ class OptimizationResult:
                 lines.append(f"  {m:<14} {format_quantity(bs, kind):>14} {format_quantity(os_, kind):>14} "
                              f"{'(scales with ' + v.name + ')':>28}")
         lines.append("")
-        lines.append(f"  {'objective (baseline = weights summed)':<48} {self.baseline['objective']:>12.5g} "
-                     f"{self.optimized['objective']:>12.5g}")
+        lines.append(f"  {'objective (baseline = weights summed)':<48} {_shown(self.baseline['objective'], 12, '.5g')} "
+                     f"{_shown(self.optimized['objective'], 12, '.5g')}")
         for tb, to in zip(self.baseline["objective_terms"], self.optimized["objective_terms"]):
             for case in tb["values"]:
                 name = tb["name"] + ("" if len(tb["values"]) == 1 else f" [{case}]")
-                lines.append(f"    {name:<46} {tb['values'][case]:>12.5g} {to['values'][case]:>12.5g} {tb['unit']}")
+                lines.append(f"    {name:<46} {_shown(tb['values'][case], 12, '.5g')} "
+                             f"{_shown(to['values'][case], 12, '.5g')} {tb['unit']}")
+        unbounded = sorted({case for d in (self.baseline, self.optimized) for t in d["objective_terms"]
+                            for case, x in t["values"].items() if math.isinf(x)})
+        if unbounded:
+            lines.append(f"  UNBOUNDED in {', '.join(unbounded)}: an undamped mode lies in the frequency grid, so the "
+                         "response integrals are unbounded (the optimiser saw the grid's finite sums)")
         lines.append("")
         bands = self.bands_hz()
         sc = pr.model.scenario
@@ -293,7 +300,8 @@ class OptimizationResult:
             status = "ok" if co["satisfied"] else "VIOLATED"
             if co["satisfied"] and co.get("active"):
                 status = "ok (active)"
-            lines.append(f"  {co['name'][:58]:<58} {cb['value']:>11.4g} {co['value']:>11.4g} {co['limit']:>11.4g}  {status}")
+            lines.append(f"  {co['name'][:58]:<58} {_shown(cb['value'], 11, '.4g')} {_shown(co['value'], 11, '.4g')} "
+                         f"{co['limit']:>11.4g}  {status}")
         lines.append("")
         lines.extend(self._trade_off_lines())
         return "\n".join(lines)
@@ -599,6 +607,12 @@ def _frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list
     return curves, track_curves
 
 
+def _shown(x: float, width: int, fmt: str) -> str:
+    """A value for the report's columns: ``unbounded`` for inf (an undamped mode), ``undefined`` for NaN."""
+    text = f"{x:{fmt}}" if math.isfinite(x) else "unbounded" if math.isinf(x) else "undefined"
+    return f"{text:>{width}}"
+
+
 def _band_note(f_hz, bands, labels=None) -> str:
     labels = labels or [f"band {i + 1}" for i in range(len(bands))]
     inside = [lab for (lo, hi), lab in zip(bands, labels) if lo <= f_hz <= hi]
@@ -640,6 +654,7 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     x0 = sample_starts(box, n_starts, seed, first=pr.start_theta)
     prepared = _Prepared(pr, settings.feasibility_tol)
     pr.baseline_terms  # noqa: B018  (the objective's normalisation: computed here, before the thread reads pr)
+    pr.check_baseline()
     prepared.start()
     try:
         res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True,
@@ -662,60 +677,105 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     return OptimizationResult(pr, baseline, optimized, res, seed, n_starts, time.perf_counter() - t0, prepared)
 
 
-def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6) -> list[dict]:
-    """Gradients of the objective and of every constraint entry against central finite differences.
+#: A gradient row agrees when its relative error is at most this (central differences with a 1e-6 relative
+#: step are accurate to ~1e-8 on a smooth function; the rest is the margin for round-off in the responses).
+GRADIENT_RTOL = 1e-4
+#: Rows whose log-sensitivity |θ ∂f/∂θ| is below this (f normalised: objective terms by their baseline value,
+#: constraints as g) carry no information to compare: both derivatives are round-off.
+GRADIENT_FLOOR = 1e-8
+
+
+def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6, rtol: float = GRADIENT_RTOL) -> list[dict]:
+    """Gradients of every objective term (per load case, divided by its baseline value, weighted) and of
+    every constraint entry (its normalised g) against finite differences, with a verdict per row.
 
     Derivatives are taken in the physical design variables at ``theta`` (default: the baseline), with a
-    step ``h_j = rel_step · |θ_j|``. Returns rows ``{function, variable, analytic, fd, rel_error}``.
+    step ``h_j = rel_step · |θ_j|``, and compared as log-sensitivities ``θ_j ∂f/∂θ_j`` (the change of f per
+    relative change of θ_j, so N/m and kN·s/m variables are compared alike). The objective itself is the
+    max (or mean) of its terms over the load cases; its terms are checked one by one, since at the
+    baseline every case's normalised term is 1 and the max has a kink there.
+
+    Each row is ``{function, variable, analytic, fd, rel_error, verdict}`` with ``verdict`` one of
+    ``"ok"`` (relative error ≤ ``rtol``), ``"kink"`` (the central difference disagrees, but a one-sided one
+    agrees: a mode crossing, a tie of a min or max; checked one-sided), ``"small"`` (both below
+    :data:`GRADIENT_FLOOR`: nothing to compare), ``"FAIL"`` or ``"not finite"``.
     """
     theta = np.asarray(pr.baseline_theta if theta is None else theta, float)
+    weights = np.asarray([t.weight for t in pr.terms], float)
+    scale = np.asarray(pr.term_scale, float)
+    applied = np.asarray(pr.applied, bool)
 
     def values(t):
-        objective, constraints = pr.objective_and_constraints(t)
-        return jnp.concatenate([objective[None], constraints])
+        ev = pr.evaluate(t)
+        terms = (ev["terms"] * jnp.asarray(weights / scale)).ravel()
+        return jnp.concatenate([terms, ev["g"].ravel()])
 
     # One compiled program gives both the values and a directional derivative (forward mode): the
     # analytic column j is its tangent along e_j, the finite differences are its values at θ ± h_j e_j.
     jvp = jax.jit(lambda t, e: jax.jvp(values, (t,), (e,)))
     zero = np.zeros_like(theta)
-    names = ["objective"] + pr.constraint_labels
+    term_names = [t.label if pr.n_cases == 1 else f"{t.label} [{case}]" for case in pr.case_names for t in pr.terms]
+    names = [f"objective term {n}" for n in term_names] + pr.constraint_labels
+    keep = np.concatenate([np.ones(len(term_names), bool), applied])
+    f0 = np.asarray(jvp(theta, zero)[0])
     rows = []
     for j, v in enumerate(pr.variables):
         h = rel_step * max(abs(float(theta[j])), 1e-12)
         e = zero.copy()
         e[j] = 1.0
         analytic = np.asarray(jvp(theta, e)[1])
-        fd = (np.asarray(jvp(theta + h * e, zero)[0]) - np.asarray(jvp(theta - h * e, zero)[0])) / (2 * h)
+        plus, minus = np.asarray(jvp(theta + h * e, zero)[0]), np.asarray(jvp(theta - h * e, zero)[0])
+        fd = (plus - minus) / (2 * h)
         for i, name in enumerate(names):
+            if not keep[i]:
+                continue
             a, b = float(analytic[i]), float(fd[i])
-            scale = max(abs(a), abs(b))
-            rows.append({"function": name, "variable": v.name, "analytic": a, "fd": b,
-                         "rel_error": 0.0 if scale == 0 else abs(a - b) / scale})
+            x = abs(float(theta[j])) or 1.0
+            big = max(abs(a), abs(b)) * x
+            rel = 0.0 if big == 0 else abs(a - b) * x / big
+            if not (math.isfinite(a) and math.isfinite(b)):
+                verdict = "not finite"
+            elif big <= GRADIENT_FLOOR:
+                verdict = "small"
+            elif rel <= rtol:
+                verdict = "ok"
+            else:
+                sides = ((plus[i] - f0[i]) / h, (f0[i] - minus[i]) / h)
+                verdict = "kink" if any(abs(a - s_) * x <= rtol * max(abs(a), abs(s_)) * x for s_ in sides) else "FAIL"
+            rows.append({"function": name, "variable": v.name, "analytic": a, "fd": b, "rel_error": rel,
+                         "verdict": verdict})
     return rows
 
 
-def gradient_summary(rows: list[dict]) -> tuple[list[str], bool]:
-    """Summary lines of :func:`check_gradients` rows, and whether every row is finite.
+def gradient_summary(rows: list[dict], rtol: float = GRADIENT_RTOL) -> tuple[list[str], bool]:
+    """Summary lines of :func:`check_gradients` rows ending in ``PASS`` or ``FAIL``, and whether it passed.
 
-    Rows where the analytic gradient or the finite difference is NaN or inf are counted and named, never
-    dropped silently; the largest relative error is taken over the finite rows above 1e-9 in magnitude.
-    """
+    Rows that are not finite (NaN or inf) or that disagree beyond ``rtol`` both ways fail the check; they
+    are counted and the first is named, never dropped. Rows at a kink (checked one-sided) are counted."""
     bad = [r for r in rows if not (math.isfinite(r["analytic"]) and math.isfinite(r["fd"]))]
-    compared = [r["rel_error"] for r in rows
-                if r not in bad and max(abs(r["analytic"]), abs(r["fd"])) > 1e-9]
+    verdict = {id(r): r.get("verdict") or ("not finite" if r in bad else "ok" if r["rel_error"] <= rtol else "FAIL")
+               for r in rows}
+    failed = [r for r in rows if verdict[id(r)] == "FAIL"]
+    kinks = [r for r in rows if verdict[id(r)] == "kink"]
+    compared = [r for r in rows if verdict[id(r)] in ("ok", "kink", "FAIL")]
     lines = []
     if bad:
         first = bad[0]
         lines.append(f"{len(bad)} of {len(rows)} rows are not finite (NaN or inf), first: "
                      f"{first['function']} / {first['variable']}: the model or a constraint is undefined there")
+    if failed:
+        worst = max(failed, key=lambda r: r["rel_error"])
+        lines.append(f"{len(failed)} of {len(compared)} compared rows disagree beyond {rtol:g} (central and one-sided), "
+                     f"worst: {worst['function']} / {worst['variable']}: relative error {worst['rel_error']:.2e}")
     if compared:
-        worst = max(compared)
-        lines.append(f"largest relative error: {worst:.2e} (over the {len(compared)} finite rows above 1e-9)")
-        if worst > 1e-3:
-            lines.append("note: a large error on a mode-ordered or max-type row is expected at a kink (two modes "
-                         "crossing, repeated frequencies, an active max; the objective's max over load cases ties at "
-                         "the baseline, where every case is normalised to 1): the finite difference averages the "
-                         "one-sided slopes there")
+        smooth = [r["rel_error"] for r in compared if verdict[id(r)] == "ok"]
+        if smooth:
+            lines.append(f"largest relative error of the smooth rows: {max(smooth):.2e} (tolerance {rtol:g}, over "
+                         f"{len(smooth)} rows)")
+        if kinks:
+            lines.append(f"{len(kinks)} row(s) at a kink (a mode crossing, a tie of a min or max) agree one-sided")
     else:
-        lines.append("no finite row above 1e-9 to compare")
-    return lines, not bad
+        lines.append(f"no row with a log-sensitivity above {GRADIENT_FLOOR:g} to compare")
+    ok = not bad and not failed and bool(compared)
+    lines.append("PASS" if ok else "FAIL")
+    return lines, ok

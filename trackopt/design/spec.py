@@ -52,8 +52,9 @@ from __future__ import annotations
 import dataclasses
 
 from ..errors import ConfigError, suggest
-from ..schema import (MAX_STARTS, ParameterRange, as_list, check_keys, frequency_grid, join, number,
-                      parameter_range)
+from ..rules import check_range, violation
+from ..schema import (MAX_STARTS, ParameterRange, as_list, check_keys, check_value, frequency_grid, join, number,
+                      kind_words, parameter_range)
 from ..units import parse_quantity
 from .constraints import parse_constraint
 from .objectives import parse_term
@@ -64,6 +65,9 @@ DESIGN_KEYS = ("variables", "objective", "constraints", "load_cases", "load_case
                "optimizer")
 DRIVER_KEYS = ("method", "starts", "seed", "outer_iterations", "inner_iterations", "learning_rate")
 METHODS = ("lbfgs", "adam")
+
+#: The largest load-case factor (a factor scales a value of the design; beyond this it is a typing error).
+MAX_FACTOR = 1e6
 
 #: A design variable: a parameter or a group of tied parameters with bounds (SI), log or linear scale.
 Variable = ParameterRange
@@ -118,7 +122,7 @@ def parse(model, design) -> DesignSpec:
         raise ConfigError("design.objective", "expected at least one objective term")
     constraints = [parse_constraint(model, c, join("design.constraints", i))
                    for i, c in enumerate(as_list(design.get("constraints") or [], "design.constraints"))]
-    cases = _load_cases(model, design.get("load_cases"), "design.load_cases")
+    cases = _load_cases(model, design.get("load_cases"), "design.load_cases", variables)
     agg = design.get("load_case_objective", "max")
     if agg not in ("max", "mean"):
         raise ConfigError("design.load_case_objective", f"expected max or mean, got {agg!r}")
@@ -148,6 +152,7 @@ def _variables(model, raw, path) -> list[Variable]:
     out = []
     for name, spec in raw.items():
         v = parameter_range(model, name, spec, join(path, name), keys=("min", "max", "scale", "scales"))
+        check_range(model, str(name), v.lo, v.hi, join(path, name))  # the physical rules at both bounds
         out.append(dataclasses.replace(v, scaled=_scaled(model, v, spec.get("scales"), join(join(path, name), "scales"))))
     seen = {}
     for v in out:
@@ -158,24 +163,37 @@ def _variables(model, raw, path) -> list[Variable]:
     return out
 
 
-def _load_cases(model, raw, path) -> list[LoadCase]:
+def _load_cases(model, raw, path, variables=()) -> list[LoadCase]:
+    """The load cases, checked as the config's parameters are (:func:`trackopt.schema.check_value`, and the
+    physical rules of :mod:`trackopt.rules` on each case's values, at the variables' bounds too where a
+    factor scales a design variable). A case may not override a design variable (the optimiser sets it in
+    every case); ``factors`` scale the design's value instead. A group's factor applies to each member."""
     if raw is None:
         return [LoadCase("nominal", {})]
     if not isinstance(raw, list) or not raw:
         raise ConfigError(path, f"expected a list of load cases, got {raw!r}")
+    designed = {m: v.name for v in variables for m in v.members + v.scaled}
     cases = []
     for i, case in enumerate(raw):
         p = join(path, i)
         check_keys(case, ("name", "parameters", "factors"), p, required=("name",))
         overrides = {}
-        for name, value in (case.get("parameters") or {}).items():
+        raw_overrides = case.get("parameters") or {}
+        if not isinstance(raw_overrides, dict):
+            raise ConfigError(join(p, "parameters"), f"expected a mapping such as {{m_c: 54.2 t}}, got {raw_overrides!r}")
+        for name, value in raw_overrides.items():
             pp = join(join(p, "parameters"), name)
             if name not in model.specs:
                 raise ConfigError(pp, f"unknown parameter '{name}'{suggest(str(name), list(model.specs))}")
-            kind = model.specs[name].kind
-            overrides[name] = parse_quantity(value, kind, pp)
-            if kind in ("mass", "inertia") and not overrides[name] > 0:
-                raise ConfigError(pp, f"expected a positive {kind}, got {value!r}")
+            spec = model.specs[name]
+            set_by = sorted({designed[m] for m in spec.members or (name,) if m in designed})
+            if set_by:
+                raise ConfigError(pp, f"'{name}' is set by the design variable '{set_by[0]}' in every load case; "
+                                      f"a load case can scale it (factors: {{{name}: 0.5}}) but not fix it")
+            overrides[name] = parse_quantity(value, spec.kind, pp)
+            check_value(overrides[name], spec.kind, pp)
+            if spec.positive and not overrides[name] > 0:
+                raise ConfigError(pp, f"expected a positive {kind_words(spec.kind)}, got {value!r}")
         factors = {}
         raw_factors = case.get("factors") or {}
         if not isinstance(raw_factors, dict):
@@ -186,13 +204,60 @@ def _load_cases(model, raw, path) -> list[LoadCase]:
                 raise ConfigError(pp, f"unknown parameter '{name}'{suggest(str(name), list(model.specs))}")
             if name in overrides:
                 raise ConfigError(pp, "a parameter takes an override or a factor in one load case, not both")
-            factors[name] = number(value, pp)
-            if not 0 <= factors[name] <= 1e6 or (factors[name] == 0 and model.specs[name].kind in ("mass", "inertia")):
-                raise ConfigError(pp, f"expected a factor >= 0 (> 0 for a {model.specs[name].kind}), got {value!r}")
+            kind = model.specs[name].kind
+            f = number(value, pp)
+            positive = kind in ("mass", "inertia") or model.specs[name].positive
+            if not (0 < f if positive else 0 <= f) or not f <= MAX_FACTOR:
+                raise ConfigError(pp, f"expected a factor {'>' if positive else '>='} 0 and <= {MAX_FACTOR:g} (a "
+                                      f"{kind.replace('_', ' ')}), got {value!r}")
+            for m in model.specs[name].members or (name,):  # a group's factor scales each member
+                if m in factors:
+                    raise ConfigError(pp, f"parameter '{m}' already has a factor in this load case")
+                factors[m] = f
         if str(case["name"]) in [c.name for c in cases]:
             raise ConfigError(join(p, "name"), f"duplicate load case name '{case['name']}'")
+        _check_case(model, LoadCase(str(case["name"]), overrides, factors), variables, p)
         cases.append(LoadCase(str(case["name"]), overrides, factors))
     return cases
+
+
+def _check_case(model, case: LoadCase, variables, path) -> None:
+    """Refuse a load case whose values break a physical rule (:mod:`trackopt.rules`): at the config's values
+    of the design variables, and at each variable's bounds where the case's factors scale it."""
+    base = model.parameters(case.overrides)
+    points = [base]
+    for v in variables:
+        if any(m in case.factors for m in v.members):
+            for bound in (v.lo, v.hi):
+                points.append({**base, **{m: bound for m in v.members}})
+    changed = set(case.overrides) | set(case.factors)
+    changed |= {m for n in case.overrides for m in model.specs[n].members}
+    supported = True
+    try:
+        model.check_supported()
+    except ConfigError:  # a model with allow_rigid_modes: its cases may be unsupported too
+        supported = False
+    for p in points:
+        p = {k: x * case.factors.get(k, 1.0) for k, x in p.items()}
+        bad = violation(model, p, changed)
+        if bad is not None:
+            rule, value = bad
+            raise ConfigError(path, f"load case '{case.name}' makes {rule.label} {value:g}; expected {rule.expected()}")
+        if supported and changed:
+            try:
+                model.check_supported(path, p)
+            except ConfigError as exc:
+                raise ConfigError(path, f"load case '{case.name}': {exc.detail}") from None
+
+
+def _seed(raw, path) -> int:
+    """A seed: an integer with |seed| < 2^63 (as ``--seed``), the random draws' 64-bit key."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
+        raise ConfigError(path, f"expected an integer, got {raw!r}")
+    seed = number(raw, path, integer=True)
+    if not -2**63 <= seed < 2**63:
+        raise ConfigError(path, f"expected a 64-bit integer (|seed| < 2^63), got {str(raw)[:30]}")
+    return seed
 
 
 def _driver(raw, path) -> DriverSpec:
@@ -205,7 +270,7 @@ def _driver(raw, path) -> DriverSpec:
         method=method,
         starts=number(raw.get("starts", d.starts), join(path, "starts"), positive=True, integer=True,
                       maximum=MAX_STARTS),
-        seed=number(raw.get("seed", d.seed), join(path, "seed"), integer=True),
+        seed=_seed(raw.get("seed", d.seed), join(path, "seed")),
         outer_iterations=number(raw.get("outer_iterations", d.outer_iterations), join(path, "outer_iterations"),
                                 positive=True, integer=True),
         inner_iterations=number(raw.get("inner_iterations", d.inner_iterations), join(path, "inner_iterations"),

@@ -18,7 +18,8 @@ from importlib.metadata import version
 import jax
 
 from .._xla import cpu_devices_one_at_a_time
-from ..cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, ProgressBar, run as _run, say as _say
+from .. import interrupts
+from ..cli import EXIT_BAD_INPUT, ProgressBar, run as _run, say as _say
 from ..errors import ConfigError
 from .definition import load_study
 from .runner import Interrupted, run
@@ -152,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.sensitivity:
         from .sensitivity import study_elasticities
 
-        el = study_elasticities(study)
+        with interrupts.abandonable("interrupted: nothing written"):
+            el = study_elasticities(study)
         print(el.table())
         for path in el.save(out):
             _say(f"wrote {path}")
@@ -163,12 +165,15 @@ def main(argv: list[str] | None = None) -> int:
     _say(f"{study.name}: {study.n} designs ({study.design.type} over {', '.join(study.design.names)}), "
          f"{study.n_chunks} chunk(s) of {study.chunk_size}, {n_dev} device(s){serial} -> {out}")
     bar = None if args.quiet else ProgressBar()
-    try:
-        res = run(study, out, progress=bar, restart=args.restart, max_chunks=args.max_chunks)
+    try:  # every chunk file is written atomically and results.csv is rebuilt on resume: an interrupt that a
+        # compilation holds up may end the run at once
+        with interrupts.abandonable(f"interrupted: the finished chunks are saved in {out}; rerun the same "
+                                    "command to resume"):
+            res = run(study, out, progress=bar, restart=args.restart, max_chunks=args.max_chunks)
     except Interrupted as exc:
         _say(f"\ninterrupted: {exc.saved}/{study.n} designs are saved in {out} (the finished chunks); "
              f"rerun the same command to resume")
-        return EXIT_INTERRUPTED
+        return interrupts.exit_status()
     invalid = (f"; {res['invalid']} not evaluated (non-physical designs: see the status column)"
                if res.get("invalid") else "")
     if res["status"] == "complete":

@@ -59,7 +59,7 @@ import os
 import numpy as np
 import yaml
 
-from ..config import load_yaml
+from ..config import load_yaml, read_text
 from ..errors import ConfigError, suggest
 from ..model import Model
 from ..schema import check_choices, check_keys, parameter_range, speeds
@@ -104,7 +104,8 @@ class Study:
     chunk_size : int
     format : str
     fingerprint : str
-        sha256 of the definition and the config file: a resumed study must match it.
+        sha256 of the definition, the config file, the model as read (the files the config names
+        included, by content) and the trackopt version: a resumed study must match it.
     """
 
     name: str
@@ -133,23 +134,19 @@ def load_study(path: str | os.PathLike) -> Study:
     """
     path = os.fspath(path)
     source = os.path.basename(path)
+    text = read_text(path, "study", source)  # a regular file of at most 4 MiB of UTF-8 text
     try:
-        with open(path, encoding="utf-8") as fh:
-            data = load_yaml(fh)
-    except OSError as exc:
-        raise ConfigError("", f"cannot read study: {exc.strerror}", source) from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError("", f"cannot read study: not UTF-8 text (byte {exc.start})", source) from None
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         raise ConfigError("", f"invalid YAML: {getattr(exc, 'problem', None) or exc}", source) from None
     try:
-        model = text = None
+        model = None
         if isinstance(data, dict) and "study" in data and "vehicle" in data:  # a config with its own study
             from ..config import load
 
             model = load(path)
-            with open(path, encoding="utf-8") as fh:
-                text = fh.read()
+        else:
+            text = None
         return study_from_dict(data, base_dir=os.path.dirname(os.path.abspath(path)), default_name=source,
                                model=model, config_text=text)
     except ConfigError as exc:
@@ -166,6 +163,9 @@ def study_from_dict(data, base_dir: str = ".", default_name: str = "study", mode
     from ..schema import frequency_grid
 
     prefix = ""
+    if isinstance(data, dict) and "vehicle" in data and "study" not in data:
+        raise ConfigError("", "this is a vehicle config, not a study: a study names its config (config: "
+                              "vehicle.yaml) and a design of parameters, or the config holds a study: section")
     if isinstance(data, dict) and "study" in data:
         check_keys(data, ("study", "name", "description", "vehicle", "scenario", "design"), "")
         data, prefix = data["study"], "study."
@@ -176,8 +176,7 @@ def study_from_dict(data, base_dir: str = ".", default_name: str = "study", mode
             raise ConfigError(f"{prefix}config", f"expected a path to a config file, got {cfg!r}")
         cfg_path = cfg if os.path.isabs(cfg) else os.path.join(base_dir, cfg)
         model = load(cfg_path)
-        with open(cfg_path, encoding="utf-8") as fh:
-            config_text = fh.read()
+        config_text = read_text(cfg_path, "config")
     elif config_text is None:
         config_text = repr((model.name, sorted(model.params.items()), model.scenario, model.design))
 
@@ -208,7 +207,7 @@ def study_from_dict(data, base_dir: str = ".", default_name: str = "study", mode
         "outputs": list(outs), "speed_m_s": speed, "f_hz": [float(f_hz[0]), float(f_hz[-1]), len(f_hz)],
         "chunk_size": chunk, "format": fmt,
     }
-    fingerprint = study_store.fingerprint(definition, config_text)
+    fingerprint = study_store.fingerprint(definition, config_text, model)
     return Study(str(data.get("name") or os.path.splitext(default_name)[0]), model, design, outs, speed, f_hz,
                  int(chunk), fmt, fingerprint)
 

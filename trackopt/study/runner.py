@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import os
 import time
 from typing import Callable
 
@@ -21,9 +20,8 @@ from .limits import check_chunk_memory
 from .outputs import evaluate_fn
 from .validity import STATUS_CODES, STATUS_OK, status_fn
 
-__all__ = ["run", "Interrupted", "KILL_ENV", "STATUS_COLUMN"]
+__all__ = ["run", "Interrupted", "STATUS_COLUMN"]
 
-KILL_ENV = "TRACKOPT_STUDY_KILL_AFTER_CHUNKS"  # test hook: SIGKILL itself after N chunk files (a crash)
 #: The last column of every table: 0 for an evaluated design, else why it was not (validity.STATUS_CODES).
 STATUS_COLUMN = "status"
 
@@ -37,7 +35,7 @@ class Interrupted(KeyboardInterrupt):
 
 
 def run(study: Study, out: str, *, progress: Callable[[int, int], None] | None = None, restart: bool = False,
-        max_chunks: int | None = None) -> dict:
+        max_chunks: int | None = None, chunk_saved: Callable[[int], None] | None = None) -> dict:
     """Evaluate ``study`` into the folder ``out`` chunk by chunk, resuming what an earlier run left.
 
     Parameters
@@ -51,6 +49,9 @@ def run(study: Study, out: str, *, progress: Callable[[int, int], None] | None =
         Discard what ``out`` holds instead of resuming.
     max_chunks : int, optional
         Evaluate at most this many chunks (≥ 1) in this call, then return (status "partial").
+    chunk_saved : callable, optional
+        ``chunk_saved(i)`` once chunk ``i``'s file is on disk, before its rows are appended to results.csv
+        (the record of progress a resume starts from).
 
     Returns
     -------
@@ -85,7 +86,8 @@ def run(study: Study, out: str, *, progress: Callable[[int, int], None] | None =
 
     # a full disk anywhere else (the lock file, a folder) is the same one-line error as in the store
     with study_store.no_space(out), (study_store.locked(out) if writer else contextlib.nullcontext()):
-        return _run_locked(study, out, ev, columns, manifest, writer, t0, progress, restart, max_chunks, rows)
+        return _run_locked(study, out, ev, columns, manifest, writer, t0, progress, restart, max_chunks, rows,
+                           chunk_saved)
 
 
 def row_fn(study: Study, ev):
@@ -100,7 +102,8 @@ def row_fn(study: Study, ev):
     return row
 
 
-def _run_locked(study, out, ev, columns, manifest, writer, t0, progress, restart, max_chunks, rows) -> dict:
+def _run_locked(study, out, ev, columns, manifest, writer, t0, progress, restart, max_chunks, rows,
+                chunk_saved=None) -> dict:
     # Process 0 reads the folder and decides; with several processes the decision is broadcast, so every
     # process evaluates the same chunks (or none).
     code = study_store.prepare(out, manifest, restart=restart) if writer else 0
@@ -109,8 +112,9 @@ def _run_locked(study, out, ev, columns, manifest, writer, t0, progress, restart
 
         code = int(multihost_utils.broadcast_one_to_all(np.int64(code)))
     if code == study_store.MISMATCH:
-        raise ConfigError("", f"{out} holds results of a different study definition or config; "
-                              "use a new --out or --restart to discard them")
+        raise ConfigError("", f"{out} holds results of a different study: its definition, its config, a file "
+                              "the config reads (such as vehicle.modal_data) or the trackopt version changed; use a "
+                              "new --out, or --restart to discard them")
     if code == study_store.COMPLETE:
         return {"status": "complete", "n": study.n, "done": study.n, "columns": columns, "resumed_from": study.n,
                 "invalid": study_store.complete_invalid(out) if writer else 0, "seconds": 0.0,
@@ -124,7 +128,6 @@ def _run_locked(study, out, ev, columns, manifest, writer, t0, progress, restart
     say(resumed_from, study.n)
 
     evaluate = Sharded(row_fn(study, ev), len(ev.columns) + 1)
-    kill_after = int(os.environ.get(KILL_ENV, "0") or 0)
     last = study.n_chunks if max_chunks is None else min(study.n_chunks, done_chunks + int(max_chunks))
     appender = study_store.CsvAppender(out) if writer and csv else None
     saved = resumed_from  # designs in chunk files, from the first: what a resume keeps
@@ -139,10 +142,8 @@ def _run_locked(study, out, ev, columns, manifest, writer, t0, progress, restart
             if writer:
                 study_store.save_npy(study_store.chunk_path(out, i), table)
                 saved = stop
-                if kill_after and i + 1 >= kill_after:  # test hook: a crash between the chunk and its CSV rows
-                    import signal
-
-                    os.kill(os.getpid(), signal.SIGKILL)
+                if chunk_saved is not None:
+                    chunk_saved(i)
                 if appender is not None:
                     appender.append(table)
             else:

@@ -13,7 +13,7 @@ memory). Once the study is complete the chunk files are removed (and ``chunks/``
 holds a user's own files or folders, which are never touched). Rerunning the same command resumes; a
 changed study definition or config is refused unless ``--restart`` (or a new ``--out``).
 
-A full disk (ENOSPC, or a quota: EDQUOT) while writing is a one-line :class:`~trackopt.errors.ConfigError`
+A full disk (ENOSPC, or a quota: EDQUOT, or a file-size limit: EFBIG) while writing is a one-line :class:`~trackopt.errors.ConfigError`
 ("no space left on device writing PATH; free space and rerun to resume"): a chunk file is written to a
 temporary file that is removed again, and results.csv is cut back to its last whole row, so the
 finished chunks stay and a rerun resumes from them (:func:`load_results` also ignores a last line without
@@ -47,8 +47,8 @@ __all__ = ["Results", "load_results", "fingerprint", "prepare", "locked", "chunk
            "append_rows", "CsvAppender", "no_space", "count_invalid", "complete_invalid", "finish", "COMPLETE", "MISMATCH",
            "MANIFEST", "CSV", "NPY"]
 
-#: errno values of a full disk or quota
-_NO_SPACE = {errno.ENOSPC} | ({errno.EDQUOT} if hasattr(errno, "EDQUOT") else set())
+#: errno values of a full disk or quota, and of a file-size limit (``ulimit -f``: Python ignores SIGXFSZ)
+_NO_SPACE = {errno.ENOSPC, errno.EFBIG} | ({errno.EDQUOT} if hasattr(errno, "EDQUOT") else set())
 _write = os.write  # every byte of a chunk file, results.csv and results.npy goes through this (a test hook)
 
 
@@ -61,6 +61,9 @@ def no_space(path: str, exact: bool = False):
     except OSError as exc:
         if exc.errno in _NO_SPACE:
             where = exc.filename if not exact and isinstance(exc.filename, str) and exc.filename else path
+            if exc.errno == errno.EFBIG:
+                raise ConfigError("", f"file size limit reached writing {where}; raise the limit (ulimit -f) and "
+                                      "rerun to resume") from None
             raise ConfigError("", f"no space left on device writing {where}; free space and rerun to resume") from None
         raise
 
@@ -137,9 +140,19 @@ def load_results(out: str) -> Results:
     return Results(columns, data, shape)
 
 
-def fingerprint(definition: Mapping, config_text: str) -> str:
-    """sha256 of a study ``definition`` (JSON-able) and its config's source: a resumed study must match it."""
-    definition = {**definition, "config_sha256": hashlib.sha256(config_text.encode()).hexdigest()}
+def fingerprint(definition: Mapping, config_text: str, model=None) -> str:
+    """sha256 of a study ``definition`` (JSON-able), its config's source, the model as read (``model``: its
+    parsed content, so also every file the config names, such as ``vehicle.modal_data``, by what it holds)
+    and the trackopt version: a resumed study must match it."""
+    from .. import __version__
+    from ..io import value_fingerprint
+
+    definition = {**definition, "config_sha256": hashlib.sha256(config_text.encode()).hexdigest(),
+                  "trackopt": __version__}
+    if model is not None:
+        # a model that cannot be described completely (a user's own function in it) keeps the config text
+        # alone, and the repr of what it holds
+        definition["model"] = value_fingerprint(model) or hashlib.sha256(repr(model).encode()).hexdigest()
     return hashlib.sha256(json.dumps(definition, sort_keys=True).encode()).hexdigest()
 
 

@@ -62,6 +62,8 @@ the wheel/track (P2) and full-track resonances lie; it is at the top of the publ
 
 from __future__ import annotations
 
+import math
+
 __all__ = [
     "RAIL_SECTIONS",
     "SUPPORTS",
@@ -202,5 +204,14 @@ def track_parameters(rail: str = "60E1", support: str = "ballasted", **overrides
     unknown = sorted(set(overrides) - set(TRACK_KEYS))
     if unknown:
         raise ValueError(f"unknown track parameter(s) {', '.join(unknown)}; accepted: {', '.join(TRACK_KEYS)}")
+    for key, value in overrides.items():  # concrete numbers are checked (a traced value is the caller's)
+        try:
+            x = float(value)
+        except Exception:  # noqa: BLE001 (a tracer or an array of values: not checked here)
+            continue
+        positive = key in ("EI", "m_r", "kGA", "rhoI", "d", "k_pad", "k_b")
+        if not math.isfinite(x) or (x <= 0 if positive else x < 0):
+            raise ValueError(f"track parameter {key}: expected a {'positive' if positive else 'non-negative'} "
+                             f"finite number (SI), got {value!r}")
     params.update(overrides)
     return {k: params[k] for k in TRACK_KEYS}
