@@ -530,7 +530,7 @@ def _(c):
 def _(c):
     r = c.py("""
         import os, numpy as np, jax.numpy as jnp, tempfile
-        import trackopt.io as tio
+        import trackopt._compile.cache as tio
         d = tempfile.mkdtemp(); tio.program_cache_dir = lambda: d
         x = np.ones(3)
         f1 = lambda x: jnp.sum(x ** 2); f2 = lambda x: jnp.sum(x ** 3) + 1

@@ -82,7 +82,7 @@ def child(config: str, out: str) -> None:
 
     import trackopt  # noqa: F401  (the CLI's imports: trackopt, JAX and the XLA flags)
     from trackopt.design import optimize, problem
-    from trackopt.io import enable_compilation_cache
+    from trackopt.cli import enable_compilation_cache
 
     marks = [("imports", T_START)]
     marks.append(("config", time.time()))

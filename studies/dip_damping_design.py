@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 import trackopt  # noqa: E402
-from trackopt.io import save_figure  # noqa: E402
+from trackopt.plots import save as save_figure  # noqa: E402
 from trackopt.profiles import JointDips  # noqa: E402
 from trackopt.simulation import simulator  # noqa: E402
 

@@ -28,7 +28,8 @@ import trackopt  # noqa: E402
 from trackopt import frequency  # noqa: E402
 from trackopt.outputs import outputs  # noqa: E402
 from trackopt.analysis import analyze  # noqa: E402
-from trackopt.io import save_figure, write_text  # noqa: E402
+from trackopt.io import write_text  # noqa: E402
+from trackopt.plots import save as save_figure  # noqa: E402
 from trackopt.plots import resonance_map  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(HERE), "configs", "ice.yaml")

@@ -22,7 +22,8 @@ sys.path.insert(0, os.path.dirname(HERE))
 import trackopt  # noqa: E402
 from trackopt import study as st  # noqa: E402
 from trackopt.cli import ProgressBar  # noqa: E402
-from trackopt.io import save_figure, write_text  # noqa: E402
+from trackopt.io import write_text  # noqa: E402
+from trackopt.plots import save as save_figure  # noqa: E402
 from trackopt.plots import contour_map  # noqa: E402
 
 FIGURES = os.path.join(HERE, "figures")

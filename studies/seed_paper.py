@@ -27,7 +27,7 @@ import trackopt  # noqa: E402
 from trackopt import frequency, modal  # noqa: E402
 from trackopt.outputs import outputs  # noqa: E402
 from trackopt import sdof  # noqa: E402
-from trackopt.io import save_figure  # noqa: E402
+from trackopt.plots import save as save_figure  # noqa: E402
 from trackopt.config import from_dict  # noqa: E402
 from trackopt.profiles import Flat, Harmonic, JointDips, Ramp  # noqa: E402
 from trackopt.simulation import simulator  # noqa: E402

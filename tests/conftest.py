@@ -6,7 +6,7 @@ module is collected (some build models at import) and before JAX computes anythi
 
 * ``TRACKOPT_CACHE`` points the persistent compilation cache at ``<repo>/.cache/jax`` (git-ignored). It is
   an environment variable so that the CLIs the tests start as subprocesses share the cache;
-  :func:`pytest_sessionstart` enables it in this process with :func:`trackopt.io.enable_compilation_cache`.
+  :func:`pytest_sessionstart` enables it in this process with :func:`trackopt.cli.enable_compilation_cache`.
 * ``XLA_FLAGS`` gets ``--xla_backend_optimization_level=0`` (:data:`TEST_OPT_LEVEL`): LLVM does not
   optimise the generated machine code. The suite is compile-bound (some 8000 programs, most of them run
   once or a few times), and this cuts XLA's compile time by about a third; the HLO passes are the same,
@@ -15,7 +15,8 @@ module is collected (some build models at import) and before JAX computes anythi
   ``TRACKOPT_TEST_OPT_LEVEL=default``, or a ``xla_backend_optimization_level`` of your own in
   ``XLA_FLAGS``, runs the suite with XLA's default.
 * ``import trackopt`` applies the XLA:CPU workaround flags; :func:`trackopt.configure_xla_cpu` is called
-  explicitly as well (a no-op when the flags are set), and float64 is switched on.
+  again with ``fast_compile=True``, which adds the faster-compiling emitters for the whole process (as
+  the CLIs do: see ``trackopt._compile.flags``), and float64 is switched on.
 
 The session-scoped fixtures load each shipped config once per test run. Models are frozen dataclasses,
 so sharing one instance between tests is safe; a test that needs a variant builds it with
@@ -45,9 +46,9 @@ if (os.environ.get("TRACKOPT_TEST_OPT_LEVEL") != "default"
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_OPT_LEVEL}".strip()
 
 import trackopt  # noqa: E402  (applies the XLA:CPU workaround before JAX starts)
-import trackopt.io  # noqa: E402
+import trackopt.cli  # noqa: E402
 
-trackopt.configure_xla_cpu()
+trackopt.configure_xla_cpu(fast_compile=True)
 
 import jax  # noqa: E402
 
@@ -70,7 +71,7 @@ def pytest_collection_modifyitems(session, config, items):
 
 def pytest_sessionstart(session):
     """Enable the persistent compilation cache before the first compilation of the run."""
-    trackopt.io.enable_compilation_cache()
+    trackopt.cli.enable_compilation_cache()
 
 
 def config_path(name: str) -> str:

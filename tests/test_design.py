@@ -31,44 +31,30 @@ def test_builtin_types_are_registered():
             "travel_envelope", "wheel_load_ratio", "stability", "critical_speed", "max_ratio"} <= set(CONSTRAINTS)
 
 
-def test_building_a_problem_compiles_nothing(wagon):
-    pr = problem(wagon, _design([{"type": "rms"}]))
-    assert "_raw_compiled" not in pr.__dict__ and "baseline_terms" not in pr.__dict__
-    assert pr.constraint_labels == []
+def test_building_a_problem_lowers_and_compiles_nothing(wagon):
+    # Counted on JAX's own events: a program lowered to MLIR (whether XLA then compiles it or the
+    # persistent cache supplies it) or compiled by XLA; building a problem asks for neither.
+    import jax.monitoring
 
+    events = []
 
-def test_a_problem_identity_names_its_model_and_design(wagon):
-    # Reference: by construction, the programs of a problem depend on the model's values and the design
-    # section; two problems built alike share an identity, a changed parameter or bound gives another.
-    design = _design([{"type": "rms"}], [{"type": "static_deflection", "element": "secondary", "max": "0.2 m"}])
-    pr = problem(wagon, design)
-    assert pr.identity is not None and pr.identity == problem(wagon, design).identity
-    assert pr.program_identity == (f"{pr.identity} objective_and_constraints", 1)
-    heavier = dataclasses.replace(wagon, params={**wagon.params, "M_w": wagon.params["M_w"] * (1 + 1e-12)})
-    wider = {**design, "variables": {"K_w": {"min": "750 kN/m", "max": "3100 kN/m"}}}
-    assert len({pr.identity, problem(heavier, design).identity, problem(wagon, wider).identity}) == 3
+    def on_span(event, start, end, **kw):
+        if event in ("/jax/core/compile/jaxpr_to_mlir_module_duration", "/jax/core/compile/backend_compile_duration"):
+            events.append(kw.get("fun_name", event))
 
-
-def test_a_kept_problem_program_is_loaded_untraced_and_gives_the_traced_values(wagon, tmp_path, monkeypatch):
-    # Reference: the same evaluation compiled from its trace (no program cache); a second problem built
-    # alike (as a later process would) loads the kept program instead of tracing its load cases.
-    from trackopt import io as tio
-
-    design = _design([{"type": "rms"}], [{"type": "static_deflection", "element": "secondary", "max": "0.2 m"}])
-    theta = np.array([1.2e6])
-    monkeypatch.setattr(tio, "program_cache_dir", lambda: None)
-    expected = problem(wagon, design)._raw_now(theta)
-    monkeypatch.setattr(tio, "program_cache_dir", lambda: str(tmp_path))
-    first = problem(wagon, design)._raw_now(theta)
-    assert len(list(tmp_path.glob("*.jax"))) == 1
-    later = problem(wagon, design)
-    assert later.identity is not None
-    later._case_values = lambda p: pytest.fail("traced")  # after the identity: only a trace would call it
-    second = later._raw_now(theta)
-    for got in (first, second):
-        assert got.keys() == expected.keys()
-        for k in expected:
-            np.testing.assert_array_equal(got[k], expected[k])
+    jax.monitoring.register_event_time_span_listener(on_span)
+    try:
+        pr = problem(wagon, _design([{"type": "rms"}]))
+    finally:
+        jax.monitoring.unregister_event_time_span_listener(on_span)
+    assert events == [] and pr.constraint_labels == []
+    pr.baseline_terms  # noqa: B018  (the first value asked for compiles the evaluation)
+    jax.monitoring.register_event_time_span_listener(on_span)
+    try:
+        problem(wagon, _design([{"type": "rms"}])).objective(pr.baseline_theta)
+    finally:
+        jax.monitoring.unregister_event_time_span_listener(on_span)
+    assert events  # the listener sees programs being built (so the first assertion can fail)
 
 
 def test_a_user_objective_is_one_function_and_one_registration(wagon):

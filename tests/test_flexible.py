@@ -198,8 +198,8 @@ def test_a_body_from_imported_modal_data_reproduces_the_beam_it_was_exported_fro
     import yaml
 
     from trackopt import frequency
-    from trackopt.config import from_dict, load
-    from trackopt.flexible import beam_modal_data, modal_data_to_dict, read_modal_data
+    from trackopt.config import from_dict, load, read_modal_data
+    from trackopt.flexible import beam_modal_data, modal_data_to_dict
     from trackopt.outputs import outputs
 
     beam_raw = _ice_flexible()

@@ -197,7 +197,7 @@ def test_an_alias_bomb_is_refused_before_it_expands(tmp_path):
 
 
 def test_a_config_larger_than_the_limit_or_an_endless_device_is_refused(tmp_path):
-    from trackopt.config import MAX_FILE_BYTES
+    from trackopt.io import MAX_FILE_BYTES
 
     path = tmp_path / "big.yaml"
     path.write_text("# x\n" * (MAX_FILE_BYTES // 4 + 1))

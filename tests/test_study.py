@@ -423,5 +423,5 @@ def test_the_study_fingerprint_holds_the_model_and_the_trackopt_version(monkeypa
     base = store.fingerprint({"a": 1}, "text", model)
     assert base == store.fingerprint({"a": 1}, "text", model)
     assert base != store.fingerprint({"a": 1}, "text", other)
-    monkeypatch.setattr(trackopt, "__version__", "999")
+    monkeypatch.setattr(store, "__version__", "999")  # another trackopt version
     assert base != store.fingerprint({"a": 1}, "text", model)

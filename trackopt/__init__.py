@@ -2,15 +2,16 @@
 
 Importing trackopt switches JAX to float64 (``jax_enable_x64``) for the whole process: every array in the
 numerical core is float64 or complex128, and all quantities inside are SI. For the jaxlib versions with a
-known XLA:CPU hang it also sets workaround flags before JAX starts, and on jaxlib 0.10 a faster-compiling
-choice of XLA's emitters (see :func:`configure_xla_cpu` and :func:`hot_program_options`;
-``TRACKOPT_XLA_WORKAROUND=0`` opts out).
+known XLA:CPU hang it also sets the workaround flags before JAX starts (:func:`configure_xla_cpu`;
+``TRACKOPT_XLA_WORKAROUND=0`` opts out); nothing else of how JAX compiles a user's own programs changes.
 
 The public surface: :func:`load` (a config file → :class:`Model`), the core modules (``network``,
 ``outputs``, ``state_space``, ``modal``, ``stability``, ``frequency``, ``random_response``, ``sdof``,
 ``aggregates``, ``comfort``, ``track`` (irregularity spectra), ``superstructure`` (rails, pads, sleepers,
-ballast), ``flexible`` (bending modes of a free–free beam), ``profiles``, ``simulation``, ``hunting``, ``friction``,
-``response``), and the analysis, design and study layers (``analysis``, ``design``, ``study``).
+ballast), ``flexible`` (bending modes of a free–free beam), ``profiles``, ``simulation``, ``hunting``,
+``friction``, ``response``), and the analysis, design, study and plotting layers (``analysis``,
+``design``, ``study``, ``plots``: imported when first used, so ``import trackopt`` loads no matplotlib).
+:func:`clear_caches` forgets the programs this process compiled.
 """
 
 import sys as _sys
@@ -20,7 +21,7 @@ if _sys.argv[:1] == ["-m"]:  # ``python -m trackopt.X`` is importing its package
 
     _interrupts.install_early()
 
-from ._xla import configure_xla_cpu, cpu_devices_one_at_a_time, hot_program_options, once_program_options  # noqa: E402
+from ._compile.flags import configure_xla_cpu  # noqa: E402
 
 configure_xla_cpu()
 
@@ -35,8 +36,10 @@ try:
 except _PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"
 
-from . import (aggregates, comfort, flexible, frequency, friction, hunting, modal, outputs, profiles,  # noqa: E402
-               random_response, sdof, simulation, stability, state_space, superstructure, track)
+from . import (aggregates, comfort, flexible, frequency, friction, hunting, modal, network, outputs,  # noqa: E402
+               profiles, random_response, response, sdof, simulation, stability, state_space, superstructure,
+               track)
+from ._compile.cache import clear_caches  # noqa: E402
 from .config import load  # noqa: E402
 from .errors import ConfigError  # noqa: E402
 from .model import Model, Scenario  # noqa: E402
@@ -45,9 +48,7 @@ from .network import Matrices, Network  # noqa: E402
 __all__ = [
     "__version__",
     "configure_xla_cpu",
-    "cpu_devices_one_at_a_time",
-    "hot_program_options",
-    "once_program_options",
+    "clear_caches",
     "load",
     "ConfigError",
     "Model",
@@ -56,16 +57,36 @@ __all__ = [
     "Network",
     "aggregates",
     "comfort",
+    "flexible",
     "frequency",
     "friction",
     "hunting",
     "modal",
+    "network",
     "outputs",
     "profiles",
     "random_response",
+    "response",
     "sdof",
     "simulation",
     "stability",
     "state_space",
+    "superstructure",
     "track",
+    "analysis",
+    "design",
+    "study",
+    "plots",
 ]
+
+#: The upper layers, imported on first use (PEP 562): ``trackopt.design.optimize`` works after
+#: ``import trackopt`` without the import loading matplotlib or the design and study packages.
+_LAZY = ("analysis", "design", "study", "plots")
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

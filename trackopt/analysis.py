@@ -27,9 +27,16 @@ from typing import Callable, Mapping
 import jax.numpy as jnp
 import numpy as np
 
-from . import modal
+from . import frequency, hunting, modal
+from .airspring import dynamic_stiffness, stiffness_limits
+from .io import write_set
 from .model import Model
 from .outputs import outputs as outputs_of
+from .random_response import weighted_p95_from_psd
+from .response import (
+    band_note, modes_below_band_note, reported_response, response_notes, response_outputs, response_summary
+)
+from .simulation import static_wheel_loads
 
 __all__ = ["Analysis", "analyze", "air_spring_table"]
 
@@ -212,7 +219,6 @@ class Analysis:
         """Write the figures and ``analysis.json`` into ``out`` (each atomically; ``analysis.json`` last, as the
         set's commit mark: :func:`trackopt.io.write_set`); returns the paths written."""
         from . import plots
-        from .io import write_set
 
         say = progress or (lambda msg: None)
         files = {name: (lambda path, fig=fig: plots.save(fig, path)) for name, fig in self.plot().items()}
@@ -255,7 +261,6 @@ def _hunting_lines(hu: dict) -> list[str]:
 
 def _hunting(model: Model, params: dict) -> dict | None:
     """Critical speed, margin over the top speed, kinematic wavelength and eigenvalues against speed."""
-    from . import hunting
 
     if not model.network.has_contacts:
         return None
@@ -317,8 +322,6 @@ DEFAULT_F_HZ = (0.05, 200.0, 4000)
 
 def _response(model: Model, params: dict, f_hz=None) -> dict | None:
     """Transmissibility, RMS responses and ride comfort at the nominal speed (needs a scenario)."""
-    from . import frequency
-    from .response import band_note, reported_response, response_notes, response_outputs, response_summary
 
     sc = model.scenario
     if sc is None or not model.network.inputs:
@@ -359,7 +362,6 @@ def _response(model: Model, params: dict, f_hz=None) -> dict | None:
         out["rms_travel_m"] = {e: float(rms[2 + k]) for k, e in enumerate(travel)}
         out["rms_wheel_force_n"] = {n: float(rms[2 + len(travel) + k]) for k, n in enumerate(wheels)}
         if wheels:  # σ_Q/Q₀: the dynamic wheel load against the static one (NaN where there is none)
-            from .simulation import static_wheel_loads
 
             q0 = np.asarray(static_wheel_loads(model, params))
             out["rms_wheel_force_ratio"] = {n: float(rms[2 + len(travel) + k] / q0[k]) if q0[k] > 0 else None
@@ -372,7 +374,6 @@ def _response(model: Model, params: dict, f_hz=None) -> dict | None:
         if s.wf_rms is not None:
             out["wf_rms_m_s2"] = float(s.wf_rms)
         if np.isfinite(float(s.comfort_rms)):  # EN 12299 N_MV, this direction's part, by the Gaussian approximation
-            from .random_response import weighted_p95_from_psd
 
             p95 = float(weighted_p95_from_psd(jnp.asarray(np.asarray(s.psd)[:, 1]), jnp.asarray(f), v,
                                               sc.spectrum(), "Wb_EN12299" if rep.weighting == "Wb" else rep.weighting))
@@ -442,7 +443,6 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
         )
     response = _response(model, params, f_hz)
     if response is not None and "band_note" in response:
-        from .response import modes_below_band_note
 
         note = modes_below_band_note(model, response["speed_m_s"], [m["hz"] for m in undamped if not m["rigid"]])
         if note:
@@ -464,7 +464,6 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
 def air_spring_table(model, params) -> list | None:
     """Per air spring: gauge pressure, K(0), K(∞), |K| at 1 Hz and the loss angle's peak (on a fine
     log grid, 0.05–200 Hz, pipe inertance included)."""
-    from .airspring import dynamic_stiffness, stiffness_limits
 
     rows = []
     f = np.geomspace(0.05, 200.0, 4001)

@@ -9,8 +9,9 @@ import argparse
 import json
 import sys
 
-from .cli import run
-from .io import check_out_dir, enable_compilation_cache, json_safe
+from .cli import enable_compilation_cache, run
+from .config import load
+from .io import check_out_dir, json_safe
 
 __all__ = ['build_parser', 'main']
 
@@ -25,7 +26,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from .config import load
 
     enable_compilation_cache()  # before the config: loading it compiles the model's matrices
     model = load(args.config)

@@ -2,7 +2,8 @@
 
 Bad input is a one-line message on stderr and exit code 2, never a traceback: ConfigError from the input
 files and ValueError from the library (a bad option value reaching a core function) alike. File output
-and the compilation cache are in :mod:`trackopt.io`.
+is in :mod:`trackopt.io`. :func:`enable_compilation_cache` is what every CLI does first (JAX's persistent
+compilation cache, and trackopt's traced programs within it); call it in a script for the same.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ import sys
 import time
 from typing import Callable
 
+from ._compile.cache import enable_compilation_cache
+from ._compile.flags import configure_xla_cpu
 from .errors import ConfigError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_WRITE_FAILED", "WRITE_ERRNOS", "main_wrapper", "run", "say",
-           "ProgressBar"]
+           "ProgressBar", "enable_compilation_cache"]
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
@@ -62,9 +65,8 @@ def main_wrapper(main: Callable[[list[str] | None], int], argv: list[str] | None
 def run(main: Callable[[list[str] | None], int]) -> None:
     """Entry point for ``if __name__ == "__main__"``: the XLA workaround, then :func:`main_wrapper`."""
     from . import interrupts
-    from ._xla import configure_xla_cpu
 
-    configure_xla_cpu()
+    configure_xla_cpu(fast_compile=True)  # this process runs trackopt's programs only (see _compile.flags)
     interrupts.install()
     rc = main_wrapper(main)
     # the run has said how it ended: a late signal must not turn its exit status into a death by signal

@@ -55,23 +55,27 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
-import stat
 from typing import Any
 
 import numpy as np
 import yaml
 
-from .errors import ConfigError, shown, suggest
-from .model import Excitation, Model, ParamSpec, Scenario
-from .network import (AIR_SPRING_KEYS, CONTACT_KINDS, DIRECTIONS, DOFS, GROUND, ROT_KIND, ROTATIONS, SPEED_PARAM,
-                      TRANS_KIND, Body, Element, End, Expr, Network, TrackInput, WheelRailContact, parse_expr)
+from . import track
 from .airspring import stiffness_limits
+from .errors import ConfigError, shown, suggest
+from .flexible import modal_data_from_dict
+from .io import load_yaml, read_text
+from .model import Excitation, Model, ParamSpec, Scenario
+from .network import (
+    AIR_SPRING_KEYS, CONTACT_KINDS, DIRECTIONS, DOFS, GROUND, MAX_BENDING_MODES, ROT_KIND, ROTATIONS, SPEED_PARAM,
+    TRANS_KIND, Body, Element, End, Expr, Network, TrackInput, WheelRailContact, air_spring, parse_expr
+)
 from .rules import violation
-from .templates import TEMPLATES, expand
 from .schema import MAX_HARMONICS, check_choices, check_keys, check_value, join, kind_words
+from .templates import TEMPLATES, expand
 from .units import parse_quantity
 
-__all__ = ['load', 'from_dict', 'load_yaml', 'ELEMENT_TYPES', 'TOP_KEYS']
+__all__ = ['load', 'from_dict', 'read_modal_data', 'ELEMENT_TYPES', 'TOP_KEYS']
 
 TOP_KEYS = ("name", "description", "vehicle", "scenario", "design", "study")
 VEHICLE_TEMPLATE_KEYS = ("template", "options", "parameters", "allow_rigid_modes", "convention", "modal_data")
@@ -86,109 +90,6 @@ INPUT_KEYS = ("x", "direction", "label")
 POINT_KEYS = ("x", "y", "z")
 ELEMENT_KEYS = ("type", "from", "to", "direction", "k", "c", "b", "label") + tuple(AIR_SPRING_KEYS)
 ELEMENT_TYPES = ("parallel", "spring_damper", "spring", "damper", "inerter", "series", "air_spring")
-
-# ----------------------------------------------------------------------------------------------------
-#: Largest config or study file read (bytes), and the largest number of nodes its aliases may expand to
-#: (a "billion laughs" file of a few hundred bytes expands to 10⁹): see the README, Limits.
-MAX_FILE_BYTES = 4 * 1024 * 1024
-MAX_EXPANDED_NODES = 1_000_000
-#: The largest number of YAML nodes (scalars, lists, mappings) a file may hold before aliases are expanded:
-#: a config has a few hundred and a file of imported modes a few thousand. Counted with a fast parse first,
-#: so that a 4 MiB list of numbers is refused in a fraction of a second rather than composed for minutes.
-MAX_NODES = 100_000
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """yaml.SafeLoader that refuses a key given twice in one mapping (YAML would keep the last silently)
-    and a document whose aliases expand to more than :data:`MAX_EXPANDED_NODES` nodes."""
-
-    def get_single_node(self):
-        node = super().get_single_node()
-        if node is not None:
-            _check_expansion(node)
-        return node
-
-
-def _check_expansion(root) -> None:
-    """Count the nodes of ``root`` as if every alias were copied (each shared node once per reference)."""
-    sizes: dict[int, int] = {}
-    stack = [(root, False)]
-    while stack:
-        node, done = stack.pop()
-        if id(node) in sizes and not done:
-            continue
-        children = []
-        if isinstance(node, yaml.SequenceNode):
-            children = node.value
-        elif isinstance(node, yaml.MappingNode):
-            children = [n for pair in node.value for n in pair]
-        if done:
-            sizes[id(node)] = 1 + sum(sizes[id(c)] for c in children)
-            if sizes[id(node)] > MAX_EXPANDED_NODES:
-                raise yaml.composer.ComposerError(
-                    None, None, f"the aliases (*name) expand to more than {MAX_EXPANDED_NODES:,} nodes", node.start_mark)
-            continue
-        stack.append((node, True))
-        stack.extend((c, False) for c in children if id(c) not in sizes)
-
-
-def _unique_mapping(loader, node, deep=False):
-    seen = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key '{key}' (first given on line {seen[key] + 1})", key_node.start_mark)
-        seen[key] = key_node.start_mark.line
-    return yaml.SafeLoader.construct_mapping(loader, node, deep)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
-
-
-def _count_nodes(text) -> None:
-    """Refuse a document of more than :data:`MAX_NODES` nodes, counted on the parser's events (libyaml's
-    C parser where PyYAML has it), stopping at the limit."""
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    n = 0
-    for event in yaml.parse(text, Loader=loader):
-        if isinstance(event, (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent)):
-            n += 1
-            if n > MAX_NODES:
-                raise yaml.composer.ComposerError(
-                    None, None, f"more than {MAX_NODES:,} values (a config holds a few hundred: see the README, "
-                                "Limits)", event.start_mark)
-
-
-def load_yaml(text):
-    """Parse YAML text (or a file object) like ``yaml.safe_load``, refusing duplicate keys, more than
-    :data:`MAX_NODES` values and aliases that expand past :data:`MAX_EXPANDED_NODES`."""
-    if hasattr(text, "read"):
-        text = text.read()
-    _count_nodes(text)
-    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
-
-
-def read_text(path: str, what: str = "config", source: str | None = None) -> str:
-    """The UTF-8 text of a config or study file, at most :data:`MAX_FILE_BYTES` (a device such as
-    /dev/zero is cut there); a one-line ConfigError otherwise."""
-    source = os.path.basename(path) if source is None else source
-    try:
-        # only a regular file: a FIFO would block open() until a writer comes, a device never ends
-        if not stat.S_ISREG(os.stat(path).st_mode):
-            raise ConfigError("", f"cannot read {what}: not a regular file", source)
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError("", f"cannot read {what}: {exc.strerror}", source) from None
-    if len(data) > MAX_FILE_BYTES:
-        raise ConfigError("", f"cannot read {what}: larger than {MAX_FILE_BYTES // 2**20} MiB (a limit of "
-                              "trackopt: see the README, Limits)", source)
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError("", f"cannot read {what}: not UTF-8 text (byte {exc.start})", source) from None
-
 
 def load(path: str | os.PathLike) -> Model:
     """Read a YAML config into a :class:`~trackopt.model.Model`.
@@ -269,11 +170,23 @@ def from_dict(data: Any, source: str = "", base_dir: str | None = None) -> Model
 
 
 # ----- template vehicles -----------------------------------------------------------------------------
+def read_modal_data(path: str, max_modes: int = 3):
+    """Read a modal-data YAML file (:func:`trackopt.flexible.modal_data_to_dict` gives its layout) into a
+    :class:`~trackopt.flexible.ModalData`; a one-line ConfigError names the field that is wrong."""
+
+    text = read_text(path, "modal data", "")
+    try:
+        raw = load_yaml(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ConfigError("", f"invalid YAML: {getattr(exc, 'problem', None) or exc}{where}") from None
+    return modal_data_from_dict(raw, "", max_modes)
+
+
 def _modal_bending(network, specs, raw, base_dir):
     """``vehicle.modal_data`` (a file, or the mapping itself): the flexible body's imported modes replace
     the uniform beam's; ``f_bend`` then scales them (default: the data's first frequency)."""
-    from .flexible import modal_data_from_dict, read_modal_data
-    from .network import MAX_BENDING_MODES
 
     flexible = [b for b in network.bodies if b.bending is not None]
     if not flexible:
@@ -619,7 +532,6 @@ def _network_vehicle(vehicle: dict):
 def _air_spring_element(ename, eraw, path, direction, vals, end) -> Element:
     """``type: air_spring``: the physical parameters of :class:`trackopt.network.AirSpring` (SI or with
     units; parameter names allowed); ``inertance`` may be left out (no pipe gas mass)."""
-    from .network import air_spring
 
     for f in ("k", "c", "b"):
         if f in eraw:
@@ -715,7 +627,6 @@ def _spectrum(raw, path) -> tuple[str, tuple[float, float] | None]:
 
     A range beyond the spectrum's stated validity is an explicit extrapolation, which reports state.
     """
-    from . import track
 
     limits = None
     if isinstance(raw, dict):

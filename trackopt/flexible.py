@@ -21,7 +21,7 @@ float64 by Newton's method from the asymptote (k + ½)π.
 
 What a uniform beam leaves out: a real body's mass and stiffness vary along it (doors, underframe
 equipment), which moves the nodes and raises or lowers f₁ for the same mass; imported modal data (FE
-or a modal test: :class:`ModalData`, :func:`read_modal_data`) is the way to those.
+or a modal test: :class:`ModalData`, :func:`trackopt.config.read_modal_data` reads its file) is the way to those.
 """
 
 from __future__ import annotations
@@ -32,8 +32,12 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
+from .errors import ConfigError
+from .schema import check_keys
+from .units import parse_quantity
+
 __all__ = ["MAX_MODES", "free_free_beta", "free_free_frequencies_rad_s", "mode_shape", "first_bending_ei",
-           "ModalData", "beam_modal_data", "modal_data_from_dict", "modal_data_to_dict", "read_modal_data"]
+           "ModalData", "beam_modal_data", "modal_data_from_dict", "modal_data_to_dict"]
 
 #: How many elastic free–free modes are offered (their roots are tabulated at import).
 MAX_MODES = 6
@@ -132,7 +136,7 @@ def beam_modal_data(length_m: float, f1_hz: float, mass_kg: float, n_modes: int,
 
 
 def modal_data_to_dict(data: ModalData) -> dict:
-    """Plain data for a YAML file that :func:`read_modal_data` reads back (SI numbers)."""
+    """Plain data for a YAML file that :func:`trackopt.config.read_modal_data` reads back (SI numbers)."""
     return {"source": data.source, "stations": list(data.stations_m),
             "modes": [{"frequency": f, "modal_mass": m, "damping": z, "shape": list(sh)}
                       for f, m, z, sh in zip(data.frequencies_hz, data.modal_masses_kg, data.damping, data.shapes)]}
@@ -141,9 +145,6 @@ def modal_data_to_dict(data: ModalData) -> dict:
 def modal_data_from_dict(raw, path: str = "modal_data", max_modes: int = 3) -> ModalData:
     """Validate a modal-data mapping (units accepted: ``10 Hz``, ``48 t``, ``12.5 m``); a
     :class:`~trackopt.errors.ConfigError` names the field that is wrong."""
-    from .errors import ConfigError
-    from .schema import check_keys
-    from .units import parse_quantity
 
     def at(key):
         return f"{path}.{key}" if path else key
@@ -188,20 +189,3 @@ def modal_data_from_dict(raw, path: str = "modal_data", max_modes: int = 3) -> M
     if any(b < a for a, b in zip(f, f[1:])):
         raise ConfigError(at("modes"), "expected the modes in ascending frequency")
     return ModalData(tuple(f), tuple(m), tuple(z), tuple(x), tuple(shapes), str(raw.get("source", "")))
-
-
-def read_modal_data(path: str, max_modes: int = 3) -> ModalData:
-    """Read a modal-data YAML file (see :func:`modal_data_to_dict` for its layout)."""
-    import yaml
-
-    from .config import load_yaml, read_text
-    from .errors import ConfigError
-
-    text = read_text(path, "modal data", "")
-    try:
-        raw = load_yaml(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ConfigError("", f"invalid YAML: {getattr(exc, 'problem', None) or exc}{where}") from None
-    return modal_data_from_dict(raw, "", max_modes)

@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._numerics.batching import batch_map, chunked_under_vmap
-from ._numerics.staging import evaluate_now
+from ._compile.staging import evaluate_now
 from ._numerics.linsolve import (contract, dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan,
                                  sparse_solve_rows)
 from .aggregates import band_distance, soft_max

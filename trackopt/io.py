@@ -1,300 +1,33 @@
-"""File output and the compilation cache: what results, stores and CLIs share.
+"""Files: what results, stores and CLIs write, and the safe reading of the YAML files they read.
 
 Outputs are written to a temporary file in the target folder and renamed, so an interrupted run leaves
 nothing half-written; they get the mode of any new file (``0o666 & ~umask``), not the temporary file's
-0600.
+0600. A result set (several files) replaces the previous one as a whole (:func:`write_set`). This module
+imports no JAX.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
-import functools
-import hashlib
 import json
 import math
 import os
 import re
-import sys
+import stat
 import tempfile
 from typing import Callable
 
-__all__ = ["enable_compilation_cache", "cached_program", "identified_program", "program_cache_dir", "value_fingerprint", "check_out_dir", "write_text", "write_json", "json_safe", "save_figure",
-           "locked", "remove_temporaries", "write_set", "TEMP_PREFIX", "SET_PREFIX"]
+import yaml
+
+from .errors import ConfigError
+
+__all__ = ["check_out_dir", "write_text", "write_bytes", "write_json", "json_safe", "write_atomic", "locked",
+           "remove_temporaries", "write_set", "read_text", "load_yaml", "TEMP_PREFIX", "SET_PREFIX", "MAX_FILE_BYTES",
+           "MAX_NODES", "MAX_EXPANDED_NODES"]
 
 #: Prefix of the temporary files the atomic writers create next to their target.
 TEMP_PREFIX = ".tmp-"
-
-
-def enable_compilation_cache() -> None:
-    """Use JAX's persistent compilation cache (``$TRACKOPT_CACHE`` or ~/.cache/trackopt/jax)."""
-    import jax
-
-    path = os.environ.get("TRACKOPT_CACHE")
-    if not path:
-        home = os.path.expanduser("~")
-        if not os.path.isdir(home):  # HOME names no folder (a service account): no cache, nothing created
-            return
-        path = os.path.join(home, ".cache", "trackopt", "jax")
-    try:
-        os.makedirs(path, exist_ok=True)
-        if not os.access(path, os.W_OK | os.X_OK):  # read-only: JAX would warn at every program it cannot keep
-            return
-        jax.config.update("jax_compilation_cache_dir", path)
-        # every program, however small: an op run eagerly outside jit is compiled on its own (~50 ms each on
-        # a 2-core machine; an analysis runs some 300 of them), which a later process then loads instead
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    except (OSError, AttributeError):  # read-only home or an old JAX: run without the cache
-        pass
-
-
-def program_cache_dir() -> str | None:
-    """Where :func:`cached_program` keeps traced programs: ``trackopt-programs/`` inside the persistent
-    compilation cache (``~/.cache/trackopt/jax/trackopt-programs``, so deleting the cache deletes them too),
-    or None when that cache is not enabled."""
-    import jax
-
-    path = jax.config.jax_compilation_cache_dir
-    return os.path.join(path, "trackopt-programs") if path else None
-
-
-@functools.lru_cache(maxsize=1)
-def _source_fingerprint() -> str:
-    """SHA-256 of every source file of the trackopt package and of the versions that trace its programs."""
-    import jax
-    import jaxlib
-    import numpy as np
-
-    h = hashlib.sha256(f"{jax.__version__} {jaxlib.__version__} {np.__version__} {sys.version}".encode())
-    root = os.path.dirname(os.path.abspath(__file__))
-    for folder, dirs, files in sorted(os.walk(root)):
-        dirs.sort()
-        for name in sorted(f for f in files if f.endswith(".py")):
-            path = os.path.join(folder, name)
-            h.update(os.path.relpath(path, root).encode())
-            with open(path, "rb") as fh:
-                h.update(fh.read())
-    return h.hexdigest()
-
-
-def _jaxpr_fingerprint(closed) -> str:
-    """SHA-256 of a closed jaxpr: its text (memory addresses removed) and the bytes of every constant, the
-    nested jaxprs' included (the text names constants but does not show them)."""
-    import numpy as np
-    from jax.extend.core import ClosedJaxpr, Jaxpr
-
-    h = hashlib.sha256(re.sub(r" at 0x[0-9a-fA-F]+", "", str(closed.jaxpr)).encode())
-
-    def walk(j):
-        if isinstance(j, ClosedJaxpr):
-            for c in j.consts:
-                a = np.asarray(c)
-                h.update(f"{a.dtype} {a.shape}".encode())
-                h.update(np.ascontiguousarray(a).tobytes())
-            j = j.jaxpr
-        for eqn in j.eqns:
-            for value in eqn.params.values():
-                for sub in value if isinstance(value, (tuple, list)) else (value,):
-                    if isinstance(sub, (ClosedJaxpr, Jaxpr)):
-                        walk(sub)
-
-    walk(closed)
-    return h.hexdigest()
-
-
-class _NotEncodable(Exception):
-    pass
-
-
-#: Modules whose functions and classes a fingerprint may name (their code is in the trackopt sources or in
-#: the versions :func:`cached_program`'s key records); anything else could change without the key changing.
-_KNOWN_MODULES = ("trackopt", "builtins", "numpy", "jax", "math", "functools", "operator")
-
-
-def _known(obj) -> str:
-    module = getattr(obj, "__module__", None) or ""
-    if module.split(".")[0] not in _KNOWN_MODULES:
-        raise _NotEncodable(f"{module}.{getattr(obj, '__qualname__', type(obj).__qualname__)}")
-    return f"{module}.{getattr(obj, '__qualname__', getattr(obj, '__name__', '?'))}"
-
-
-def _encode(obj, out: list, path: set) -> None:
-    """Append a canonical encoding of ``obj`` to ``out`` (bytes); _NotEncodable for anything it cannot
-    describe completely."""
-    import dataclasses
-    import enum
-    import types
-
-    import numpy as np
-
-    t = type(obj)
-    if obj is None or t in (bool, int, float, complex, str):
-        out.append(f"{t.__name__}:{obj!r};".encode())
-        return
-    if t is bytes:
-        out.append(b"bytes:%d:" % len(obj) + obj)
-        return
-    if isinstance(obj, (np.ndarray, np.generic)) or (t.__module__.split(".")[0] in ("jax", "jaxlib")
-                                                       and hasattr(obj, "dtype") and hasattr(obj, "shape")):
-        try:
-            a = np.asarray(obj)
-        except Exception as exc:  # a tracer: no value to describe
-            raise _NotEncodable(t.__qualname__) from exc
-        if a.dtype.hasobject:
-            raise _NotEncodable("object array")
-        out.append(f"array:{t.__qualname__}:{a.dtype.str}:{a.shape}:".encode() + np.ascontiguousarray(a).tobytes())
-        return
-    if id(obj) in path:
-        raise _NotEncodable("a cycle")
-    path.add(id(obj))
-    try:
-        if isinstance(obj, enum.Enum):
-            out.append(f"enum:{_known(t)}:{obj.name};".encode())
-        elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-            out.append(f"dataclass:{_known(t)}(".encode())
-            for field in dataclasses.fields(obj):
-                out.append(f"{field.name}=".encode())
-                _encode(getattr(obj, field.name), out, path)
-            out.append(b")")
-        elif isinstance(obj, (tuple, list)):
-            out.append(f"{_known(t)}:{len(obj)}[".encode())
-            for item in obj:
-                _encode(item, out, path)
-            out.append(b"]")
-        elif isinstance(obj, dict):  # in order: an order can matter (a parameter vector's)
-            out.append(f"{_known(t)}:{len(obj)}{{".encode())
-            for key, value in obj.items():
-                _encode(key, out, path)
-                _encode(value, out, path)
-            out.append(b"}")
-        elif isinstance(obj, (set, frozenset)):
-            items = []
-            for item in obj:
-                sub: list = []
-                _encode(item, sub, path)
-                items.append(b"".join(sub))
-            out.append(f"{t.__name__}:{len(obj)}{{".encode() + b",".join(sorted(items)) + b"}")
-        elif isinstance(obj, types.FunctionType):  # its code is named; what it captures is encoded
-            out.append(f"function:{_known(obj)}(".encode())
-            for part in (obj.__defaults__, obj.__kwdefaults__,
-                         tuple(c.cell_contents for c in obj.__closure__ or ())):
-                _encode(part, out, path)
-            out.append(b")")
-        elif isinstance(obj, types.MethodType):
-            out.append(b"method(")
-            _encode(obj.__func__, out, path)
-            _encode(obj.__self__, out, path)
-            out.append(b")")
-        elif isinstance(obj, functools.partial):
-            out.append(b"partial(")
-            for part in (obj.func, obj.args, obj.keywords):
-                _encode(part, out, path)
-            out.append(b")")
-        elif isinstance(obj, (type, types.BuiltinFunctionType, np.ufunc)):
-            out.append(f"named:{_known(obj)};".encode())
-        else:
-            raise _NotEncodable(t.__qualname__)
-    finally:
-        path.discard(id(obj))
-
-
-def value_fingerprint(*values) -> str | None:
-    """SHA-256 of a canonical encoding of ``values``, or None where one of them holds something it cannot
-    describe completely.
-
-    It encodes scalars, strings, arrays (dtype, shape and bytes), tuples, lists, dicts (in order), sets,
-    enums, dataclasses (class and fields), and functions and classes of trackopt, JAX and NumPy by name
-    (with what a function captures: defaults and closure cells). A class or function from elsewhere (a
-    user's registered objective), a tracer, an object array or a cycle gives None. With
-    :func:`cached_program`'s key it names a traced program: equal fingerprints, equal programs (given the
-    trackopt sources and the versions that key records).
-    """
-    out: list = []
-    try:
-        for value in values:
-            _encode(value, out, set())
-    except _NotEncodable:
-        return None
-    return hashlib.sha256(b"".join(out)).hexdigest()
-
-
-def cached_program(fn, args, identity, compiler_options=None):
-    """``jax.jit(fn, compiler_options=compiler_options)`` for arguments shaped like ``args``, traced and
-    lowered once per machine.
-
-    The lowered program (a :mod:`jax.export` artifact) is kept in :func:`program_cache_dir` under a key made
-    of ``identity`` (a closed jaxpr, e.g. ``jax.make_jaxpr`` of the function ``fn`` differentiates, or a
-    string naming everything the program depends on, such as a :func:`value_fingerprint`), the argument
-    shapes, the options that change a trace (x64, matmul precision, rank and dtype promotion), the trackopt
-    sources and the JAX, jaxlib, NumPy and Python versions. A later process deserialises it instead of tracing,
-    differentiating and lowering ``fn`` again (the ICE design problem's value and gradient: ~10 s), and the
-    persistent compilation cache then supplies the executable. Without that cache, or where the program
-    cannot be exported, it is ``jax.jit(fn)``. ``identity`` must determine ``fn`` (given the trackopt
-    sources): a jaxpr does, when every custom derivative rule in it is trackopt's or JAX's.
-    """
-    import jax
-
-    from ._numerics.staging import shape_structs
-
-    directory = program_cache_dir()
-    if directory is None:
-        return jax.jit(fn, compiler_options=compiler_options)
-    shapes = shape_structs(args)
-    ident = identity if isinstance(identity, str) else _jaxpr_fingerprint(identity)
-    # the options that change what a trace gives (a jaxpr identity shows their effect; a string does not)
-    flags = [getattr(jax.config, name, None) for name in ("jax_enable_x64", "jax_default_matmul_precision",
-                                                          "jax_numpy_rank_promotion", "jax_numpy_dtype_promotion")]
-    key = hashlib.sha256(f"{ident} {jax.tree_util.tree_structure(shapes)} {jax.tree_util.tree_leaves(shapes)} "
-                         f"{flags} {_source_fingerprint()}".encode()).hexdigest()
-    path = os.path.join(directory, key + ".jax")
-    try:
-        from jax import export
-
-        try:
-            with open(path, "rb") as fh:
-                head, _, body = fh.read().partition(b"\n")
-            if head != key.encode():  # a file that is not this key's (copied, swapped, cut): not used
-                raise ValueError("program file does not match its key")
-            exported = export.deserialize(bytearray(body))
-        except Exception:  # not there yet, or unreadable: trace, lower and keep it
-            exported = export.export(jax.jit(fn))(*shapes)
-            data = key.encode() + b"\n" + exported.serialize()
-
-            def write(tmp):
-                with open(tmp, "wb") as fh:
-                    fh.write(data)
-
-            try:
-                _atomic(path, write)
-            except OSError:  # a read-only cache: use the program this once
-                pass
-        return jax.jit(exported.call, compiler_options=compiler_options)
-    except Exception:  # an unexportable program (a custom call JAX does not serialise), no flatbuffers, ...
-        return jax.jit(fn, compiler_options=compiler_options)
-
-
-def identified_program(fn, identity: str | None, compiler_options=None):
-    """``jax.jit(fn, compiler_options=compiler_options)``, whose program for each argument shape comes from
-    :func:`cached_program` under ``identity`` (a string that determines ``fn``): traced once per machine.
-    Called with concrete arguments (the first call of a shape builds its program); plain ``jax.jit``
-    where ``identity`` is None."""
-    import jax
-
-    from ._numerics.staging import shape_structs
-
-    if identity is None:
-        return jax.jit(fn, compiler_options=compiler_options)
-    programs: dict = {}
-
-    @functools.wraps(fn)
-    def call(*args):
-        shapes = shape_structs(args)
-        key = (jax.tree_util.tree_structure(shapes), tuple(jax.tree_util.tree_leaves(shapes)))
-        if key not in programs:
-            programs[key] = cached_program(fn, args, identity, compiler_options=compiler_options)
-        return programs[key](*args)
-
-    return call
 
 
 def _new_file_mode() -> int:
@@ -304,7 +37,9 @@ def _new_file_mode() -> int:
     return 0o666 & ~umask
 
 
-def _atomic(path: str, write: Callable[[str], None]) -> None:
+def write_atomic(path: str, write: Callable[[str], None]) -> None:
+    """Write ``path`` atomically: ``write(tmp)`` writes a temporary file beside it, which is then renamed
+    over ``path`` (and removed if ``write`` fails)."""
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=os.path.splitext(path)[1], dir=directory)
@@ -353,8 +88,6 @@ def locked(out: str, what: str = "run", lock_name: str = ".lock", reentrant: boo
     work, the result's save then locks it again) instead of being refused by it. Where ``fcntl`` is
     missing (Windows) runs are not locked.
     """
-    from .errors import ConfigError
-
     os.makedirs(out, exist_ok=True)
     key = os.path.realpath(out)
     if reentrant and key in _HELD:
@@ -579,6 +312,16 @@ def _write_in_place(out: str, files: dict, marker: str, marker_obj: dict, old: s
                 os.unlink(tmp)
 
 
+def write_bytes(path: str, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+
+    write_atomic(path, write)
+
+
 def write_text(path: str, text: str) -> None:
     """Write ``text`` to ``path`` atomically."""
 
@@ -586,7 +329,7 @@ def write_text(path: str, text: str) -> None:
         with open(tmp, "w", encoding="utf-8") as fh:
             fh.write(text)
 
-    _atomic(path, write)
+    write_atomic(path, write)
 
 
 def check_out_dir(path: str, key: str = "--out") -> None:
@@ -594,8 +337,6 @@ def check_out_dir(path: str, key: str = "--out") -> None:
 
     ``path`` must be a writable folder, or not exist below a writable folder. Raises ConfigError(key, ...).
     """
-    from .errors import ConfigError
-
     path = os.path.abspath(path)
     if os.path.exists(path):
         if not os.path.isdir(path):
@@ -650,14 +391,104 @@ def write_json(path: str, obj) -> None:
     write_text(path, json.dumps(json_safe(obj), indent=2, allow_nan=False) + "\n")
 
 
-def save_figure(fig, path: str, dpi: int = 120, crop: bool = True) -> None:
-    """Save a matplotlib figure atomically and close it.
+# ----- reading the YAML files: configs, studies, imported modes ------------------------------------------
+#: Largest config or study file read (bytes), and the largest number of nodes its aliases may expand to
+#: (a "billion laughs" file of a few hundred bytes expands to 10⁹): see the README, Limits.
+MAX_FILE_BYTES = 4 * 1024 * 1024
+MAX_EXPANDED_NODES = 1_000_000
+#: The largest number of YAML nodes (scalars, lists, mappings) a file may hold before aliases are expanded:
+#: a config has a few hundred and a file of imported modes a few thousand. Counted with a fast parse first,
+#: so that a 4 MiB list of numbers is refused in a fraction of a second rather than composed for minutes.
+MAX_NODES = 100_000
 
-    ``crop``: cut the image to what is drawn (``bbox_inches="tight"``, which draws the figure twice), so
-    that a legend or label outside the figure's frame is kept. A figure laid out by ``tight_layout`` with
-    everything inside its frame can pass False."""
-    import matplotlib.pyplot as plt
 
-    fmt = os.path.splitext(path)[1].lstrip(".") or "png"
-    _atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight" if crop else None))
-    plt.close(fig)
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a key given twice in one mapping (YAML would keep the last silently)
+    and a document whose aliases expand to more than :data:`MAX_EXPANDED_NODES` nodes."""
+
+    def get_single_node(self):
+        node = super().get_single_node()
+        if node is not None:
+            _check_expansion(node)
+        return node
+
+
+def _check_expansion(root) -> None:
+    """Count the nodes of ``root`` as if every alias were copied (each shared node once per reference)."""
+    sizes: dict[int, int] = {}
+    stack = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        if id(node) in sizes and not done:
+            continue
+        children = []
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        if done:
+            sizes[id(node)] = 1 + sum(sizes[id(c)] for c in children)
+            if sizes[id(node)] > MAX_EXPANDED_NODES:
+                raise yaml.composer.ComposerError(
+                    None, None, f"the aliases (*name) expand to more than {MAX_EXPANDED_NODES:,} nodes", node.start_mark)
+            continue
+        stack.append((node, True))
+        stack.extend((c, False) for c in children if id(c) not in sizes)
+
+
+def _unique_mapping(loader, node, deep=False):
+    seen = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key '{key}' (first given on line {seen[key] + 1})", key_node.start_mark)
+        seen[key] = key_node.start_mark.line
+    return yaml.SafeLoader.construct_mapping(loader, node, deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
+
+
+def _count_nodes(text) -> None:
+    """Refuse a document of more than :data:`MAX_NODES` nodes, counted on the parser's events (libyaml's
+    C parser where PyYAML has it), stopping at the limit."""
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    n = 0
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            n += 1
+            if n > MAX_NODES:
+                raise yaml.composer.ComposerError(
+                    None, None, f"more than {MAX_NODES:,} values (a config holds a few hundred: see the README, "
+                                "Limits)", event.start_mark)
+
+
+def load_yaml(text):
+    """Parse YAML text (or a file object) like ``yaml.safe_load``, refusing duplicate keys, more than
+    :data:`MAX_NODES` values and aliases that expand past :data:`MAX_EXPANDED_NODES`."""
+    if hasattr(text, "read"):
+        text = text.read()
+    _count_nodes(text)
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+
+
+def read_text(path: str, what: str = "config", source: str | None = None) -> str:
+    """The UTF-8 text of a config or study file, at most :data:`MAX_FILE_BYTES` (a device such as
+    /dev/zero is cut there); a one-line ConfigError otherwise."""
+    source = os.path.basename(path) if source is None else source
+    try:
+        # only a regular file: a FIFO would block open() until a writer comes, a device never ends
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise ConfigError("", f"cannot read {what}: not a regular file", source)
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError("", f"cannot read {what}: {exc.strerror}", source) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ConfigError("", f"cannot read {what}: larger than {MAX_FILE_BYTES // 2**20} MiB (a limit of "
+                              "trackopt: see the README, Limits)", source)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError("", f"cannot read {what}: not UTF-8 text (byte {exc.start})", source) from None

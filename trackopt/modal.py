@@ -36,7 +36,7 @@ import numpy as np
 
 from ._numerics.eig import RIGID_RTOL_COMPLEX, RIGID_RTOL_UNDAMPED, eig, eigenvalue_order, eigvals, gen_eigh
 from ._numerics.safe import check_n_massless, is_concrete, safe_div, safe_sqrt, sym
-from ._numerics.staging import exportable, jit_entry
+from ._compile.staging import exportable, jit_entry
 from .state_space import dof_rows, state_space
 
 __all__ = [

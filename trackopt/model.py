@@ -14,6 +14,9 @@ import numpy as np
 
 from .errors import ConfigError, suggest
 from .network import Matrices, Network, compiled_assembly, wheel_positions
+from .outputs import OutputMatrices, OutputSet, outputs as make_outputs
+from .state_space import state_space_input
+from .track import track_spectrum
 
 __all__ = ['ParamSpec', 'Excitation', 'Band', 'Scenario', 'Model']
 
@@ -80,7 +83,6 @@ class Scenario:
         """The :class:`~trackopt.track.TrackSpectrum` with the configured wavelength range, or None."""
         if self.track_spectrum is None:
             return None
-        from .track import track_spectrum
 
         spec = track_spectrum(self.track_spectrum)
         if self.track_wavelengths_m is None:
@@ -209,8 +211,6 @@ class Model:
         ValueError naming it. Pure in ``params``; ``control.ss(*model.state_space(params, outs))`` is the
         python-control system.
         """
-        from .outputs import OutputMatrices, OutputSet, outputs as make_outputs
-        from .state_space import state_space_input
 
         params = self.params if params is None else params
         mats = self.matrices(params)

@@ -59,10 +59,10 @@ import functools
 import re
 from typing import Mapping, NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._compile.staging import fast_jit
 from .airspring import P_ATM, air_spring_coefficients
 from .flexible import free_free_beta, mode_shape
 
@@ -950,7 +950,7 @@ def compiled_assembly(net: Network):
     program, compiled once per parameter structure, instead of assembling with some hundred single
     operations that each compile on their own; inside a trace it is inlined like any jitted function.
     """
-    return jax.jit(assemble(net))
+    return fast_jit(assemble(net))
 
 
 def wheel_positions(net: Network, params):

@@ -13,8 +13,10 @@ import os
 import re
 import sys
 
-from .cli import run
-from .io import check_out_dir, enable_compilation_cache
+from .cli import enable_compilation_cache, run
+from .config import load
+from .errors import ConfigError
+from .io import check_out_dir, locked
 from .schema import MAX_STARTS
 
 __all__ = ['build_parser', 'check_memory', 'main']
@@ -45,7 +47,6 @@ def check_memory(pr, n_starts: int, limit=None, option: str = "design.optimizer.
     Per start and load case: the dynamic stiffness and its input columns, ``n² + n·m`` complex (16-byte)
     numbers, at every frequency point (:attr:`Problem.frequency_points`), held for the value, its tangent
     and the reverse pass (× 3, × 2 for a solution beside its matrix), as the study limits count a chunk."""
-    from .errors import ConfigError
     from .limits import memory_limit
 
     model = pr.model
@@ -71,7 +72,6 @@ def main(argv: list[str] | None = None) -> int:
                      f"got {args.starts}")
     if args.seed is not None and not -2**63 <= args.seed < 2**63:
         parser.error(f"--seed must be a 64-bit integer (|seed| < 2^63), got {str(args.seed)[:30]}")
-    from .config import load
     from .design import problem
 
     enable_compilation_cache()  # before the config: loading it compiles the model's matrices
@@ -92,7 +92,6 @@ def main(argv: list[str] | None = None) -> int:
 
     from . import interrupts
     from .design import optimize
-    from .io import locked
 
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.config))[0])
     check_out_dir(out)  # before the work: an optimum is never lost to an unwritable --out

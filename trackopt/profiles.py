@@ -33,6 +33,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .track import synthesize_profile, track_spectrum
+
 __all__ = ["Flat", "Harmonic", "JointDips", "Ramp", "Sampled", "random_profile", "jump_positions"]
 
 
@@ -254,7 +256,6 @@ def random_profile(spectrum, seed, length_m: float, dx_m: float = 0.25, waveleng
         Periodic with period N·dx; its mean square over a period equals the spectrum's variance in
         the band.
     """
-    from .track import synthesize_profile, track_spectrum
 
     for name, value in (("length_m", length_m), ("dx_m", dx_m)):
         if not (math.isfinite(float(value)) and float(value) > 0):

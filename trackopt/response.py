@@ -26,7 +26,7 @@ import numpy as np
 
 from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from .frequency import track_frf
-from ._numerics.staging import exportable
+from ._compile.staging import exportable
 from .modal import complex_eigenvalues, damping_ratio
 from .network import matrices_of, network_of, with_speed
 from .outputs import OutputSet, outputs

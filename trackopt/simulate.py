@@ -25,23 +25,32 @@ refused, nothing is written.
 from __future__ import annotations
 
 import argparse
+from array import array
 import dataclasses
 import math
 import os
 import stat
 import sys
-from array import array
 
 import numpy as np
 
+from . import profiles
+from .cli import enable_compilation_cache, run, say
+from .config import load
+from .errors import ConfigError, suggest
+from .io import check_out_dir
 from .limits import MEMORY_FRACTION, memory_limit
-from .cli import run, say
-from .io import check_out_dir, enable_compilation_cache
-from .errors import ConfigError
-from .simulation import Simulation, simulate  # noqa: F401  (trackopt.simulate.simulate)
+from .network import with_speed
+from .outputs import outputs as _outs
+from .profiles import Flat, Sampled
+from .simulation import (  # noqa: F401  (trackopt.simulate.simulate)
+    Simulation, default_outputs, simulate, solver_named, wheel_unloading
+)
+from .state_space import state_space_input
+from .track import track_spectrum
 from .units import parse_quantity
 
-__all__ = ["simulate", "parse_input", "read_profile_csv", "main", "MemoryBudget", "memory_limit",
+__all__ = ["simulate", "build_parser", "parse_input", "read_profile_csv", "main", "MemoryBudget", "memory_limit",
            "output_bytes", "PROFILE_POINT_BYTES", "MEMORY_FRACTION"]
 
 # ----- resource guard ------------------------------------------------------------------------------------
@@ -113,7 +122,6 @@ def read_profile_csv(path: str, scale: float = 1.0, where: str = "--input", memo
     that do not increase, and (with a ``memory`` budget) a file with more rows than the memory allows
     (the file is read row by row, so such a file is refused before it is held in memory).
     """
-    from .profiles import Sampled
 
     name = os.path.basename(path)
     max_rows = memory.points_left() if memory is not None else None
@@ -201,7 +209,6 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memo
     not fit in what is left of the budget. A random profile keeps the config's band rule (the wavelength
     range of ``scenario.track_spectrum``) also for a spectrum named in the spec, unless the spec gives
     ``wavelength_min`` / ``wavelength_max``; ``notes`` (a list) gets a line saying which range was used."""
-    from . import profiles
 
     spec = spec.strip()
     kind = spec.partition(":")[0].strip().lower()
@@ -247,7 +254,6 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memo
             raise ConfigError(f"{where} harmonic", f"expected a positive frequency, got {omega:g} rad/s")
         return profiles.Harmonic.at_frequency(amp, omega, speed_m_s, phase), None
     if kind == "random":
-        from .track import track_spectrum
 
         sc = model.scenario
         scenario_spec = sc.spectrum() if sc is not None else None
@@ -306,7 +312,6 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memo
     q0 = np.zeros(n)
     for key, value in f.items():
         if key not in model.dof_names:
-            from .errors import suggest
 
             raise ConfigError(f"{where} free.{key}", f"unknown DOF{suggest(key, model.dof_names)}")
         dof = key.rpartition(".")[2]
@@ -347,7 +352,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from .config import load
 
     enable_compilation_cache()  # before the config: loading it compiles the model's matrices
     model = load(args.config)
@@ -368,15 +372,12 @@ def main(argv: list[str] | None = None) -> int:
     specs = None
     if args.output:
         specs = [_output_spec(o, "--output") for o in args.output]
-    from .outputs import outputs as _outs
-    from .simulation import default_outputs
 
     try:
         n_outputs = len(_outs(model, specs if specs is not None else default_outputs(model)))
     except ValueError as exc:
         raise ConfigError("--output", str(exc)) from None
     try:
-        from .simulation import solver_named
 
         solver_named(args.solver)
     except ValueError as exc:
@@ -394,7 +395,6 @@ def main(argv: list[str] | None = None) -> int:
     profile, x0 = parse_input(args.input, model, speed, memory=memory, notes=notes)
     for line in notes:
         say(line)
-    from .profiles import Flat
 
     if not isinstance(profile, Flat) and not model.network.inputs:
         raise ConfigError("--input", "this model has no track inputs; use free:<dof>=<displacement> for free "
@@ -474,8 +474,6 @@ _OVERFLOW_DANGER = 1e150
 
 def _step_budget_diagnosis(sim: Simulation, model, solver: str, max_steps: int, msg: str, hint: str):
     """The step budget ran out: where the solver stopped and what is known to set the step count."""
-    from .network import with_speed
-    from .state_space import state_space_input
 
     tr = sim.trajectory
     t = np.asarray(tr.t)
@@ -511,7 +509,6 @@ def _step_budget_diagnosis(sim: Simulation, model, solver: str, max_steps: int, 
 
 def _warn_lift_off(model, sim: Simulation) -> None:
     """Warn when a wheel would lift off (dynamic unloading ≥ the static load): the linear model fails."""
-    from .simulation import wheel_unloading
 
     if not any(inp.direction == "z" for inp in model.network.inputs):
         return

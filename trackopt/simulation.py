@@ -59,13 +59,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._numerics.safe import check_n_massless, is_concrete
-from .outputs import OutputSet, outputs as _outputs
-from .state_space import state_space_input
+from .comfort import NMV_BLOCK_S, NMV_BLOCKS, comfort_category, nmv_from_time_histories
+from .io import write_set, write_text
 from .network import SPEED_PARAM, Matrices, gravity_load, with_speed
+from .outputs import OutputSet, outputs as _outputs
 from .profiles import Flat, jump_positions
+from .response import default_body
+from .state_space import state_space_input
 
 __all__ = ["Trajectory", "Simulation", "simulator", "simulate", "energy", "dissipated_power", "solver_named",
-           "static_displacement", "static_wheel_loads", "wheel_unloading"]
+           "static_displacement", "static_wheel_loads", "wheel_unloading", "default_outputs"]
 
 #: A singular value of K below this fraction of the largest counts as zero (a rigid mode): the criterion of
 #: :meth:`trackopt.model.Model.check_supported` (1e-9 of the largest stiffness), so what loading refuses as
@@ -447,7 +450,6 @@ class Simulation:
         per direction, ``nmv``, ``category``, ``blocks`` and ``note`` (when the run is shorter than the
         standard's 5 min, or a direction is missing). Empty when the record is shorter than one block or
         has no such outputs."""
-        from .comfort import NMV_BLOCK_S, NMV_BLOCKS, comfort_category, nmv_from_time_histories
 
         t = np.asarray(self.trajectory.t)
         if t.size < 2:
@@ -571,7 +573,7 @@ class Simulation:
         value (an overflow, a failed integration returned with ``throw=False``) raises ValueError and
         writes nothing.
         """
-        from .io import save_figure, write_set, write_text
+        from . import plots
 
         bad = self.first_non_finite()
         if bad is not None:
@@ -585,7 +587,7 @@ class Simulation:
         lines = [",".join(f'"{h}"' for h in header)] + [",".join(f"{v:.9g}" for v in row) for row in data]
         figure = self.plot()
         files = {"time_history.csv": lambda path: write_text(path, "\n".join(lines) + "\n"),
-                 "time_history.png": lambda path: save_figure(figure, path)}
+                 "time_history.png": lambda path: plots.save(figure, path)}
         # simulation.json last, as the set's commit mark (trackopt.io.write_set: the folder always holds one
         # complete set)
         written = write_set(out, files, "simulation.json", self.to_json(histories=False), "simulate run")
@@ -629,7 +631,6 @@ def simulate(model, params: Mapping | None = None, profile=None, t_s=None, *, sp
     profile = Flat() if profile is None else profile
     tr = run(params, profile, speed_m_s, t_s, x0)  # eager: the profile's kinks are known to the controller
     outs = run.outputs
-    from .response import default_body
 
     return Simulation(tr, model.dof_names, outs.names, outs.units, model.input_names, float(speed_m_s), profile,
                       (default_body(model),))

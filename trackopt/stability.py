@@ -44,9 +44,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._compile.staging import jit_entry
 from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from ._numerics.safe import is_concrete
-from ._numerics.staging import jit_entry
+from .io import write_json
 from .modal import complex_eigenvalues, complex_modes
 
 __all__ = [
@@ -216,7 +217,6 @@ class StabilityReport(NamedTuple):
         """Write ``stability.json`` (:meth:`to_json`) and ``pole_map.png`` (:meth:`plot`) into ``out``, each
         atomically; returns the paths written. ``progress`` gets a "wrote PATH" line per file."""
         from . import plots
-        from .io import write_json
 
         self._require_concrete("save")
         say = progress or (lambda msg: None)

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._numerics.safe import check_n_massless, is_concrete
-from ._numerics.staging import jit_entry
+from ._compile.staging import jit_entry
 
 __all__ = ["StateSpace", "state_space", "state_space_input", "dof_rows", "PROPER_RTOL"]
 

@@ -30,10 +30,14 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable
 
+from .errors import ConfigError
 from .model import ParamSpec
-from .network import (GROUND, SPEED_PARAM, Bending, Body, Expr, Network, TrackInput, air_spring, at, param,
-                      series_spring_damper,
-                      spring_damper, track, wheelset_contact)
+from .network import (
+    GROUND, SPEED_PARAM, Bending, Body, Expr, Network, TrackInput, air_spring, at, param, series_spring_damper,
+    spring_damper, track, wheelset_contact
+)
+from .superstructure.lumped import lumped_track
+from .superstructure.rail import track_parameters
 
 #: Vertical bending modes of the ``pitch_plane`` template's flexible car body (1st at f_bend, 2nd at 2.76 f_bend).
 BODY_BENDING_MODES = 2
@@ -195,7 +199,7 @@ def _pitch_plane(options):
     ``body``: ``rigid``, or ``flexible`` — the car body also bends (its first two vertical bending modes
     as a free–free uniform beam of length ``L_c``, first frequency ``f_bend``, default 10 Hz, modal damping
     ``zeta_bend``, default 2 %; DOFs ``car.bend1``, ``car.bend2``; see :class:`trackopt.network.Bending`; or
-    the imported modes of ``vehicle.modal_data``, :func:`trackopt.flexible.read_modal_data`), so the
+    the imported modes of ``vehicle.modal_data``, :func:`trackopt.config.read_modal_data`), so the
     response at the car centre and over the bogies includes bending.
 
     ``dampers``: ``viscous``, or ``series`` — every vertical damper on its end bushes: c_p in series with
@@ -220,7 +224,6 @@ def _pitch_plane(options):
     air = options["secondary"] == "air"
     series = options["dampers"] == "series"
     if series and not elastic:
-        from .errors import ConfigError
 
         raise ConfigError("vehicle.options.dampers", "series dampers need the wheelsets (track: elastic or ballasted)")
     bending = Bending(param("L_c"), param("f_bend"), param("zeta_bend"), BODY_BENDING_MODES) if flexible else None
@@ -317,8 +320,6 @@ def _pitch_plane(options):
     if flexible:
         specs.update(_bending_specs("L_c"))
     if ballasted:
-        from .superstructure.lumped import lumped_track
-        from .superstructure.rail import track_parameters
 
         d = {k: float(v) for k, v in lumped_track(track_parameters("60E1", "ballasted"), rails=2).items()}
         specs.update({

@@ -19,7 +19,7 @@ import numpy as np
 from .safe import sym
 
 __all__ = ["RIGID_RTOL_COMPLEX", "RIGID_RTOL_UNDAMPED", "CLUSTER_RTOL", "EIG_CHUNK", "STABLE_RTOL", "gen_eigh",
-           "eig_tangent", "eigvals", "eig", "eigenvalue_order"]
+           "eig_tangent", "lapack_eigvals", "eigvals", "eig", "eigenvalue_order"]
 
 
 # Relative tolerance on |λ| under which a state-space eigenvalue counts as a rigid-body (zero) root.

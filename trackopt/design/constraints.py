@@ -28,14 +28,17 @@ import numpy as np
 from .._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from ..aggregates import band_distance
 from ..errors import ConfigError, suggest
+from ..hunting import critical_speed_bounded
 from ..modal import damping_ratio
+from ..network import body_load
 from ..outputs import Output, OutputSet, outputs
 from ..schema import check_keys, join, number, speeds as parse_speeds
 from ..units import parse_quantity
 
 __all__ = ["CONSTRAINTS", "register_constraint", "parse_constraint", "ResonanceAvoidance", "FrequencyWindow",
-           "MinDampingRatio", "StaticDeflection", "RmsTravel", "TravelEnvelope", "WheelLoadRatio", "Stability",
-           "CriticalSpeed", "MaxRatio", "mode_root", "rigid_roots", "OSCILLATION_SHARE"]
+           "FrequencyRatio", "MinDampingRatio", "StaticDeflection", "RmsTravel", "TravelEnvelope", "WheelLoadRatio", "Stability",
+           "CriticalSpeed", "MaxRatio", "mode_root", "rigid_roots", "damped_mode_hz",
+           "OSCILLATION_SHARE"]
 
 #: type name → constraint class.
 CONSTRAINTS: dict[str, type] = {}
@@ -501,7 +504,6 @@ class TravelEnvelope:
         static = 0.0 if self.levelled else jnp.abs((C @ (case.q_static - case.static_of(self.reference)))[0])
         quasi = 0.0
         if self.lateral_acceleration > 0:
-            from ..network import body_load
 
             f = body_load(case.model.network, case.params, "y", self.lateral_acceleration)
             quasi = jnp.abs((C @ jnp.linalg.solve(case.matrices.K, f))[0])
@@ -593,7 +595,6 @@ class CriticalSpeed:
         return cls((label,), vmin, lo, hi)
 
     def evaluate(self, case):
-        from ..hunting import critical_speed_bounded
 
         v = critical_speed_bounded(case.model, case.params, self.lo, self.hi)
         return (1.0 - v / self.v_min)[None], v[None], jnp.asarray([self.v_min])

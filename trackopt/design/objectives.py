@@ -28,14 +28,18 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..aggregates import soft_max
+from ..comfort import WB_STANDARDS
 from ..errors import ConfigError, suggest
+from ..frequency import fourier_coefficients, periodic_response as response, periodic_series
 from ..outputs import QUANTITIES, Output, OutputSet, outputs
+from ..profiles import JointDips
 from ..response import default_body
 from ..schema import MAX_SPEED_POINTS, check_keys, join, number, speeds as parse_speeds
 from ..units import parse_quantity, si_unit
 
 __all__ = ["Term", "ObjectiveType", "OBJECTIVES", "TERM_KEYS", "register_objective", "parse_term", "parse_output",
-           "PEAK_TEMPERATURE", "PERIODIC_TEMPERATURE"]
+           "PEAK_TEMPERATURE", "PERIODIC_TEMPERATURE", "peak_transmissibility", "rms", "sperling", "wb_rms", "wd_rms",
+           "wf_rms", "periodic_response", "parameter"]
 
 TERM_KEYS = ("type", "output", "speed", "band", "weight", "parameter")
 PEAK_TEMPERATURE = 0.002  # log-sum-exp temperature on ln|H|: the soft peak overestimates by <= 0.2 %·ln N
@@ -232,7 +236,6 @@ def sperling(term: Term, case):
 
 
 def _wb_standard(raw, path):
-    from ..comfort import WB_STANDARDS
 
     std = raw.get("standard", "ISO 2631-4")
     if std not in WB_STANDARDS:
@@ -280,8 +283,6 @@ PERIODIC_TEMPERATURE = 0.01
 
 
 def _periodic_parse(model, raw, path, weight) -> Term:
-    from ..frequency import fourier_coefficients
-    from ..profiles import JointDips
 
     sc = model.scenario
     feat = raw.get("feature")
@@ -337,7 +338,6 @@ def periodic_response(term: Term, case):
     """Steady-state peak of an output over a row of dips (:func:`trackopt.frequency.periodic_response`):
     the smooth maximum (log-sum-exp, :data:`PERIODIC_TEMPERATURE`) of |y| over one period and the term's
     speeds (``speed: band`` = ``speed_points`` speeds, default :data:`PERIODIC_BAND_SPEEDS`)."""
-    from ..frequency import periodic_response as response, periodic_series
 
     L, c = term.extra
     c = np.asarray(c)

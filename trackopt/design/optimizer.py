@@ -27,7 +27,7 @@ evaluation is most of a design run's start-up, and a loop compiled into XLA woul
 of it (the line search's and the iteration's). Each run of the program evaluates the next trial point of
 every start still iterating, so a start in a long line search does not hold the others back. Adam's
 fixed-length loop is one jitted call. With ``program_cache`` that program is traced once per machine
-(:func:`trackopt.io.cached_program`).
+(the traced-program cache, ``trackopt._compile.cache``).
 """
 
 from __future__ import annotations
@@ -43,8 +43,8 @@ import numpy as np
 import optax
 
 from .. import interrupts
-from .._xla import hot_program_options, once_program_options
-from ..io import cached_program, value_fingerprint
+from .._compile.flags import hot_program_options, once_program_options
+from .._compile.cache import cached_program, program_identity
 
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
 
@@ -344,7 +344,7 @@ def minimize(
         Called after each outer iteration with a dict (``outer``, ``elapsed_s``, ``objective``,
         ``max_violation``, ``feasible_starts``, ``inner_iterations``) for the best start so far.
     program_cache : bool
-        Keep L-BFGS's compiled evaluation for later processes (:func:`trackopt.io.cached_program`, when the
+        Keep L-BFGS's compiled evaluation for later processes (the traced-program cache, ``trackopt._compile.cache``, when the
         persistent compilation cache is on), keyed by the jaxpr of ``fun``: only for a ``fun`` whose custom
         derivative rules are all trackopt's or JAX's, as the design problems' are.
     identity : (str, int), optional
@@ -379,9 +379,9 @@ def minimize(
 
     z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
     n_starts = z.shape[0]
-    box_fp = value_fingerprint(box) if program_cache and identity is not None else None
-    if box_fp is not None:  # named by the caller: fun is not traced when its program is kept
-        forward, n_con = f"{identity[0]} box {box_fp}", int(identity[1])
+    named = program_identity(identity[0], "box", box) if program_cache and identity is not None else None
+    if named is not None:  # named by the caller: fun is not traced when its program is kept
+        forward, n_con = named, int(identity[1])
     else:
         forward = jax.make_jaxpr(fg)(z[0])  # traced once: the constraint count, and the program's identity
         n_con = forward.out_avals[1].shape[0]

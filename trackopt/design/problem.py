@@ -22,9 +22,9 @@ import numpy as np
 from .. import modal
 from .._numerics.eig import RIGID_RTOL_COMPLEX
 from ..errors import ConfigError
-from .._numerics.staging import compile_now
+from .._compile.staging import compile_now
 from ..frequency import track_frf, track_frf_points
-from ..io import value_fingerprint
+from .._compile.cache import program_identity
 from ..network import gravity_load, with_speed
 from ..outputs import outputs
 from ..response import UNDAMPED_ZETA
@@ -58,7 +58,7 @@ class Problem:
         Variables whose baseline value lies outside their bounds (reports flag them).
     identity : str or None
         A fingerprint of everything the problem's programs are traced from; where it is not None they are
-        kept once per machine (:func:`trackopt.io.cached_program`) and a later process does not trace them.
+        kept once per machine (the traced-program cache, ``trackopt._compile.cache``) and a later process does not trace them.
     """
 
     def __init__(self, model, spec: DesignSpec):
@@ -72,7 +72,7 @@ class Problem:
         self.f_hz = np.asarray(spec.f_hz, float)
         self.driver = spec.driver
         base = [model.parameters(c.overrides) for c in spec.cases]
-        self._case_params = {k: jnp.asarray([p[k] for p in base], float) for k in base[0]}
+        self._case_params = {k: np.asarray([p[k] for p in base], float) for k in base[0]}  # NumPy: nothing is computed here
         # load-case factors, applied after the design variables (1 where a case names none)
         named = sorted({k for c in spec.cases for k in c.factors})
         self._case_factors = {k: np.asarray([c.factors.get(k, 1.0) for c in spec.cases], float) for k in named}
@@ -312,23 +312,22 @@ class Problem:
     def identity(self) -> str | None:
         """A fingerprint of everything this problem's programs are traced from: its attributes (the model,
         the parsed ``design:`` section and what was derived from them) and the registered objective and
-        constraint types (:func:`trackopt.io.value_fingerprint`); None where one of them is not trackopt's
-        (a user's registered objective) or cannot be described. With it, a later process takes the
-        problem's programs from :func:`trackopt.io.cached_program` instead of tracing them (the ICE
+        constraint types (a value fingerprint, ``trackopt._compile.cache``); None where one of them is not
+        trackopt's (a user's registered objective) or cannot be described. With it, a later process takes
+        the problem's programs from the traced-program cache instead of tracing them (the ICE
         problem's evaluation: ~1 s, and its lowering ~0.5 s)."""
         from .constraints import CONSTRAINTS
 
         derived = {k for c in type(self).__mro__ for k, v in vars(c).items() if isinstance(v, functools.cached_property)}
         state = {k: v for k, v in vars(self).items() if k not in derived}
-        ident = value_fingerprint(type(self), state, OBJECTIVES, CONSTRAINTS)
-        return None if ident is None else f"trackopt.design.Problem {ident}"
+        return program_identity("trackopt.design.Problem", (type(self), state, OBJECTIVES, CONSTRAINTS))
 
     @property
     def program_identity(self) -> tuple[str, int] | None:
         """(:attr:`identity` of :meth:`objective_and_constraints`, its number of constraints), the
         ``identity`` :func:`~trackopt.design.optimizer.minimize` takes; None without an identity."""
-        ident = self.identity
-        return None if ident is None else (f"{ident} objective_and_constraints", int(self._applies.size))
+        ident = program_identity(self.identity, "objective_and_constraints")
+        return None if ident is None else (ident, int(self._applies.size))
 
     @functools.cached_property
     def _raw_compiled(self):
@@ -336,7 +335,7 @@ class Problem:
         asked for inside a traced objective) and every report, as one program (traced once per machine
         where the problem has an :attr:`identity`)."""
         return compile_now(self.raw_evaluate, self.baseline_theta,
-                           identity=self.identity and f"{self.identity} raw_evaluate")
+                           identity=program_identity(self.identity, "raw_evaluate"))
 
     def _raw_now(self, theta) -> dict:
         """:meth:`raw_evaluate` at a concrete θ, as NumPy arrays."""

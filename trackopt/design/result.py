@@ -17,14 +17,21 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._xla import once_program_options
-from .problem import Problem, problem as build_problem
-from ..io import identified_program
+from .. import frequency, hunting, modal
+from .._compile.cache import identified_program, program_identity
+from .._compile.flags import once_program_options
+from .._numerics.eig import STABLE_RTOL
+from ..io import write_set, write_text
 from ..model import Model
 from ..network import gravity_load
+from ..outputs import Output, outputs, outputs as make_outputs
+from ..response import (
+    band_note, modes_below_band_note, reported_response, response_notes, response_outputs, response_summary
+)
+from ..units import format_quantity
 from .case import GRAVITY
 from .optimizer import Box, Result, Settings, minimize, sample_starts
-from ..units import format_quantity
+from .problem import Problem, problem as build_problem
 
 __all__ = ["OptimizationResult", "optimize", "check_gradients", "gradient_summary", "settings_of", "GRADIENT_RTOL",
            "GRADIENT_FLOOR"]
@@ -66,9 +73,6 @@ class OptimizationResult:
         Lateral models without track inputs: ``kind "damping"``, the least damping ratio of the oscillating
         roots against speed (1 m/s to 2 V_max). Otherwise ``kind "none"``.
         """
-        from .. import hunting
-        from .._numerics.eig import STABLE_RTOL
-        from ..response import reported_response
 
         pr = self.problem
         model = pr.model
@@ -275,7 +279,6 @@ class OptimizationResult:
             lines.append("  excited bands [Hz]: " + ", ".join(f"{lab} {lo:.2f}–{hi:.2f}" for (lo, hi), lab in zip(bands, labels)))
         sc = pr.model.scenario
         if sc is not None and not pr.model.network.has_contacts:
-            from ..response import band_note, modes_below_band_note
 
             if sc.spectrum() is not None:
                 lines.append("  " + band_note(pr.model, sc.speed_nominal_m_s, pr.f_hz))
@@ -364,7 +367,6 @@ class OptimizationResult:
         the set's files, so a run killed while saving never leaves a ``result.json`` beside older figures.
         """
         from .. import plots
-        from ..io import write_set, write_text
 
         say = progress or (lambda msg: None)
         files = {"report.md": lambda path: write_text(path, self.markdown())}
@@ -442,10 +444,7 @@ class _TradeOffTable:
     hands them to, so that the second design's programs are cache hits)."""
 
     def __init__(self, pr: Problem):
-        from .. import modal
         from ..analysis import DEFAULT_F_HZ
-        from ..outputs import Output, outputs as make_outputs
-        from ..response import reported_response, response_outputs, response_summary
         from .constraints import mode_root
 
         self.pr = pr
@@ -481,12 +480,13 @@ class _TradeOffTable:
         once = once_program_options()
         ident = pr.identity  # what the programs close over (rep, outs, f, v) is derived from the problem
         self.modes_of = identified_program(lambda p: modal.complex_modes(*pr.case_matrices(p)[:3], model.n_massless),
-                                           ident and f"{ident} modes_of", compiler_options=once)
+                                           program_identity(ident, "modes_of"), compiler_options=once)
         self.roots_of = identified_program(lambda cm, M: [mode_root(cm, M, i, n_massive) for i in body_dofs],
-                                           ident and f"{ident} roots_of", compiler_options=once)
-        self.statics_of = identified_program(self._statics, ident and f"{ident} statics_of", compiler_options=once)
+                                           program_identity(ident, "roots_of"), compiler_options=once)
+        self.statics_of = identified_program(self._statics, program_identity(ident, "statics_of"),
+                                             compiler_options=once)
         self.summary_of = identified_program(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs),
-                                             ident and f"{ident} summary_of", compiler_options=once)
+                                             program_identity(ident, "summary_of"), compiler_options=once)
 
     def _statics(self, p):
         """What the static deflections need besides K: the gravity load and the output rows of the travels,
@@ -499,7 +499,6 @@ class _TradeOffTable:
         """The rows' values of design ``d`` (``which``: "baseline" or "optimized"), per load case:
         ``(entries, warnings, labels)``, entries ``(name, unit, better, which, case, value)`` in the order
         the table lists them, ``labels`` the other bodies' modes that appeared."""
-        from ..response import response_notes
         from .constraints import rigid_roots
 
         pr, rep, outs, f, v = self.pr, self.rep, self.outs, self.f, self.v
@@ -587,9 +586,6 @@ def _frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list
     """The before/after figure's curves of one design, per load case (:meth:`OptimizationResult.before_after`):
     |H| of the reported body's displacement, and with a modelled track of the leading wheel's load and its
     force into the ground (else an empty list)."""
-    from .. import frequency
-    from ..outputs import outputs
-    from ..response import reported_response
 
     model = pr.model
     rep = reported_response(model)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..io import write_atomic
+
 __all__ = ["pyplot", "save"]
 
 
@@ -20,7 +22,14 @@ def pyplot():
 
 
 def save(fig, path: str, dpi: int = 120, crop: bool = True) -> None:
-    """Save ``fig`` to ``path`` atomically (:func:`trackopt.io.save_figure`, ``crop`` as there) and close it."""
-    from ..io import save_figure
+    """Save ``fig`` to ``path`` atomically (:func:`trackopt.io.write_atomic`) and close it.
 
-    save_figure(fig, path, dpi=dpi, crop=crop)
+    ``crop``: cut the image to what is drawn (``bbox_inches="tight"``, which draws the figure twice), so
+    that a legend or label outside the figure's frame is kept. A figure laid out by ``tight_layout`` with
+    everything inside its frame can pass False."""
+    import os
+
+
+    fmt = os.path.splitext(path)[1].lstrip(".") or "png"
+    write_atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight" if crop else None))
+    pyplot().close(fig)

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..comfort import iso_weighting_magnitude
 from ._base import pyplot
 
 __all__ = [
@@ -249,7 +250,6 @@ def speed_sweep(analysis):
 
 def response_psd(analysis):
     """Car-body acceleration PSD on the random track, raw and comfort-weighted (Wb vertical, Wd lateral)."""
-    from ..comfort import iso_weighting_magnitude
 
     plt = pyplot()
     r = analysis.response

@@ -8,19 +8,20 @@ memory, a full disk and a coordinator that cannot be reached are one line on std
 from __future__ import annotations
 
 import argparse
+from importlib.metadata import version
 import os
 import socket
 import sys
 import threading
 import time
-from importlib.metadata import version
 
 import jax
 
-from .._xla import cpu_devices_one_at_a_time
 from .. import interrupts
+from .._compile.flags import cpu_devices_one_at_a_time
 from ..cli import EXIT_BAD_INPUT, ProgressBar, run as _run, say as _say
 from ..errors import ConfigError
+from ..io import check_out_dir
 from .definition import load_study
 from .runner import Interrupted, run
 
@@ -144,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_chunks is not None and args.max_chunks < 1:
         raise ConfigError("--max-chunks", f"expected a positive number of chunks, got {args.max_chunks}")
     _initialize_distributed(args)  # before anything starts JAX's backend
-    from ..io import check_out_dir, enable_compilation_cache
+    from ..cli import enable_compilation_cache
 
     enable_compilation_cache()  # before the study: loading its model compiles the model's matrices
     study = load_study(args.study)

@@ -59,11 +59,12 @@ import os
 import numpy as np
 import yaml
 
-from ..config import load_yaml, read_text
-from ..errors import ConfigError, suggest
-from ..model import Model
-from ..schema import check_choices, check_keys, parameter_range, speeds
 from . import store as study_store
+from ..config import load
+from ..errors import ConfigError, suggest
+from ..io import load_yaml, read_text
+from ..model import Model
+from ..schema import check_choices, check_keys, frequency_grid, parameter_range, speeds
 from .doe import DESIGN_TYPES, Axis, Design
 from .limits import MAX_CHUNKS, MAX_COLUMNS, MAX_DESIGNS, MAX_GRID_POINTS, MAX_SOBOL_DESIGNS
 from .outputs import OUTPUTS, check_outputs
@@ -142,7 +143,6 @@ def load_study(path: str | os.PathLike) -> Study:
     try:
         model = None
         if isinstance(data, dict) and "study" in data and "vehicle" in data:  # a config with its own study
-            from ..config import load
 
             model = load(path)
         else:
@@ -159,8 +159,6 @@ def study_from_dict(data, base_dir: str = ".", default_name: str = "study", mode
 
     ``config_text`` (the config's source) enters the fingerprint; without it a summary of ``model`` does.
     """
-    from ..config import load
-    from ..schema import frequency_grid
 
     prefix = ""
     if isinstance(data, dict) and "vehicle" in data and "study" not in data:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import jax
 import numpy as np
 
-from .._xla import cpu_devices_one_at_a_time
+from .._compile.flags import cpu_devices_one_at_a_time
 
 __all__ = ["Sharded"]
 

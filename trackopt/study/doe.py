@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-__all__ = ["Axis", "Design", "DESIGN_TYPES"]
+__all__ = ["Axis", "Design", "DESIGN_TYPES", "feistel_permutation"]
 
 DESIGN_TYPES = ("grid", "lhs", "sobol")
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ConfigError
+from ..schema import N_BAND_SPEEDS, frequency_grid
 
 __all__ = ["MAX_DESIGNS", "MAX_CHUNKS", "MAX_GRID_POINTS", "MAX_SOBOL_DESIGNS", "MAX_COLUMNS", "chunk_bytes",
            "memory_limit", "check_chunk_memory"]
@@ -34,7 +35,6 @@ _DEFAULT_DESIGN_POINTS = 512
 def _design_points(model) -> int:
     """Frequency points the design section's constraints evaluate per design: its grid × load cases × the
     band speeds (an upper bound: constraint_margins evaluates the config's design problem)."""
-    from ..schema import N_BAND_SPEEDS, frequency_grid
 
     design = model.design or {}
     try:

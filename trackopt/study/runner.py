@@ -20,7 +20,7 @@ from .limits import check_chunk_memory
 from .outputs import evaluate_fn
 from .validity import STATUS_CODES, STATUS_OK, status_fn
 
-__all__ = ["run", "Interrupted", "STATUS_COLUMN"]
+__all__ = ["run", "Interrupted", "STATUS_COLUMN", "row_fn"]
 
 #: The last column of every table: 0 for an evaluated design, else why it was not (validity.STATUS_CODES).
 STATUS_COLUMN = "status"

@@ -22,6 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..io import write_text
+
 __all__ = ["Elasticities", "elasticities", "study_elasticities"]
 
 
@@ -82,12 +84,12 @@ class Elasticities:
 
     def save(self, out: str, stem: str = "elasticities") -> list[str]:
         """Write ``<stem>.csv``, ``<stem>.md`` and ``<stem>.png`` into ``out``; returns the paths."""
-        from ..io import save_figure, write_text
+        from .. import plots
 
         paths = [os.path.join(out, f"{stem}.{ext}") for ext in ("csv", "md", "png")]
         write_text(paths[0], self.to_csv())
         write_text(paths[1], self.table() + "\n")
-        save_figure(self.plot(), paths[2])
+        plots.save(self.plot(), paths[2])
         return paths
 
 

@@ -40,8 +40,10 @@ from typing import Mapping
 
 import numpy as np
 
-from ..io import write_json
+from .. import __version__
+from .._compile.cache import value_fingerprint
 from ..errors import ConfigError, suggest
+from ..io import locked as locked_folder, write_json
 
 __all__ = ["Results", "load_results", "fingerprint", "prepare", "locked", "chunk_path", "save_npy", "rebuild_csv",
            "append_rows", "CsvAppender", "no_space", "count_invalid", "complete_invalid", "finish", "COMPLETE", "MISMATCH",
@@ -144,8 +146,6 @@ def fingerprint(definition: Mapping, config_text: str, model=None) -> str:
     """sha256 of a study ``definition`` (JSON-able), its config's source, the model as read (``model``: its
     parsed content, so also every file the config names, such as ``vehicle.modal_data``, by what it holds)
     and the trackopt version: a resumed study must match it."""
-    from .. import __version__
-    from ..io import value_fingerprint
 
     definition = {**definition, "config_sha256": hashlib.sha256(config_text.encode()).hexdigest(),
                   "trackopt": __version__}
@@ -327,7 +327,6 @@ def locked(out: str):
     """Hold an exclusive lock on the study folder ``out`` (``out/.lock``) for the duration of a run
     (:func:`trackopt.io.locked`): a second run into the same folder is refused at once with a ConfigError
     naming ``--out``, since two runs appending to one results.csv would lose rows."""
-    from ..io import locked as locked_folder
 
     return locked_folder(out, "study run", LOCK)
 

@@ -1,40 +1,38 @@
-"""The XLA:CPU flags trackopt sets before JAX starts (re-exported as ``trackopt.configure_xla_cpu``): a
-workaround for a hang of jaxlib 0.10.2–0.11.x, and faster compilation on jaxlib 0.10.x.
+"""The XLA:CPU flags and compiler options of trackopt's programs: a workaround for a hang of jaxlib
+0.10.2–0.11.x (set at import), and faster compilation of trackopt's own programs on jaxlib 0.10.x.
 
 jaxlib 0.10.2 and 0.11.0 hang (threads wait forever on a futex) on some vmapped graphs: the YNN fusion path
 (jax-ml/jax#39257) and the multi-threaded Eigen pool under batched LAPACK calls. The optimiser's vmapped
 L-BFGS over frequency responses hits both. The flags below avoid them at a few per cent of speed.
 
 XLA reads ``XLA_FLAGS`` once, when JAX starts its CPU backend, so the flags can only act if they are set
-before the first computation. ``import trackopt`` therefore applies them (for the affected jaxlib versions
-only); the CLIs and the test suite call :func:`configure_xla_cpu` explicitly as well. A user's own
-``XLA_FLAGS`` settings are kept and win; ``TRACKOPT_XLA_WORKAROUND=0`` turns every flag here off.
+before the first computation. ``import trackopt`` therefore applies the hang workaround (for the affected
+jaxlib versions only, :func:`configure_xla_cpu`); nothing else of XLA's behaviour changes for the programs
+of a user's process. A user's own ``XLA_FLAGS`` settings are kept and win; ``TRACKOPT_XLA_WORKAROUND=0``
+turns every flag and option here off.
 
-Compilation: trackopt's programs are many and small to medium (an eager operation, a model's matrices, a
-frequency response with its derivative), and on XLA:CPU compiling them costs more than running them (with
-XLA's defaults the test suite spent 57 % of its time in XLA's backend compiler, the main job's first run
-~20 s). XLA's newer MLIR fusion emitters cost ~70 ms per program on a 2-core machine even for one
-multiplication; the LLVM emitters they replace take ~40 ms, and ~25 % less on the medium programs (a
-model's matrices, its complex modes and their gradients). The frequency responses run as fast with them
-(``benchmarks/bench_frequency.py``: within the run-to-run noise). ``--xla_cpu_use_fusion_emitters=false``
-therefore goes in for the jaxlib versions it was measured on (:data:`FAST_COMPILE_JAXLIB`): XLA aborts
-the process on a flag it does not know, so it is never set for a version that might not have it.
+Compilation: trackopt's programs are many and small to medium (a model's matrices, an eigen-solve, a
+frequency response with its derivative), and on XLA:CPU compiling them costs more than running them.
+XLA's newer MLIR fusion emitters cost ~70 ms per program on a 2-core machine even for one multiplication;
+the LLVM emitters they replace take ~40 ms, and ~25 % less on the medium programs. The frequency responses
+run as fast with them. So trackopt's own programs are compiled with the LLVM emitters, per program
+(:func:`program_options`, ``compiler_options`` of their ``jax.jit``), on the jaxlib versions this was
+measured on (:data:`FAST_COMPILE_JAXLIB`; XLA aborts on an option it does not know, so it is never set
+for a version that might not have it). The CLIs and the test suite, whose processes run trackopt's
+programs alone, set the same choice process-wide (``configure_xla_cpu(fast_compile=True)``), which also
+covers the operations they run outside ``jit``.
 
 The exception is a program compiled once and run hundreds of times: the optimiser's value and gradient,
-which the LLVM emitters run 30–70 % slower (``benchmarks/bench_gradient.py``: the seed wagon's 8 starts
-21.5 against 27.8 ms per call). It is compiled with the fusion emitters (:func:`hot_program_options`,
-a per-program override of the process-wide flag, also where the flag came from the user's own
-``XLA_FLAGS``). At the other end, a large program compiled to run once (a report's modes and responses)
-is compiled with LLVM's optimisation off (:func:`once_program_options`): it compiles in less than half
-the time and runs in a few more milliseconds.
+which the LLVM emitters run 30–70 % slower (``benchmarks/bench_gradient.py``). It is compiled with the
+fusion emitters (:func:`hot_program_options`). At the other end, a large program compiled to run once (a
+report's modes and responses) is compiled with LLVM's optimisation off as well (:func:`once_program_options`):
+it compiles in less than half the time and runs in a few more milliseconds.
 
 Several CPU devices (``--xla_force_host_platform_device_count``): on jaxlib 0.10.2 two devices that run
 LAPACK calls (``solve``, ``eigh``, ``eig``) at the same time hang within a few calls, with every thread of
-the process parked (the program never completes; seen with and without the flags above, more often with
-LLVM's emitters). Programs without LAPACK calls run side by side on two devices without trouble. So a
-study split over several CPU devices runs them one after another on those versions
-(:func:`cpu_devices_one_at_a_time`, used by :class:`trackopt.study.devices.Sharded`; the study CLI says
-so): the split, its padding and the bit-identical table stay, the parallelism does not.
+the process parked. So a study split over several CPU devices runs them one after another on those
+versions (:func:`cpu_devices_one_at_a_time`, used by :class:`trackopt.study.devices.Sharded`; the study
+CLI says so): the split, its padding and the bit-identical table stay, the parallelism does not.
 """
 
 from __future__ import annotations
@@ -43,8 +41,8 @@ import os
 import sys
 import warnings
 
-__all__ = ["configure_xla_cpu", "hot_program_options", "once_program_options", "cpu_devices_one_at_a_time",
-           "AFFECTED_JAXLIB", "FAST_COMPILE_JAXLIB", "OPT_OUT_ENV"]
+__all__ = ["configure_xla_cpu", "program_options", "hot_program_options", "once_program_options",
+           "cpu_devices_one_at_a_time", "AFFECTED_JAXLIB", "FAST_COMPILE_JAXLIB", "OPT_OUT_ENV"]
 
 #: jaxlib versions with the hang: [first, first unaffected).
 AFFECTED_JAXLIB = ((0, 10, 2), (0, 12, 0))
@@ -83,11 +81,11 @@ def _in_range(version, bounds) -> bool:
     return version is not None and bounds[0] <= version < bounds[1]
 
 
-def _wanted_flags(version) -> tuple:
-    """The (key, flag) pairs for jaxlib ``version``: the hang workaround and the compile-speed flag, each
-    only inside its version range."""
+def _wanted_flags(version, fast_compile: bool = False) -> tuple:
+    """The (key, flag) pairs for jaxlib ``version``: the hang workaround, and with ``fast_compile`` the
+    compile-speed flag, each only inside its version range."""
     return ((_FLAGS if _in_range(version, AFFECTED_JAXLIB) else ())
-            + (_FAST_COMPILE_FLAGS if _in_range(version, FAST_COMPILE_JAXLIB) else ()))
+            + (_FAST_COMPILE_FLAGS if fast_compile and _in_range(version, FAST_COMPILE_JAXLIB) else ()))
 
 
 def _opted_out() -> bool:
@@ -100,11 +98,18 @@ def _compile_options_apply() -> bool:
     return not _opted_out() and _in_range(_jaxlib_version(), FAST_COMPILE_JAXLIB)
 
 
+def program_options() -> dict | None:
+    """``compiler_options`` for ``jax.jit`` of one of trackopt's ordinary programs (compiled once, run a few
+    times: a model's matrices, an eigen-solve, a response): the LLVM emitters, which compile faster. None
+    (XLA's defaults) outside :data:`FAST_COMPILE_JAXLIB` or when the flags are opted out of."""
+    return {"xla_cpu_use_fusion_emitters": False} if _compile_options_apply() else None
+
+
 def hot_program_options() -> dict | None:
-    """``compiler_options`` for ``jax.jit`` of a program that runs many times after one compilation: XLA's
-    fusion emitters, which :func:`configure_xla_cpu` turns off process-wide for faster compilation on
-    the jaxlib versions of :data:`FAST_COMPILE_JAXLIB`. None (XLA's defaults) on other versions, where the
-    option may not exist, or when the flags are opted out of."""
+    """``compiler_options`` for ``jax.jit`` of a program that runs many times after one compilation (the
+    optimiser's value and gradient): XLA's fusion emitters, whose programs run faster, also in a process
+    that compiles with the LLVM emitters (:func:`configure_xla_cpu` with ``fast_compile``). None (XLA's
+    defaults) on other versions, where the option may not exist, or when the flags are opted out of."""
     return {"xla_cpu_use_fusion_emitters": True} if _compile_options_apply() else None
 
 
@@ -113,16 +118,21 @@ def once_program_options() -> dict | None:
     compilation: a design problem's baseline evaluation, a report's modes and response summaries. LLVM's
     optimisation passes off (``xla_backend_optimization_level=0``; the HLO passes are unchanged), which
     compiles the ICE design problem's evaluation in ~3.3 s instead of ~8.5 s, and runs it in ~25 ms
-    instead of ~10 ms; the values agree to rounding (measured ≤ 1.3e-15 relative). None (XLA's
-    defaults) outside :data:`FAST_COMPILE_JAXLIB`, where it was not measured, when the flags are opted
-    out of, or when the user's ``XLA_FLAGS`` sets an optimisation level of its own."""
-    if not _compile_options_apply() or "xla_backend_optimization_level" in os.environ.get("XLA_FLAGS", ""):
+    instead of ~10 ms; the values agree to rounding (measured ≤ 1.3e-15 relative); with the LLVM
+    emitters of :func:`program_options`. None (XLA's defaults) outside :data:`FAST_COMPILE_JAXLIB`, where
+    it was not measured, or when the flags are opted out of; the emitters alone when the user's
+    ``XLA_FLAGS`` sets an optimisation level of its own."""
+    if not _compile_options_apply():
         return None
-    return {"xla_backend_optimization_level": 0}
+    if "xla_backend_optimization_level" in os.environ.get("XLA_FLAGS", ""):
+        return program_options()
+    return {"xla_backend_optimization_level": 0, **program_options()}
 
 
-def configure_xla_cpu() -> list[str]:
-    """Add the workaround and compile-speed flags to ``XLA_FLAGS`` for the installed jaxlib.
+def configure_xla_cpu(fast_compile: bool = False) -> list[str]:
+    """Add the hang workaround to ``XLA_FLAGS`` for the installed jaxlib (what ``import trackopt`` does);
+    ``fast_compile`` also sets the LLVM emitters process-wide (the CLIs and the test suite, whose
+    processes run trackopt's programs only).
 
     Returns the flags added (empty when none were needed, the user opted out, or the user's own
     ``XLA_FLAGS`` already set them). Warns once when a JAX backend already exists, since XLA then ignores
@@ -131,7 +141,7 @@ def configure_xla_cpu() -> list[str]:
     global _warned
     if _opted_out():
         return []
-    wanted = _wanted_flags(_jaxlib_version())
+    wanted = _wanted_flags(_jaxlib_version(), fast_compile)
     flags = os.environ.get("XLA_FLAGS", "")
     extra = [flag for key, flag in wanted if key not in flags]
     if not extra:

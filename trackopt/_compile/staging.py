@@ -18,13 +18,39 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._xla import once_program_options
+from .cache import cached_program, shape_structs
+from .flags import once_program_options, program_options
 
-__all__ = ["compile_now", "evaluate_now", "shape_structs", "jit_entry", "exportable"]
+__all__ = ["fast_jit", "jit_entry", "compile_now", "evaluate_now", "exportable"]
+
+
+def fast_jit(fn, **jit_kwargs):
+    """``jax.jit(fn, **jit_kwargs)`` compiled with trackopt's compile options
+    (:func:`~trackopt._compile.flags.program_options`) when it is called as a program of its own; inside a
+    caller's trace it is staged into the caller's program (whose options are the caller's: JAX refuses
+    options on a nested jit)."""
+    plain = jax.jit(fn, **jit_kwargs)
+    options = program_options()
+    if options is None:
+        return plain
+    fast = jax.jit(fn, compiler_options=options, **jit_kwargs)
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((args, kwargs))):
+            return plain(*args, **kwargs)
+        try:
+            return fast(*args, **kwargs)
+        except ValueError as exc:  # concrete arguments, but called inside a trace (through a closure)
+            if "compiler_options" not in str(exc):
+                raise
+            return plain(*args, **kwargs)
+
+    return call
 
 
 def jit_entry(*static_argnames: str):
-    """Decorator for a public array function: ``jax.jit`` with ``static_argnames``, after turning
+    """Decorator for a public array function: :func:`fast_jit` with ``static_argnames``, after turning
     positional lists and tuples (``[[1.0]]``) into arrays, which a bare ``jit`` would take as pytrees.
 
     A call outside a trace then runs one program, compiled once per shape, instead of every operation
@@ -35,7 +61,7 @@ def jit_entry(*static_argnames: str):
     3.0
     """
     def decorate(fn):
-        jitted = jax.jit(fn, static_argnames=static_argnames)
+        jitted = fast_jit(fn, static_argnames=static_argnames)
 
         @functools.wraps(fn)
         def entry(*args, **kwargs):
@@ -47,21 +73,12 @@ def jit_entry(*static_argnames: str):
     return decorate
 
 
-def shape_structs(args):
-    """``args`` (a pytree of arrays, scalars or ShapeDtypeStructs) as ShapeDtypeStructs of the same shapes
-    and dtypes."""
-    return jax.tree_util.tree_map(
-        lambda a: jax.ShapeDtypeStruct(np.shape(a), a.dtype if hasattr(a, "dtype") else np.result_type(a)), args)
-
-
 def compile_now(fn, *args, identity: str | None = None):
     """``fn`` compiled ahead of time for arguments shaped like ``args`` (concrete or ShapeDtypeStructs):
     an executable that can be called with concrete arguments, also from inside a trace. It computes
-    constants and reports, so it is compiled to run once (:func:`trackopt.once_program_options`). With
-    ``identity``, a string that determines ``fn``, the program is traced once per machine
-    (:func:`trackopt.io.cached_program`)."""
-    from ..io import cached_program
-
+    constants and reports, so it is compiled to run once (:func:`~trackopt._compile.flags.once_program_options`).
+    With ``identity``, a string that determines ``fn``, the program is traced once per machine
+    (:func:`~trackopt._compile.cache.cached_program`)."""
     options = once_program_options()
     program = (jax.jit(fn, compiler_options=options) if identity is None
                else cached_program(fn, args, identity, compiler_options=options))
@@ -78,7 +95,7 @@ def evaluate_now(fn, *args):
 
 def exportable(cls):
     """Class decorator for a NamedTuple that programs take or return: :mod:`jax.export` can then serialise
-    those programs (:func:`trackopt.io.cached_program` keeps them), under the name ``module.qualname``."""
+    those programs (:func:`~trackopt._compile.cache.cached_program` keeps them), under the name ``module.qualname``."""
     try:
         jax.export.register_namedtuple_serialization(cls, serialized_name=f"{cls.__module__}.{cls.__qualname__}")
     except ValueError:  # registered already (the module imported again)
