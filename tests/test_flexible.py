@@ -280,6 +280,22 @@ def test_modal_data_stations_must_cover_the_attachments_and_fit_a_car_body(stati
         from_dict(_ice_flexible(modal_data=_beam_data(stations, scale)))
 
 
+def test_a_study_axis_that_moves_an_attachment_beyond_the_modal_stations_is_refused(tmp_path):
+    # the bogie pivots at ±l_c: 14 m lies beyond stations that end at ±12.4 m (no flat extrapolation)
+    import yaml
+
+    from trackopt import study as st
+    from trackopt.errors import ConfigError
+
+    (tmp_path / "modes.yaml").write_text(yaml.safe_dump(_beam_data(np.linspace(-12.4, 12.4, 9))))
+    (tmp_path / "cfg.yaml").write_text(yaml.safe_dump(_ice_flexible(modal_data="modes.yaml"), allow_unicode=True))
+    (tmp_path / "st.yaml").write_text(yaml.safe_dump({"study": {
+        "config": "cfg.yaml", "outputs": ["frequencies"],
+        "design": {"type": "grid", "parameters": {"l_c": {"min": "8 m", "max": "16 m", "points": 3}}}}}))
+    with pytest.raises(ConfigError, match=r"l_c.max: 16 makes the attachment of element 'secondary_1' to 'car'"):
+        st.load_study(tmp_path / "st.yaml")
+
+
 def test_an_output_outside_the_modal_stations_is_refused():
     from trackopt.config import from_dict
     from trackopt.outputs import outputs

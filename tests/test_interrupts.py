@@ -8,6 +8,7 @@ LAPACK, several seconds on two cores.
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -28,8 +29,10 @@ SCRIPT = textwrap.dedent("""
 
     def main(argv):
         a = np.random.default_rng(0).random((3600, 3600))
-        if mode == "abandonable":
+        if mode in ("abandonable", "holding"):
             with interrupts.abandonable("interrupted while compiling: nothing written"):
+                if mode == "holding":
+                    interrupts.note_result()  # a result exists: the run must reach its save
                 print("busy", flush=True)
                 np.linalg.eigvals(a)  # native: Python's handler waits for it
             print("not reached", flush=True)
@@ -80,3 +83,33 @@ def test_a_signal_inside_a_save_waits_for_the_save_and_then_stops_the_run():
     rc, waited, out, err = _run("deferred", signal.SIGINT, delay=0.1)
     assert "block finished" in out and "not reached" not in out
     assert rc == 130 and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_once_a_result_exists_the_watchdog_leaves_the_run_to_save_it():
+    rc, waited, out, err = _run("holding", signal.SIGINT)
+    assert rc == 130 and "nothing written" not in err  # Python's handler acted, after the computation
+    assert waited > 2.0 + 0.5  # not ended by the watchdog's grace
+
+
+def test_a_users_own_command_that_imports_trackopt_keeps_its_interrupt_handling(tmp_path):
+    # trackopt takes over Ctrl-C while it imports only for its own commands (python -m trackopt.X)
+    pkg = tmp_path / "mytool"
+    pkg.mkdir()
+    # its own handler first (a test runner's worker may start it with SIGINT ignored), then trackopt
+    (pkg / "__init__.py").write_text("import signal\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
+                                     "import trackopt\n")
+    (pkg / "__main__.py").write_text(textwrap.dedent("""
+        import time
+        try:
+            print("busy", flush=True)
+            time.sleep(30)
+        except KeyboardInterrupt:
+            print("my cleanup ran", flush=True)
+        """))
+    proc = subprocess.Popen([sys.executable, "-m", "mytool"], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert proc.stdout.readline().strip() == "busy"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert "my cleanup ran" in out and "trackopt" not in err, (proc.returncode, out, err[-1500:])

@@ -148,7 +148,9 @@ def test_an_undamped_case_reports_its_response_terms_as_unbounded():
     rep = pr.report(pr.baseline_theta)
     wb = next(t for t in rep["objective_terms"] if t["name"].startswith("Wb"))
     assert all(math.isinf(x) for x in wb["values"].values())
+    # the joints' first harmonic sweeps 0.56-1.67 Hz over 40-120 km/h, through the car's undamped bounce
+    # (0.757 Hz laden, 1.05 Hz tare): at that speed the periodic peak is unbounded too
     periodic = next(t for t in rep["objective_terms"] if t["name"].startswith("periodic"))
-    assert all(np.isfinite(x) for x in periodic["values"].values())  # a finite Fourier sum off resonance
+    assert all(math.isinf(x) for x in periodic["values"].values())
     capped = [r for r in rep["constraints"] if r["name"].startswith("Wb-weighted")]
     assert capped and all(math.isinf(r["value"]) and not r["satisfied"] for r in capped)

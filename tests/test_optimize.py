@@ -275,3 +275,11 @@ def test_check_gradients_passes_on_the_wagon_and_fails_on_a_wrong_derivative(tmp
         assert any("disagree beyond 0.0001" in line and "objective term test_wrong_gradient" in line for line in out)
     finally:
         design.OBJECTIVES.pop("test_wrong_gradient")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ice.yaml", "track_pads.yaml", "bogie.yaml"])
+def test_check_gradients_passes_on_the_shipped_design_problems(name, capsys):
+    # Reference: finite differences; rows within the round-off of the difference quotient are not compared
+    assert main_wrapper(optimize_main, [config_path(name), "--check-gradients"]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "PASS"

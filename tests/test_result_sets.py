@@ -18,6 +18,7 @@ import textwrap
 import time
 
 import pytest
+import yaml
 
 from conftest import ROOT, config_path
 from trackopt.errors import ConfigError
@@ -43,10 +44,15 @@ WRITER = textwrap.dedent(f"""
     files = {{f"f{{i}}.txt": slow(f"f{{i}}") for i in range({N_FILES})}}
     if tag.endswith("odd"):  # a set with one file fewer: the older set's extra file must go with it
         files.pop(f"f{N_FILES - 1}.txt")
+    import signal
     try:
         write_set(out, files, "result.json", {{"tag": tag}})
+        rc = 0
     except KeyboardInterrupt:  # raised when the save is complete
-        sys.exit(interrupts.exit_status())
+        rc = interrupts.exit_status()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as trackopt.cli.run ends: a late signal changes nothing
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sys.exit(rc)
 """)
 
 
@@ -117,8 +123,8 @@ def test_an_interrupted_save_leaves_one_complete_set(tmp_path, sig):
         found = _complete_set(out)
         assert found in (previous, tag)
         if sig != signal.SIGKILL:  # SIGINT / SIGTERM wait for the save: the new set is there
-            # (130 / 143 from a signal during the save; after it, the process ends as it ends)
-            assert found == tag and rc in (128 + sig, 0, -sig), (rc, found, proc.stderr.read())
+            # (130 / 143 from a signal during the save; 0 when it came after the save)
+            assert found == tag and rc in (128 + sig, 0), (rc, found, proc.stderr.read())
         assert (out / "user" / "keep.txt").read_text() == "keep"
         previous = found
     rerun = _start(out, "final", pause=0.0)  # a rerun clears what a killed switch left beside the folder
@@ -182,3 +188,165 @@ def test_a_full_disk_while_saving_keeps_the_previous_set_and_says_so_in_one_line
     assert len(err) == 1 and err[0].startswith("error: cannot write the output: No space left on device (")
     assert _complete_set(out) == "old"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(SET_PREFIX)]
+
+
+# ----- where the folder cannot be switched in one step ------------------------------------------------------
+def _old_set_with_user_files(out):
+    write_set(str(out), {f"f{i}.txt": (lambda p, i=i: write_text(p, f"old f{i}\n")) for i in range(3)},
+              "result.json", {"tag": "old"})
+    (out / "notes.txt").write_text("mine")
+    (out / "sub").mkdir()
+    (out / "sub" / "data.csv").write_text("1,2")
+
+
+def _user_files_intact(out):
+    assert (out / "notes.txt").read_text() == "mine" and (out / "sub" / "data.csv").read_text() == "1,2"
+
+
+def test_without_an_atomic_exchange_two_renames_switch_the_set(tmp_path, monkeypatch):
+    import trackopt.io as tio
+
+    monkeypatch.setattr(tio, "_exchange", lambda a, b: False)  # macOS, an old glibc, some network file systems
+    out = tmp_path / "res"
+    _old_set_with_user_files(out)
+    write_set(str(out), {"f0.txt": lambda p: write_text(p, "new f0\n")}, "result.json", {"tag": "new"})
+    assert _complete_set(out) == "new"
+    _user_files_intact(out)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(SET_PREFIX)]
+
+
+@pytest.mark.slow
+def test_a_kill_between_the_two_renames_loses_neither_the_set_nor_the_users_files(tmp_path):
+    # The fallback's gap: out renamed away, the new set not yet in place. The next save repairs it.
+    out = tmp_path / "res"
+    _old_set_with_user_files(out)
+    code = textwrap.dedent(f"""
+        import os, trackopt.io as tio
+        tio._exchange = lambda a, b: False
+        real = os.rename
+        def rename(a, b):
+            real(a, b)
+            if str(b).endswith("-old"):
+                os._exit(9)  # killed right after the first rename
+        os.rename = rename
+        tio.write_set({str(out)!r}, {{"f0.txt": lambda p: tio.write_text(p, "new f0\\n")}}, "result.json", {{"tag": "new"}})
+        """)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 9 and not out.exists()
+    write_set(str(out), {"f0.txt": lambda p: write_text(p, "later f0\n")}, "result.json", {"tag": "later"})
+    assert _complete_set(out) == "later"
+    _user_files_intact(out)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(SET_PREFIX)]
+
+
+def test_a_folder_that_cannot_be_renamed_is_written_in_place(tmp_path, monkeypatch):
+    # A sticky parent (/tmp, a shared scratch folder) lets a user write into --out but not rename it.
+    import errno
+
+    import trackopt.io as tio
+
+    def refused(a, b):
+        raise OSError(errno.EPERM, "Operation not permitted", b)
+
+    monkeypatch.setattr(tio, "_exchange", refused)
+    out = tmp_path / "res"
+    _old_set_with_user_files(out)
+    inode = out.stat().st_ino
+    write_set(str(out), {"f0.txt": lambda p: write_text(p, "new f0\n")}, "result.json", {"tag": "new"})
+    assert _complete_set(out) == "new" and out.stat().st_ino == inode
+    _user_files_intact(out)
+
+
+def test_the_working_folder_is_written_in_place(tmp_path, monkeypatch):
+    # --out . : a switch would leave the process (and a user's shell) in the old copy of the folder
+    out = tmp_path / "res"
+    _old_set_with_user_files(out)
+    inode = out.stat().st_ino
+    monkeypatch.chdir(out)
+    write_set(".", {"f0.txt": lambda p: write_text(p, "new f0\n")}, "result.json", {"tag": "new"})
+    assert _complete_set(out) == "new" and out.stat().st_ino == inode and os.path.samefile(os.getcwd(), out)
+
+
+def test_a_full_disk_in_place_keeps_the_older_set(tmp_path, monkeypatch):
+    import errno
+
+    import trackopt.io as tio
+
+    monkeypatch.setattr(tio, "_exchange", lambda a, b: (_ for _ in ()).throw(OSError(errno.EXDEV, "cross-device")))
+    out = tmp_path / "res"
+    _old_set_with_user_files(out)
+    real = tio.write_json
+
+    def full(path, obj):
+        if os.path.basename(path).startswith(tio.TEMP_PREFIX):  # the marker's temporary: the disk is full
+            raise OSError(errno.ENOSPC, "No space left on device", path)
+        return real(path, obj)
+
+    monkeypatch.setattr(tio, "write_json", full)
+    with pytest.raises(OSError):
+        write_set(str(out), {"f0.txt": lambda p: write_text(p, "new f0\n")}, "result.json", {"tag": "new"})
+    assert _complete_set(out) == "old"
+    _user_files_intact(out)
+
+
+def test_a_users_folder_that_cannot_go_back_is_kept_and_a_rerun_restores_it(tmp_path, monkeypatch):
+    # After the switch the user's folders are moved back from the old copy; if that fails (a folder that is
+    # a mount point, say), nothing of them is deleted, and the next save puts them back.
+    out = tmp_path / "res"
+    _old_set_with_user_files(out)
+    real = os.rename
+
+    def rename(a, b):
+        if os.path.basename(str(a)) == "sub" and SET_PREFIX in str(a):
+            raise OSError(16, "Device or resource busy", str(a))
+        return real(a, b)
+
+    monkeypatch.setattr(os, "rename", rename)
+    with pytest.raises(OSError):
+        write_set(str(out), {"f0.txt": lambda p: write_text(p, "new f0\n")}, "result.json", {"tag": "new"})
+    monkeypatch.undo()
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith(SET_PREFIX)]
+    assert len(kept) == 1 and (kept[0] / "sub" / "data.csv").read_text() == "1,2"
+    assert _complete_set(out) == "new"
+    write_set(str(out), {"f0.txt": lambda p: write_text(p, "later f0\n")}, "result.json", {"tag": "later"})
+    assert _complete_set(out) == "later"
+    _user_files_intact(out)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(SET_PREFIX)]
+
+
+@pytest.mark.slow
+def test_an_interrupt_after_the_optimiser_finished_saves_its_result(tmp_path):
+    # SIGINT while the optimum's report is computed (after the last outer iteration): the result is saved,
+    # marked interrupted, exit 130; nothing is lost to "no design to report".
+    cfg = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    cfg["design"]["optimizer"] = {"starts": 2, "outer_iterations": 2}
+    path = tmp_path / "wagon.yaml"
+    path.write_text(yaml.safe_dump(cfg, allow_unicode=True))
+    out = tmp_path / "out"
+    code = textwrap.dedent(f"""
+        import os, signal, sys
+        from trackopt import interrupts
+        from trackopt.cli import main_wrapper
+        from trackopt.design.problem import Problem
+        from trackopt.optimize import main
+        interrupts.install()
+        real, calls = Problem.report, []
+        def report(self, theta, tol=1e-6):
+            calls.append(1)
+            if len(calls) == 2:  # the optimum's report
+                os.kill(os.getpid(), signal.SIGINT)
+            return real(self, theta, tol)
+        Problem.report = report
+        sys.exit(main_wrapper(main, [{str(path)!r}, "--out", {str(out)!r}]))
+        """)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, MPLBACKEND="Agg"))
+    assert proc.returncode == 130, proc.stderr[-2000:]
+    assert "no design to report" not in proc.stderr and "Traceback" not in proc.stderr
+    result = json.loads((out / "result.json").read_text())
+    assert result["interrupted"] and _set_is_whole(out)
+
+
+def _set_is_whole(out) -> bool:
+    names = json.loads((out / "result.json").read_text())["files"]
+    return all((out / n).exists() for n in names)

@@ -378,3 +378,12 @@ def test_a_random_profile_named_on_the_command_line_keeps_the_configs_wavelength
     assert notes == [f"random profile: german_low, wavelengths {band_m[0]:g}–{band_m[1]:g} m ({rule})"]
     expected = float(variance(track_spectrum("german_low"), *band_from_wavelengths(*band_m)))
     assert float(np.mean(np.asarray(profile.z_m) ** 2)) == pytest.approx(expected, rel=1e-9)
+
+
+def test_a_spectrum_named_on_the_command_line_takes_only_the_ends_the_config_moved():
+    # configs/track_pads.yaml extends german_low to 150 m and keeps its 0.5 m end: fra4 named on the
+    # command line keeps its own 1.5 m end (FRA's stated range is 1.5-300 m) and takes the 150 m
+    notes = []
+    track_pads = trackopt.load(config_path("track_pads.yaml"))
+    cli_mod.parse_input("random:spectrum=fra4,length=3 km,dx=0.2 m", track_pads, 83.3, notes=notes)
+    assert notes == ["random profile: fra4, wavelengths 1.5–150 m (the config's range)"]

@@ -19,7 +19,7 @@ import sys as _sys
 if _sys.argv[:1] == ["-m"]:  # ``python -m trackopt.X`` is importing its package: an interrupt during the imports
     from . import interrupts as _interrupts  # ends it quietly (the command installs its own handler)
 
-    _interrupts.install_early()
+    _interrupts.install_early()  # (only where the command is trackopt's own)
 
 from ._compile.flags import configure_xla_cpu  # noqa: E402
 

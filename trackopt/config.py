@@ -306,8 +306,9 @@ def _template_vehicle(vehicle: dict, base_dir: str | None = None):
         for key in given:
             if key not in specs and key in plain:
                 chosen = ", ".join(f"{k}: {v}" for k, v in options.items())
+                added = sorted(set(specs) - set(plain))
                 raise ConfigError(f"vehicle.parameters.{key}", f"not a parameter of {name} with {chosen}: those "
-                                  f"options replace it (its parameters: {', '.join(sorted(set(specs) - set(plain)))})")
+                                  "options replace it" + (f" (theirs: {', '.join(added)})" if added else ""))
     check_keys(given, tuple(specs), "vehicle.parameters")
     params: dict[str, float] = {}
     # defaults first, then groups, then individual values

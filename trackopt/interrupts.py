@@ -32,7 +32,7 @@ import sys
 import threading
 import time
 
-__all__ = ["install", "install_early", "request", "requested", "check", "reset", "exit_status", "deferred", "abandonable",
+__all__ = ["install", "install_early", "running_a_trackopt_command", "note_result", "request", "requested", "check", "reset", "exit_status", "deferred", "abandonable",
            "program_name", "WATCHDOG_GRACE_S"]
 
 #: Seconds the watchdog gives Python's own handler before it ends an abandonable run.
@@ -43,6 +43,7 @@ _signum = signal.SIGINT
 _deferring = 0  # depth of deferred() blocks
 _pending = False  # a signal arrived inside deferred()
 _abandonable = 0  # depth of abandonable() blocks
+_holding = False  # a computed result exists (note_result): the watchdog never abandons the run then
 _message = "interrupted"
 _installed = False
 
@@ -88,13 +89,16 @@ def _watchdog(fd: int) -> None:
             return
         if not data:
             return
+        signum = data[-1]
+        if signum not in (signal.SIGINT, signal.SIGTERM):  # another handler's signal: not an interrupt
+            continue
         time.sleep(WATCHDOG_GRACE_S)
         # still in a phase that holds nothing (the handler did not run, or its KeyboardInterrupt was swallowed
         # in a garbage-collection callback, or the unwinding waits for a compiling thread): end it here
-        if _deferring or not _abandonable:
+        if _deferring or _holding or not _abandonable:
             continue
         print(f"{_prog()}: {_message}", file=sys.stderr, flush=True)
-        os._exit(128 + (data[-1] or signal.SIGINT))
+        os._exit(128 + signum)
 
 
 def install() -> None:
@@ -122,11 +126,20 @@ def _leave(signum, frame):
     os._exit(128 + signum)
 
 
+def running_a_trackopt_command() -> bool:
+    """Whether this process is ``python -m trackopt.X`` (its command line names a trackopt module)."""
+    argv = getattr(sys, "orig_argv", [])
+    if "-m" not in argv[:-1]:
+        return False
+    return argv[argv.index("-m") + 1].split(".")[0] == "trackopt"
+
+
 def install_early() -> None:
     """For ``python -m trackopt.X`` while its modules are imported (JAX's import takes seconds): SIGINT and
     SIGTERM end the process at once with their exit status, before anything has been written;
-    :func:`install` replaces this when the command starts."""
-    if threading.current_thread() is threading.main_thread():
+    :func:`install` replaces this when the command starts. Any other program (a user's own ``python -m
+    tool`` that imports trackopt) keeps its handlers."""
+    if threading.current_thread() is threading.main_thread() and running_a_trackopt_command():
         signal.signal(signal.SIGINT, _leave)
         signal.signal(signal.SIGTERM, _leave)
 
@@ -154,16 +167,25 @@ def check() -> None:
 
 
 def reset() -> None:
-    """Forget a recorded interrupt."""
-    global _requested, _pending, _signum
-    _requested = _pending = False
+    """Forget a recorded interrupt (and that a result is held)."""
+    global _requested, _pending, _signum, _holding
+    _requested = _pending = _holding = False
     _signum = signal.SIGINT
 
 
+def note_result() -> None:
+    """Say that a computed result now exists (an optimisation's first outer iteration has finished): from
+    here on the watchdog never ends the run, whatever phase the caller declared abandonable, and an
+    interrupt acts where the run can save what it has."""
+    global _holding
+    _holding = True
+
+
 @contextlib.contextmanager
-def deferred():
+def deferred(raise_pending: bool = True):
     """A block that a signal does not interrupt (writing a result set): the signal is recorded, and
-    KeyboardInterrupt is raised when the block ends."""
+    KeyboardInterrupt is raised when the block ends (with ``raise_pending=False`` it stays recorded:
+    :func:`requested` says so, for a caller that marks its result interrupted instead)."""
     global _deferring, _pending
     _deferring += 1
     try:
@@ -172,7 +194,8 @@ def deferred():
         _deferring -= 1
         if not _deferring and _pending:
             _pending = False
-            raise KeyboardInterrupt
+            if raise_pending:
+                raise KeyboardInterrupt
 
 
 @contextlib.contextmanager

@@ -85,9 +85,11 @@ def locked(out: str, what: str = "run", lock_name: str = ".lock", reentrant: boo
     A second run into the same folder is refused at once with a ConfigError naming ``--out``. The lock is
     an advisory ``flock`` that goes with the process, so a killed run never leaves the folder locked.
     ``reentrant``: join a lock this process already holds on ``out`` (a CLI locks the folder before its
-    work, the result's save then locks it again) instead of being refused by it. Where ``fcntl`` is
-    missing (Windows) runs are not locked.
+    work, the result's save then locks it again) instead of being refused by it. A folder the lock made
+    is removed again if the run wrote nothing into it. Where ``fcntl`` is missing (Windows) runs are not
+    locked.
     """
+    created = not os.path.lexists(out)
     os.makedirs(out, exist_ok=True)
     key = os.path.realpath(out)
     if reentrant and key in _HELD:
@@ -120,6 +122,13 @@ def locked(out: str, what: str = "run", lock_name: str = ".lock", reentrant: boo
             yield
         finally:
             _HELD.pop(key, None)
+            if created:  # a run that wrote nothing into the folder it made leaves no folder behind
+                try:
+                    if os.listdir(out) == [lock_name]:
+                        os.unlink(os.path.join(out, lock_name))
+                        os.rmdir(out)
+                except OSError:
+                    pass
     finally:
         fh.close()
 
@@ -147,17 +156,24 @@ def _exchange(a: str, b: str) -> bool:
     raise OSError(err, os.strerror(err), b)
 
 
+#: A staging folder's list of the set it holds (written first, so that what a killed run left can be told
+#: from a user's entries); a temporary file's name, never part of a set.
+_NAMES = TEMP_PREFIX + "set-names.json"
+
+
 def _set_names(folder: str, marker: str) -> set:
-    """The files of the result set in ``folder``: its marker and the names the marker lists."""
-    try:
-        with open(os.path.join(folder, marker), encoding="utf-8") as fh:
-            listed = json.load(fh).get("files", [])
-    except (OSError, ValueError, AttributeError):
-        listed = []
+    """The files of the result set in ``folder``: its marker, the names the marker lists and, in a staging
+    folder, the names it was made for."""
     names = {marker}
-    for name in listed if isinstance(listed, list) else []:
-        if isinstance(name, str) and name and os.path.basename(name) == name and not name.startswith("."):
-            names.add(name)
+    for path, key in ((os.path.join(folder, marker), "files"), (os.path.join(folder, _NAMES), "files")):
+        try:
+            with open(path, encoding="utf-8") as fh:
+                listed = json.load(fh).get(key, [])
+        except (OSError, ValueError, AttributeError):
+            continue
+        for name in listed if isinstance(listed, list) else []:
+            if isinstance(name, str) and name and os.path.basename(name) == name and not name.startswith("."):
+                names.add(name)
     return names
 
 
@@ -173,35 +189,65 @@ def _staging_folders(out: str) -> list[str]:
             and os.path.isdir(os.path.join(parent, n)) and not os.path.islink(os.path.join(parent, n))]
 
 
+def _dispose(folder: str, out: str, set_names: set, lock_name: str = ".lock") -> None:
+    """Empty and remove a staging folder without losing anything of the user's: the files of a result set
+    (``set_names``), temporaries and the lock file are removed, an entry that ``out`` holds too (a carried
+    hard link: the same file) is removed, and any other entry (a user's file or folder not yet moved back)
+    goes back into ``out``. An entry that cannot go back (``out`` holds another file of that name) stays,
+    and with it the folder."""
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return
+    for entry in entries:
+        target = os.path.join(out, entry.name)
+        is_dir = entry.is_dir(follow_symlinks=False)
+        try:
+            if not is_dir and (entry.name in set_names or entry.name.startswith(TEMP_PREFIX)
+                               or entry.name == lock_name):
+                os.unlink(entry.path)
+            elif os.path.lexists(target):
+                if not is_dir and os.path.samefile(entry.path, target):
+                    os.unlink(entry.path)
+            else:
+                os.rename(entry.path, target)
+        except OSError:
+            pass
+    try:
+        os.rmdir(folder)
+    except OSError:
+        pass
+
+
 def _recover(out: str, marker: str) -> None:
     """Clear what a run killed while switching result sets left beside ``out``: a staging folder holds a
-    new set not yet switched in, or the old set switched out, with the user's folders of ``out`` that were
-    not yet moved back. Those folders go back into ``out``; the rest is removed. An ``out`` without a set
-    (a first run killed before its switch, or the fallback killed between its two renames) takes a
-    staging folder's complete set."""
-    import shutil
-
+    new set not yet switched in, or the old set switched out, with the user's entries of ``out`` not yet
+    moved back. Those go back into ``out``, the rest is removed (:func:`_dispose`). An ``out`` without a
+    set (a first run killed before its switch, or the two-rename fallback killed between its renames)
+    takes a staging folder's complete set first."""
     for folder in _staging_folders(out):
+        names = _set_names(folder, marker)
         if not os.path.exists(os.path.join(out, marker)) and os.path.exists(os.path.join(folder, marker)):
-            for name in sorted(_set_names(folder, marker) - {marker}):
-                if os.path.lexists(os.path.join(folder, name)):
+            for name in sorted(names - {marker}):
+                if os.path.isfile(os.path.join(folder, name)):
                     os.replace(os.path.join(folder, name), os.path.join(out, name))
             os.replace(os.path.join(folder, marker), os.path.join(out, marker))
-        for entry in os.scandir(folder):
-            if entry.is_dir(follow_symlinks=False) and not os.path.lexists(os.path.join(out, entry.name)):
-                os.rename(entry.path, os.path.join(out, entry.name))
-        shutil.rmtree(folder, ignore_errors=True)
+        _dispose(folder, out, names)
 
 
 def _carry(out: str, staged: str, skip: set) -> list[str] | None:
     """Hard-link the entries of ``out`` that belong to no result set (the lock file, a user's files) into
-    ``staged``; returns the names of the user's folders (moved after the switch), or None when a file cannot
-    be linked (another file system, links refused): then the set is written in place."""
+    ``staged``; returns the names of the user's folders (moved after the switch), or None when the folder
+    cannot be switched: a file that cannot be linked (another file system, links refused) or a folder that
+    is a mount point. Then the set is written in place."""
     folders = []
+    device = os.stat(out).st_dev
     for entry in os.scandir(out):
         if entry.name in skip or entry.name.startswith(TEMP_PREFIX):
             continue
         if entry.is_dir(follow_symlinks=False):
+            if entry.stat(follow_symlinks=False).st_dev != device:
+                return None
             folders.append(entry.name)
             continue
         try:
@@ -209,6 +255,15 @@ def _carry(out: str, staged: str, skip: set) -> list[str] | None:
         except OSError:
             return None
     return folders
+
+
+def _in_use_as_cwd(folder: str) -> bool:
+    """Whether the working folder is ``folder`` or inside it (a switch would leave it in the old copy)."""
+    try:
+        cwd = os.path.realpath(os.getcwd())
+    except OSError:
+        return False
+    return cwd == folder or cwd.startswith(folder + os.sep)
 
 
 def write_set(out: str, files: dict, marker: str, marker_obj: dict, what: str = "run") -> list[str]:
@@ -221,14 +276,13 @@ def write_set(out: str, files: dict, marker: str, marker_obj: dict, what: str = 
     belong to no result set (a user's files and folders) stay. Files of the previous set that the new one
     does not write go with it. SIGINT and SIGTERM wait until the switch is done (:func:`trackopt.interrupts
     .deferred`), so only a kill -9 or a power cut can stop a save midway, and then the old set stays
-    whole; a rerun clears what is left beside ``out``. Where no folder can be made beside ``out`` (its
-    parent is read-only, ``out`` is a mount point or on a file system without hard links), the set is
-    written into ``out`` itself: every file first under a temporary name, then renamed into place with the
-    marker last, so only a kill in those milliseconds can mix the sets. Holds :func:`locked` on ``out``.
-    Returns the paths of the set in ``out``, the marker last.
+    whole; a rerun clears what is left beside ``out``, and nothing of the user's is ever deleted. Where the
+    folder cannot be switched (its parent is read-only or sticky, ``out`` is a mount point or holds one,
+    is on a file system without hard links, or is the working folder), the set is written into ``out``
+    itself: every file first under a temporary name, the marker too, then each renamed into place with
+    the marker last, so only a kill in those milliseconds can mix the sets. Holds :func:`locked` on
+    ``out``. Returns the paths of the set in ``out``, the marker last.
     """
-    import shutil
-
     from . import interrupts
 
     out_real = os.path.realpath(out)  # a folder reached by a link: its target is replaced, not the link
@@ -240,34 +294,37 @@ def write_set(out: str, files: dict, marker: str, marker_obj: dict, what: str = 
         old = _set_names(out_real, marker)
         with interrupts.deferred():
             staged = None
-            try:
-                staged = tempfile.mkdtemp(prefix=f"{SET_PREFIX}{os.path.basename(out_real)}-",
-                                          dir=os.path.dirname(out_real))
-            except OSError:
-                pass
+            if not _in_use_as_cwd(out_real):
+                try:
+                    staged = tempfile.mkdtemp(prefix=f"{SET_PREFIX}{os.path.basename(out_real)}-",
+                                              dir=os.path.dirname(out_real))
+                    write_json(os.path.join(staged, _NAMES), {"files": names})
+                except OSError:
+                    staged = None
             switched = False
             try:
                 folders = None if staged is None else _carry(out_real, staged, old | set(names))
-                if folders is None:
-                    _write_in_place(out_real, files, marker, marker_obj, old)
-                else:
+                if folders is not None:
                     os.chmod(staged, os.stat(out_real).st_mode & 0o7777)
                     for name, write in files.items():
                         write(os.path.join(staged, name))
                     write_json(os.path.join(staged, marker), {**marker_obj, "files": names})
                     try:
                         switched = _switch(staged, out_real)
-                    except OSError as exc:
-                        if exc.errno not in (errno.EXDEV, errno.EBUSY):
-                            raise
-                    if switched:  # staged now holds the previous set and the user's folders
-                        for name in folders:
-                            os.rename(os.path.join(staged, name), os.path.join(out_real, name))
-                    else:  # out is a mount point: write in place
-                        _write_in_place(out_real, files, marker, marker_obj, old)
+                    except OSError:  # not switchable here (EXDEV, EBUSY, EPERM of a sticky parent, ...)
+                        switched = False
+                if switched:  # staged now holds the previous set; the user's folders go back
+                    try:
+                        os.unlink(os.path.join(out_real, _NAMES))
+                    except OSError:
+                        pass
+                    for name in folders:
+                        os.rename(os.path.join(staged, name), os.path.join(out_real, name))
+                else:
+                    _write_in_place(out_real, files, marker, marker_obj, old)
             finally:
-                if staged is not None and os.path.isdir(staged):
-                    shutil.rmtree(staged, ignore_errors=True)
+                if staged is not None:
+                    _dispose(staged, out_real, old | set(names))
     return [os.path.join(out, name) for name in names]
 
 
@@ -287,25 +344,28 @@ def _switch(staged: str, out: str) -> bool:
 
 
 def _write_in_place(out: str, files: dict, marker: str, marker_obj: dict, old: set) -> None:
-    """The fallback of :func:`write_set`: every file under a temporary name first, then each renamed into
-    place, the files of the previous set it does not write removed, and the marker last."""
+    """The fallback of :func:`write_set`: every file and the marker under temporary names first (so that a
+    full disk stops it before anything of the old set is touched), then the old marker removed, each file
+    renamed into place, the old set's other files removed, and the marker renamed in last."""
     names = list(files) + [marker]
     temps = {}
     try:
         for name, write in files.items():
             temps[name] = os.path.join(out, f"{TEMP_PREFIX}set-{name}")
             write(temps[name])
+        temps[marker] = os.path.join(out, f"{TEMP_PREFIX}set-{marker}")
+        write_json(temps[marker], {**marker_obj, "files": names})
         marker_path = os.path.join(out, marker)
         if os.path.exists(marker_path):
             os.unlink(marker_path)
-        for name, tmp in temps.items():
-            os.replace(tmp, os.path.join(out, name))
+        for name in names[:-1]:
+            os.replace(temps[name], os.path.join(out, name))
         for name in old - set(names):
             try:
                 os.unlink(os.path.join(out, name))
             except OSError:
                 pass
-        write_json(marker_path, {**marker_obj, "files": names})
+        os.replace(temps[marker], marker_path)
     finally:
         for tmp in temps.values():
             if os.path.exists(tmp):

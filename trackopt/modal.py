@@ -54,6 +54,9 @@ __all__ = [
     "modes_table",
     "rigid_root_count",
     "check_resolved",
+    "rigid_roots",
+    "mode_root",
+    "OSCILLATION_SHARE",
 ]
 
 
@@ -536,3 +539,37 @@ def check_resolved(modes: ComplexModes, M, C, K, dof_names=None) -> None:
         f"the largest root, |λ| = {mag[top]:.3g} rad/s{where}, is over {1 / RIGID_RTOL_COMPLEX:.0e} times above "
         f"{int(np.count_nonzero(rigid)) - n_structural} mode(s), which then read as rigid (0 Hz): a damping far "
         "above critical or a series element with a tiny c; check those values")
+
+
+# ---------------------------------------------------------------------------------------------------
+# Which root is which body's mode
+# ---------------------------------------------------------------------------------------------------
+
+
+def rigid_roots(lam):
+    """Structural rigid-body roots: |λ| within the eigen-solver's rigid tolerance of zero."""
+    mag = jnp.abs(lam)
+    return mag <= RIGID_RTOL_COMPLEX * jnp.max(mag)
+
+
+#: A DOF's mode oscillates when its best oscillating root holds at least this share of the kinetic energy
+#: share that its best real (overdamped) root holds; otherwise the mode counts as overdamped.
+OSCILLATION_SHARE = 1.0
+
+
+def mode_root(modes, M, dof: int, n_massive: int):
+    """The root of the mode dominated by DOF ``dof``: ``(index, oscillates)`` (traced, no derivative).
+
+    Each root's kinetic-energy share in the DOF is ``|φ_d|² M_dd / Σ_j |φ_j|² M_jj`` (massive DOFs).
+    The mode is the oscillating root (``Im λ > 0``, not rigid) with the largest share; it ``oscillates``
+    unless a real, overdamped root holds a larger share of the DOF (then the DOF's motion no longer has
+    a frequency: a window is violated, and band avoidance would be meaningless).
+    """
+    phi = jax.lax.stop_gradient(modes.shapes[:n_massive])
+    m = jax.lax.stop_gradient(jnp.real(jnp.diag(M))[:n_massive])
+    energy = (jnp.abs(phi) ** 2) * m[:, None]
+    share = energy[dof] / jnp.maximum(jnp.sum(energy, axis=0), 1e-300)
+    osc = (modes.damped_frequencies > 0) & ~modes.is_rigid
+    best = jnp.argmax(jnp.where(osc, share, -1.0))
+    real_best = jnp.max(jnp.where(modes.is_overdamped, share, 0.0))
+    return best, share[best] >= OSCILLATION_SHARE * real_best

@@ -8,7 +8,6 @@ shell over :func:`trackopt.design.optimize`.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import re
 import sys
@@ -105,26 +104,30 @@ def main(argv: list[str] | None = None) -> int:
     with locked(out, "optimize run"):  # before the work: a second run into this folder is refused at once
         _say(f"optimising {len(pr.variables)} variables, {len(pr.constraint_labels)} constraint entries, "
              f"{pr.n_cases} load case(s), {n_starts} starts (compiling on first use) ...")
-        with contextlib.ExitStack() as phase:
-            # until the first outer iteration an interrupt loses nothing: it acts at once, even in a compilation
-            phase.enter_context(interrupts.abandonable(nothing))
 
-            def progress(entry):
-                phase.close()  # a design exists now: an interrupt waits for the running program and saves it
-                _say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "
-                     f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
+        def progress(entry):
+            _say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "
+                 f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
 
-            try:
-                result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)
-            except KeyboardInterrupt:
-                _say(nothing)
-                return interrupts.exit_status()
+        result, saved = None, False
         try:
+            # until the first outer iteration an interrupt loses nothing: it acts at once, even in a compilation;
+            # once a design exists (interrupts.note_result) the optimiser stops and returns it
+            with interrupts.abandonable(nothing):
+                result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)
             with interrupts.deferred():  # the report and the save of a computed result are not interrupted
                 print(result.table())
                 result.save(out, progress=_say)
+                saved = True
         except KeyboardInterrupt:
-            _say(f"interrupted: the result was written to {out} first")
+            if result is None:
+                _say(nothing)
+            elif saved:
+                _say(f"interrupted: the result was written to {out} first")
+            else:  # the interrupt landed between the optimiser and its save: save now
+                with interrupts.deferred(raise_pending=False):
+                    result.save(out, progress=_say)
+                _say(f"interrupted: the result was written to {out}")
             return interrupts.exit_status()
     if result.result.interrupted:
         _say("interrupted: the best design found so far was written")

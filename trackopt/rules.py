@@ -7,7 +7,8 @@ inertance (its internal node would have no equation, as a series element with c 
 contact without a positive creep coefficient, conicity, radius, contact half-distance or speed. The same
 rules hold wherever a value can be changed after the config was read:
 
-* a design variable's bounds and a study axis' bounds (:func:`check_range`);
+* a design variable's bounds and a study axis' bounds (:func:`check_range`), also where they move a point
+  where an element attaches to a body with imported modes beyond its stations;
 * a load case's overrides and factors (:func:`violation` on the case's parameters);
 * each design of a study (:func:`trackopt.study.validity.status_fn`).
 """
@@ -35,11 +36,15 @@ class Rule:
     expr: Expr
     kind: str
     strict: bool
+    #: What is expected, in words, where "a positive <kind>" does not say it (default: that).
+    expectation: str = ""
 
     def holds(self, value):
         return value > 0 if self.strict else value >= 0
 
     def expected(self) -> str:
+        if self.expectation:
+            return self.expectation
         what = self.kind.replace("_", " ")
         return f"a positive {what}" if self.strict else f"a non-negative {what}"
 
@@ -81,6 +86,23 @@ def rules(model: Model) -> tuple[Rule, ...]:
     for c in net.contacts:
         for field, expr in c.values.items():
             add(f"{field} of contact '{c.name}'", expr, CONTACT_KINDS.get(field, "speed"), True)
+    # imported modes: an element attaches within the stations (the shapes are not extrapolated beyond them)
+    for body in net.bodies:
+        for bend in body.bendings:
+            data = getattr(bend, "data", None)
+            if data is None:
+                continue
+            lo, hi = data.stations_m[0], data.stations_m[-1]
+            tol = 1e-6 * (hi - lo)
+            for e in net.elements:
+                for end in (e.a, e.b):
+                    if end.kind == "body" and end.name == body.name and not end.x.is_constant:
+                        where = f"the attachment of element '{e.name}' to '{body.name}'"
+                        inside = f"a point within the stations [{lo:g}, {hi:g}] m (shapes are not extrapolated)"
+                        out.append(Rule(f"{where} (its distance beyond the first modal station)",
+                                        end.x + Expr(tol - lo), "length", False, inside))
+                        out.append(Rule(f"{where} (its distance before the last modal station)",
+                                        -end.x + Expr(hi + tol), "length", False, inside))
     return tuple(out)
 
 

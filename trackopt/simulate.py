@@ -38,7 +38,8 @@ from . import profiles
 from .cli import enable_compilation_cache, run, say
 from .config import load
 from .errors import ConfigError, suggest
-from .io import check_out_dir
+from . import interrupts
+from .io import check_out_dir, locked
 from .limits import MEMORY_FRACTION, memory_limit
 from .network import with_speed
 from .outputs import outputs as _outs
@@ -266,7 +267,11 @@ def parse_input(spec: str, model, speed_m_s: float, where: str = "--input", memo
         # for a spectrum named here too, as in the frequency domain, unless this input gives its own
         rule = "the spectrum's stated range"
         if sc is not None and sc.track_wavelengths_m is not None:
+            # the config's own choice: where it moved an end of its spectrum's stated range, that end moves
             lo, hi = sc.track_wavelengths_m
+            stated = track_spectrum(sc.track_spectrum)
+            lo = lo if lo != stated.wavelength_min_m else spec_obj.wavelength_min_m
+            hi = hi if hi != stated.wavelength_max_m else spec_obj.wavelength_max_m
             spec_obj = dataclasses.replace(spec_obj, wavelength_min_m=float(lo), wavelength_max_m=float(hi))
             rule = "the config's range"
         given = {k: _q(f, k, kind, where) for k in ("wavelength_min", "wavelength_max") if k in f}
@@ -410,16 +415,20 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.config))[0] + "-simulate")
     check_out_dir(out)
     max_steps = max(200_000, int(30_000 * duration))
-    # diffrax's failure channel (throw=False): the solve is the same, a failure comes back in the result
-    from . import interrupts
-
-    with interrupts.abandonable("interrupted: nothing written"):
-        sim = simulate(model, profile=profile, t_s=t_s, speed_m_s=speed, outputs=specs, x0=x0, solver=args.solver,
-                       max_steps=max_steps, throw=False)
-    _check_solver_result(sim.trajectory.result, max_steps, sim=sim, model=model, solver=args.solver)
-    print(sim.table())
-    _warn_lift_off(model, sim)
-    sim.save(out, progress=say)
+    with locked(out, "simulate run"):  # before the work: a second run into this folder is refused at once
+        # diffrax's failure channel (throw=False): the solve is the same, a failure comes back in the result
+        with interrupts.abandonable("interrupted: nothing written"):
+            sim = simulate(model, profile=profile, t_s=t_s, speed_m_s=speed, outputs=specs, x0=x0,
+                           solver=args.solver, max_steps=max_steps, throw=False)
+        _check_solver_result(sim.trajectory.result, max_steps, sim=sim, model=model, solver=args.solver)
+        try:
+            with interrupts.deferred():  # the table and the save of a computed simulation are not interrupted
+                print(sim.table())
+                _warn_lift_off(model, sim)
+                sim.save(out, progress=say)
+        except KeyboardInterrupt:
+            say(f"interrupted: the result was written to {out} first")
+            return interrupts.exit_status()
     return 0
 
 

@@ -29,7 +29,7 @@ from .._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from ..aggregates import band_distance
 from ..errors import ConfigError, suggest
 from ..hunting import critical_speed_bounded
-from ..modal import damping_ratio
+from ..modal import OSCILLATION_SHARE, damping_ratio, mode_root, rigid_roots  # noqa: F401 (OSCILLATION_SHARE)
 from ..network import body_load
 from ..outputs import Output, OutputSet, outputs
 from ..schema import check_keys, join, number, speeds as parse_speeds
@@ -162,29 +162,6 @@ def _dof_index(model, name, path):
     raise ConfigError(path, f"unknown mode '{name}': name a DOF or its label{suggest(str(name), names + labels)}")
 
 
-#: A DOF's mode oscillates when its best oscillating root holds at least this share of the kinetic energy
-#: share that its best real (overdamped) root holds; otherwise the mode counts as overdamped.
-OSCILLATION_SHARE = 1.0
-
-
-def mode_root(modes, M, dof: int, n_massive: int):
-    """The root of the mode dominated by DOF ``dof``: ``(index, oscillates)`` (traced, no derivative).
-
-    Each root's kinetic-energy share in the DOF is ``|φ_d|² M_dd / Σ_j |φ_j|² M_jj`` (massive DOFs).
-    The mode is the oscillating root (``Im λ > 0``, not rigid) with the largest share; it ``oscillates``
-    unless a real, overdamped root holds a larger share of the DOF (then the DOF's motion no longer has
-    a frequency: a window is violated, and band avoidance would be meaningless).
-    """
-    phi = jax.lax.stop_gradient(modes.shapes[:n_massive])
-    m = jax.lax.stop_gradient(jnp.real(jnp.diag(M))[:n_massive])
-    energy = (jnp.abs(phi) ** 2) * m[:, None]
-    share = energy[dof] / jnp.maximum(jnp.sum(energy, axis=0), 1e-300)
-    osc = (modes.damped_frequencies > 0) & ~modes.is_rigid
-    best = jnp.argmax(jnp.where(osc, share, -1.0))
-    real_best = jnp.max(jnp.where(modes.is_overdamped, share, 0.0))
-    return best, share[best] >= OSCILLATION_SHARE * real_best
-
-
 def damped_mode_hz(case, dof: int, n_massive: int):
     """The damped frequency (Hz) of the mode DOF ``dof`` dominates (:func:`mode_root`), 0 when it does not
     oscillate."""
@@ -304,12 +281,6 @@ class FrequencyRatio:
         limit = self.ratio * ref
         g = jnp.where(limit > 0, 1.0 - f / jnp.where(limit > 0, limit, 1.0), -1.0)
         return g, jnp.broadcast_to(f, ref.shape), limit
-
-
-def rigid_roots(lam):
-    """Structural rigid-body roots: |λ| within the eigen-solver's rigid tolerance of zero."""
-    mag = jnp.abs(lam)
-    return mag <= RIGID_RTOL_COMPLEX * jnp.max(mag)
 
 
 @register_constraint

@@ -450,6 +450,7 @@ def minimize(
                 done = (np.asarray(z_new), np.asarray(fz), np.asarray(violation), np.asarray(lam_new), np.asarray(it),
                         np.asarray(gz).reshape(n_starts, n_con))
                 z, lam, last = z_new, lam_new, done
+                interrupts.note_result()  # a design exists: an interrupt from here on saves it
                 # Raise ρ where the violation did not at least quarter (standard AL safeguard).
                 rho = jnp.where(violation > 0.25 * prev_violation, jnp.minimum(rho * settings.rho_growth,
                                                                               settings.rho_max), rho)

@@ -239,8 +239,8 @@ class Problem:
             return self.model.matrices(with_speed(net, p, self.model.scenario.speed_max_m_s))
         return self.model.matrices(p)
 
-    def _has_undamped_modes(self, mats) -> bool:
-        """Whether the matrices have an oscillatory, non-rigid root with |ζ| <= :data:`~trackopt.response
+    def _undamped_roots(self, mats) -> np.ndarray:
+        """The frequencies (rad/s) of the oscillatory, non-rigid roots with |ζ| <= :data:`~trackopt.response
         .UNDAMPED_ZETA` inside the problem's frequency grid (concrete)."""
         lam = np.asarray(modal.complex_eigenvalues(mats.M, mats.C, mats.K, self.model.n_massless))
         size = np.abs(lam)
@@ -248,7 +248,7 @@ class Problem:
         zeta = -lam.real / np.where(size > 0, size, 1.0)
         f = lam.imag / (2 * np.pi)
         hit = (lam.imag > 0) & ~rigid & (np.abs(zeta) <= UNDAMPED_ZETA) & (f >= self.f_hz[0]) & (f <= self.f_hz[-1])
-        return bool(np.any(hit))
+        return lam.imag[hit]
 
     def _reference_params(self, name, p):
         """The parameters of load case ``name`` with the design variables of ``p``."""
@@ -432,18 +432,20 @@ class Problem:
             mats = self.model.matrices(pc)
             om = modal.undamped_modes_condensed(mats.M, mats.C, mats.K, self.model.n_massless).omega_rad_s
             freqs.append([float(x) / (2 * math.pi) for x in np.asarray(om)])
-            undamped.append(self._has_undamped_modes(self.case_matrices(pc)))
-        if any(undamped):
-            # The response integrals of a case with an undamped mode in the grid are unbounded; the values
-            # the optimiser saw are the grid's (finite) sums, which must not be read as the response.
+            undamped.append(self._undamped_roots(self.case_matrices(pc)))
+        if any(r.size for r in undamped):
+            # The response integrals and peaks an undamped mode drives are unbounded; the values the optimiser
+            # saw are the grid's (finite) sums, which must not be read as the response.
             ev = {k: np.array(v, float) for k, v in ev.items()}
-            band_terms = np.array([_band_driven(t) for t in self.terms], bool)
-            band_entries = np.array([_band_driven(c) for c in self.constraint_specs for _ in c.labels], bool)
-            for ci, flag in enumerate(undamped):
-                if flag:
-                    ev["terms"][ci, band_terms] = np.inf
-                    ev["value"][ci, band_entries] = np.inf
-                    ev["g"][ci, band_entries & self._applies[ci]] = np.inf
+            entries = [c for c in self.constraint_specs for _ in c.labels]
+            for ci, roots in enumerate(undamped):
+                if not roots.size:
+                    continue
+                terms = np.array([_unbounded(t, roots) for t in self.terms], bool)
+                cons = np.array([_unbounded(c, roots) for c in entries], bool)
+                ev["terms"][ci, terms] = np.inf
+                ev["value"][ci, cons] = np.inf
+                ev["g"][ci, cons & self._applies[ci]] = np.inf
         obj = float(self._aggregate(jnp.asarray(ev["terms"])))
         rows = []
         g = ev["g"]
@@ -482,13 +484,18 @@ class Problem:
         }
 
 
-def _band_driven(item) -> bool:
-    """Whether an objective term (or a constraint) is an integral or peak of the response over the band, which
-    an undamped mode makes unbounded: a spectrum term, a transmissibility peak, a travel or wheel-load
-    constraint on the spectrum, a cap on such a term."""
+def _unbounded(item, roots) -> bool:
+    """Whether an undamped mode at ``roots`` (rad/s) makes an objective term or a constraint unbounded: an
+    integral or a peak of the response over the band, or the peak of a periodic response over a speed band
+    in which one of its harmonics passes through such a mode (``V = ω L / 2πk``)."""
     term = getattr(item, "term", None)
     if term is not None:  # max_ratio: a cap on a term
-        return _band_driven(term)
+        return _unbounded(term, roots)
+    points = getattr(item, "points", None)
+    if isinstance(item, Term) and points is not None:
+        w = np.asarray(points[0]).reshape(max(len(item.speeds), 1), -1)  # (speeds, harmonics)
+        lo, hi = w.min(axis=0), w.max(axis=0)
+        return bool(np.any((roots[:, None] >= lo[None, :]) & (roots[:, None] <= hi[None, :])))
     if isinstance(item, Term):
         return bool(OBJECTIVES[item.type].spectrum) or item.type == "peak_transmissibility"
     return "frf" in item.needs

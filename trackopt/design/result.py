@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import frequency, hunting, modal
+from .. import frequency, hunting, interrupts, modal
 from .._compile.cache import identified_program, program_identity
 from .._compile.flags import once_program_options
 from .._numerics.eig import STABLE_RTOL
@@ -34,7 +34,7 @@ from .optimizer import Box, Result, Settings, minimize, sample_starts
 from .problem import Problem, problem as build_problem
 
 __all__ = ["OptimizationResult", "optimize", "check_gradients", "gradient_summary", "settings_of", "GRADIENT_RTOL",
-           "GRADIENT_FLOOR"]
+           "GRADIENT_FLOOR", "ROUNDOFF_EPS"]
 
 
 @dataclasses.dataclass
@@ -657,11 +657,17 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
                        identity=pr.program_identity)
     except BaseException:
         prepared.cancel()
+        with interrupts.deferred(raise_pending=False):
+            prepared.join()  # also on an interrupt or an error: no thread outlives the call
         raise
-    finally:
-        prepared.join()  # also on an interrupt or an error: no thread outlives the call
-    baseline = prepared.report or pr.report(pr.baseline_theta, settings.feasibility_tol)
-    optimized = pr.report(res.theta, settings.feasibility_tol)
+    # The optimum exists: what follows (the report thread, the reports) is not interrupted; an interrupt
+    # now marks the result interrupted, and the caller saves it.
+    with interrupts.deferred(raise_pending=False):
+        prepared.join()
+        baseline = prepared.report or pr.report(pr.baseline_theta, settings.feasibility_tol)
+        optimized = pr.report(res.theta, settings.feasibility_tol)
+    if interrupts.requested() and not res.interrupted:
+        res = dataclasses.replace(res, interrupted=True, converged=False)
     # Active: the augmented-Lagrangian multiplier of the entry is positive (the constraint pushes back).
     multipliers = np.asarray(res.multipliers).ravel()
     for row in optimized["constraints"]:
@@ -676,9 +682,13 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
 #: A gradient row agrees when its relative error is at most this (central differences with a 1e-6 relative
 #: step are accurate to ~1e-8 on a smooth function; the rest is the margin for round-off in the responses).
 GRADIENT_RTOL = 1e-4
-#: Rows whose log-sensitivity |θ ∂f/∂θ| is below this (f normalised: objective terms by their baseline value,
-#: constraints as g) carry no information to compare: both derivatives are round-off.
+#: Log-sensitivities |θ ∂f/∂θ| below this (f normalised: objective terms by their baseline value,
+#: constraints as g) are not compared: both derivatives are round-off.
 GRADIENT_FLOOR = 1e-8
+#: The round-off of a function value, in units of its machine epsilon: its finite difference is uncertain by
+#: about this × eps × |f| / the relative step (an eigen-solve or a frequency-response integral carries
+#: up to ~1e-13 relative error).
+ROUNDOFF_EPS = 1000.0
 
 
 def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6, rtol: float = GRADIENT_RTOL) -> list[dict]:
@@ -686,20 +696,24 @@ def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6, rtol: float
     every constraint entry (its normalised g) against finite differences, with a verdict per row.
 
     Derivatives are taken in the physical design variables at ``theta`` (default: the baseline), with a
-    step ``h_j = rel_step · |θ_j|``, and compared as log-sensitivities ``θ_j ∂f/∂θ_j`` (the change of f per
-    relative change of θ_j, so N/m and kN·s/m variables are compared alike). The objective itself is the
-    max (or mean) of its terms over the load cases; its terms are checked one by one, since at the
-    baseline every case's normalised term is 1 and the max has a kink there.
+    step ``h_j = rel_step · |θ_j|`` (``rel_step`` times the bounds' span for a variable at 0), and compared
+    as log-sensitivities ``θ_j ∂f/∂θ_j`` (the change of f per relative change of θ_j, so N/m and kN·s/m
+    variables are compared alike). A difference quotient is uncertain by the round-off of the values it
+    divides, about :data:`ROUNDOFF_EPS` · eps · |f| / ``rel_step`` in those units, which every comparison
+    allows for. The objective itself is the max (or mean) of its terms over the load cases; its terms are
+    checked one by one, since at the baseline every case's normalised term is 1 and the max has a kink there.
 
     Each row is ``{function, variable, analytic, fd, rel_error, verdict}`` with ``verdict`` one of
-    ``"ok"`` (relative error ≤ ``rtol``), ``"kink"`` (the central difference disagrees, but a one-sided one
-    agrees: a mode crossing, a tie of a min or max; checked one-sided), ``"small"`` (both below
-    :data:`GRADIENT_FLOOR`: nothing to compare), ``"FAIL"`` or ``"not finite"``.
+    ``"ok"`` (relative error ≤ ``rtol``, beyond the round-off), ``"kink"`` (the central difference
+    disagrees, but a one-sided one agrees: a mode crossing, a tie of a min or max; checked one-sided),
+    ``"small"`` (both within the round-off or below :data:`GRADIENT_FLOOR`: nothing to compare),
+    ``"FAIL"`` or ``"not finite"``.
     """
     theta = np.asarray(pr.baseline_theta if theta is None else theta, float)
     weights = np.asarray([t.weight for t in pr.terms], float)
     scale = np.asarray(pr.term_scale, float)
     applied = np.asarray(pr.applied, bool)
+    eps = float(np.finfo(float).eps)
 
     def values(t):
         ev = pr.evaluate(t)
@@ -716,7 +730,8 @@ def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6, rtol: float
     f0 = np.asarray(jvp(theta, zero)[0])
     rows = []
     for j, v in enumerate(pr.variables):
-        h = rel_step * max(abs(float(theta[j])), 1e-12)
+        x = abs(float(theta[j])) or (v.hi - v.lo)  # the variable's scale
+        h = rel_step * x
         e = zero.copy()
         e[j] = 1.0
         analytic = np.asarray(jvp(theta, e)[1])
@@ -726,18 +741,20 @@ def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6, rtol: float
             if not keep[i]:
                 continue
             a, b = float(analytic[i]), float(fd[i])
-            x = abs(float(theta[j])) or 1.0
+            noise = ROUNDOFF_EPS * eps * max(abs(f0[i]), abs(plus[i]), abs(minus[i])) / rel_step
             big = max(abs(a), abs(b)) * x
-            rel = 0.0 if big == 0 else abs(a - b) * x / big
+            diff = abs(a - b) * x
+            rel = 0.0 if big == 0 else diff / big
             if not (math.isfinite(a) and math.isfinite(b)):
                 verdict = "not finite"
-            elif big <= GRADIENT_FLOOR:
+            elif big <= max(GRADIENT_FLOOR, noise):
                 verdict = "small"
-            elif rel <= rtol:
+            elif diff <= rtol * big + noise:
                 verdict = "ok"
             else:
                 sides = ((plus[i] - f0[i]) / h, (f0[i] - minus[i]) / h)
-                verdict = "kink" if any(abs(a - s_) * x <= rtol * max(abs(a), abs(s_)) * x for s_ in sides) else "FAIL"
+                agree = any(abs(a - s_) * x <= rtol * max(abs(a), abs(s_)) * x + 2 * noise for s_ in sides)
+                verdict = "kink" if agree else "FAIL"
             rows.append({"function": name, "variable": v.name, "analytic": a, "fd": b, "rel_error": rel,
                          "verdict": verdict})
     return rows
