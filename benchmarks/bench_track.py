@@ -46,7 +46,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import trackopt  # noqa: E402
 from trackopt.frequency import batch_map  # noqa: E402
-from trackopt.network import wheel_positions  # noqa: E402
+from trackopt.assembly import wheel_positions  # noqa: E402
 from trackopt.superstructure import (coupled_track_frf, discrete_track, element_matrices,  # noqa: E402
                                      track_parameters, wheel_load_outputs)
 

@@ -99,7 +99,7 @@ def main() -> str:
     ev = st.evaluate_fn(model, names, ["frequencies", "damping_ratios", "peak_transmissibility", "rms", "sperling",
                                        "wb"], f_hz=study.f_hz)
     el = elasticities(ev.of_params, {n: model.value(n) for n in names}, ev.columns).without_grid_outputs()
-    save_figure(el.plot(title="Paper wagon: elasticities ∂ ln y / ∂ ln p at the baseline"),
+    save_figure(el.plot(title="Paper wagon: elasticities ∂ ln y / ∂ ln p at the baseline")["elasticities.png"],
                 os.path.join(FIGURES, "kd_elasticities.png"))
 
     table = _table(study, r) + "\n## Elasticities at the paper wagon (∂ ln y / ∂ ln p, autodiff)\n\n" + el.table() + "\n"

@@ -28,7 +28,7 @@ from trackopt.simulation import simulator, static_wheel_loads
 from trackopt.superstructure import (coupled_track_frf, critical_speed, decay_rate, discrete_track,
                                      equivalent_track, lumped_track, pinned_pinned_frequency, receptance,
                                      static_support_stiffness, track_parameters, wheel_load_outputs)
-from trackopt.network import wheel_positions
+from trackopt.assembly import wheel_positions
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)

@@ -159,3 +159,29 @@ def config_variant(name, drop=("design",), **options):
         raw.pop(key, None)
     raw["vehicle"]["options"] = dict(raw["vehicle"].get("options") or {}, **options)
     return raw
+
+
+def two_dof(k_w, c_w, k_b, c_b):
+    """The seed wagon's car (40 t) on a secondary (k_w, c_w) above a bogie (10 t) on a primary (k_b, c_b),
+    with the paper wagon's scenario: a two-DOF model whose values a test chooses."""
+    import yaml
+
+    from trackopt.config import from_dict
+
+    scenario = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))["scenario"]
+    return from_dict({
+        "name": "two dof", "scenario": scenario,
+        "vehicle": {"bodies": {"car": {"dofs": ["z"], "mass": "40 t"}, "bogie": {"dofs": ["z"], "mass": "10 t"}},
+                    "inputs": {"track": {"x": "0 m"}},
+                    "elements": {"secondary": {"from": "car", "to": "bogie", "k": k_w, "c": c_w},
+                                 "primary": {"from": "bogie", "to": "track", "k": k_b, "c": c_b}}}})
+
+
+def wagon_design(constraints):
+    """A design section for the seed wagon: its secondary K_w as the variable, the RMS secondary travel as
+    the objective, ``constraints``, tare and laden load cases, 512 frequencies from 0.1 to 30 Hz."""
+    return {"variables": {"K_w": {"min": "750 kN/m", "max": "3000 kN/m"}},
+            "objective": [{"type": "rms", "output": {"travel": "secondary"}}],
+            "constraints": constraints,
+            "load_cases": [{"name": "tare", "parameters": {"M_w": "20 t"}}, {"name": "laden", "parameters": {"M_w": "40 t"}}],
+            "frequencies": {"min": "0.1 Hz", "max": "30 Hz", "points": 512}}

@@ -1,4 +1,4 @@
-"""Bad, hostile and oversized input through the real CLIs (the reliability review's §4 and §8 cases): every
+"""Bad, hostile and oversized input through the real CLIs: every
 case ends with exit code 0 or 2, no traceback, a message naming the path, option or key, within 60 s, and
 the whole run stays under 2 GB of resident memory. One subprocess runs all cases (``tests/cli_cases.py``),
 so JAX is imported once."""

@@ -15,6 +15,7 @@ import pytest
 from scipy import integrate
 
 import trackopt  # noqa: F401  (float64)
+from trackopt import comfort
 from trackopt.comfort import (
     ISO_WEIGHTING_NAMES,
     SPERLING_EXPONENT,
@@ -111,7 +112,7 @@ def test_sperling_lateral_weighting_is_1_25_times_vertical():
 
 @pytest.mark.parametrize("name", [n for n in CHECK_VALUES if n != "sperling"])
 def test_iso_weighting_magnitude_matches_reference_check_values(name):
-    # Reference: REFERENCES §4 check values |W| (3 decimals). Wf: the ISO 2631-1 table in test_engineering.
+    # Reference: REFERENCES §4 check values |W| (3 decimals). Wf: the ISO 2631-1 table at the end of this file.
     np.testing.assert_allclose(iso_weighting_magnitude(np.array(CHECK_F_HZ), name), CHECK_VALUES[name],
                                rtol=0, atol=ROUNDING_ATOL)
 
@@ -381,3 +382,21 @@ def test_p95_of_block_rms_from_the_psd_matches_a_monte_carlo(case):
     assert float(np.sqrt(np.mean(x**2))) == pytest.approx(sigma, rel=0.01)
     assert (got - sigma) == pytest.approx(empirical - sigma, rel=0.15)
     assert got > sigma
+
+
+# ----- motion sickness: ISO 2631-1 Wf and the motion sickness dose value -------------------------------------
+# ISO 2631-1:1997 Table 3, Wf (motion sickness): frequency (Hz) → weighting factor × 1000.
+WF_TABLE = {0.02: 24.2, 0.025: 37.7, 0.0315: 59.7, 0.04: 97.1, 0.05: 157, 0.063: 267, 0.08: 461, 0.1: 695,
+            0.125: 895, 0.16: 1006, 0.2: 992, 0.25: 854, 0.315: 619, 0.4: 384, 0.5: 224, 0.63: 116,
+            0.8: 53.0, 1.0: 23.5, 1.25: 9.98, 1.6: 3.77, 2.0: 1.55, 2.5: 0.64, 3.15: 0.25, 4.0: 0.097}
+
+
+def test_wf_matches_the_iso_2631_1_table_within_one_percent():
+    f = np.array(list(WF_TABLE))
+    w = np.asarray(comfort.iso_weighting_magnitude(f, "Wf")) * 1000
+    # the table rounds to three significant figures (two below 1e-3): 1 % covers its rounding
+    np.testing.assert_allclose(w, np.array(list(WF_TABLE.values())), rtol=0.01)
+
+
+def test_msdv_of_a_stationary_signal_is_rms_times_root_duration():
+    assert float(comfort.msdv(0.05, 7200.0)) == pytest.approx(0.05 * math.sqrt(7200.0), rel=1e-15)

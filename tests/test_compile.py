@@ -310,7 +310,7 @@ def test_value_fingerprint_tells_values_apart_and_refuses_what_it_cannot_describ
     import jax
     import numpy as np
 
-    from trackopt.network import Expr
+    from trackopt.expr import Expr
 
     a = np.array([1.0, 2.0, 3.0])
     base = {"a": a, "b": (1, "x", None), "e": Expr(2.0, (("k", 1.5),))}

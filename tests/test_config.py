@@ -1,16 +1,21 @@
 """Config loading: units, dimension checks and one-line errors naming the file and the path in it."""
 
 import math
+import os
 import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
+import yaml
 
 from trackopt.cli import main_wrapper
-from trackopt.config import load
+from trackopt.config import from_dict, load
 from trackopt.errors import ConfigError
 from trackopt.units import parse_quantity
+
+from conftest import config_path, two_dof as _two_dof
 
 ICE_PARAMS = """
     m_c: 47800 kg
@@ -146,7 +151,7 @@ def test_literal_values_become_designable_parameters(tmp_path):
     assert float(model.wheel_positions()[0]) == 2.0
 
 
-# ----- Hz and rad/s keep their 2π (reliability review H2) ------------------------------------------------
+# ----- Hz and rad/s keep their 2π -------------------------------------------------------------------------
 @pytest.mark.parametrize("text, kind, expected", [
     ("1 Hz", "angular_frequency", 2 * math.pi),
     ("1 kHz", "angular_frequency", 2000 * math.pi),
@@ -173,7 +178,7 @@ def test_a_bare_per_second_is_refused_as_an_angular_frequency():
 
 
 def test_a_series_spring_damper_with_zero_damping_is_refused():
-    """Reliability review H3: c = 0 leaves the series node without an equation (all roots read 0)."""
+    """c = 0 leaves the series node without an equation (all roots read 0)."""
     from trackopt.config import from_dict
 
     cfg = {"vehicle": {"bodies": {"m": {"dofs": ["z"], "mass": 100.0}},
@@ -186,7 +191,7 @@ def test_a_series_spring_damper_with_zero_damping_is_refused():
 
 
 def test_a_key_given_twice_is_refused_with_its_line(tmp_path):
-    """Reliability review L2: YAML keeps the last of two equal keys silently (K_w 1500 → 15 kN/m)."""
+    """A key given twice is refused: plain YAML keeps the last silently (K_w 1500 → 15 kN/m)."""
     path = tmp_path / "dup.yaml"
     path.write_text("vehicle:\n  template: bogie_car_2dof\n  parameters:\n    M_w: 40 t\n    K_w: 1500 kN/m\n"
                     "    K_w: 15 kN/m\n")
@@ -204,7 +209,7 @@ def test_duplicate_load_case_names_are_refused(wagon):
 
 
 def test_the_ambiguous_ton_is_refused_and_the_tonne_accepted():
-    """Reliability review L3: pint's 'ton' is the US short ton (40 ton = 36.29 t)."""
+    """'ton' is refused as ambiguous: pint's 'ton' is the US short ton (40 ton = 36.29 t)."""
     assert parse_quantity("40 t", "mass") == 40000.0 and parse_quantity("40 tonne", "mass") == 40000.0
     assert parse_quantity("1 short_ton", "mass") == pytest.approx(907.18474, rel=1e-12)
     with pytest.raises(ConfigError, match="M_w: 'ton' is ambiguous"):
@@ -212,8 +217,148 @@ def test_the_ambiguous_ton_is_refused_and_the_tonne_accepted():
 
 
 def test_a_config_that_is_not_utf8_is_a_one_line_error(tmp_path):
-    """Reliability review L1: a UnicodeDecodeError traceback before."""
+    """A file that is not UTF-8 is a one-line error, not a UnicodeDecodeError traceback."""
     path = tmp_path / "latin1.yaml"
     path.write_bytes("name: Waggon f\xfcr G\xfcter\n".encode("latin-1"))
     with pytest.raises(ConfigError, match="latin1.yaml: cannot read config: not UTF-8 text"):
         load(str(path))
+
+
+# ----- runaway and hostile input -------------------------------------------------------------------------------
+
+def test_an_alias_bomb_is_refused_before_it_expands(tmp_path):
+    levels = ['a: &a ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    for i in range(1, 9):
+        p, q = chr(96 + i), chr(97 + i)
+        levels.append(f"{q}: &{q} [" + ", ".join([f"*{p}"] * 9) + "]")
+    text = "name: bomb\ndescription:\n" + "".join(f"  {l}\n" for l in levels) + "vehicle:\n  parameters: {M_w: *i}\n"
+    path = tmp_path / "bomb.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match="aliases .* expand to more than 1,000,000 nodes"):
+        load(path)
+
+
+def test_a_config_larger_than_the_limit_or_an_endless_device_is_refused(tmp_path):
+    from trackopt.io import MAX_FILE_BYTES
+
+    path = tmp_path / "big.yaml"
+    path.write_text("# x\n" * (MAX_FILE_BYTES // 4 + 1))
+    with pytest.raises(ConfigError, match="larger than 4 MiB"):
+        load(path)
+    if os.path.exists("/dev/zero"):
+        with pytest.raises(ConfigError, match="not a regular file"):
+            load("/dev/zero")
+
+
+def test_a_fifo_as_config_or_modal_data_is_refused_without_blocking(tmp_path):
+    # open() of a FIFO blocks until a writer comes: only regular files are opened
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    with pytest.raises(ConfigError, match="fifo.yaml: cannot read config: not a regular file"):
+        load(fifo)
+    data = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    data.pop("design")
+    data["vehicle"]["options"] = {"track": "elastic", "body": "flexible"}
+    data["vehicle"]["modal_data"] = "fifo.yaml"
+    with pytest.raises(ConfigError, match="vehicle.modal_data .fifo.yaml.: cannot read modal data: not a regular"):
+        from_dict(data, base_dir=str(tmp_path))
+
+
+def test_a_file_that_is_not_a_config_is_not_echoed(tmp_path):
+    path = tmp_path / "passwd"
+    path.write_text("".join(f"user{i}:x:{i}:{i}::/home/user{i}:/bin/sh\n" for i in range(100)))
+    with pytest.raises(ConfigError) as exc:
+        load(path)
+    msg = str(exc.value)
+    assert "user99" not in msg and len(msg) < 200 and "\n" not in msg
+
+
+def test_a_name_with_control_characters_is_refused():
+    with pytest.raises(ConfigError, match="name: expected one line of printable text"):
+        from_dict({"name": "\x1b]0;TITLE\x07\x1b[2J red\n# heading", "vehicle": {}})
+
+
+def test_messages_are_one_printable_line_of_bounded_length():
+    err = ConfigError("a.b", "got '\x1b[31m" + "x" * 1000 + "\n'")
+    assert "\x1b" not in str(err) and "\n" not in str(err) and len(str(err)) <= 300
+
+
+# ----- count limits --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("key, value, match", [
+    ("frequencies", {"min": "0.1 Hz", "max": "30 Hz", "points": 10_000_000}, "at most 100000"),
+    ("frequencies", {"min": "0.1 Hz", "max": "30 Hz", "points": 1}, "at least 2 points"),
+    ("optimizer", {"starts": 1_000_000}, "at most 4096"),
+])
+def test_design_counts_that_size_arrays_are_capped(key, value, match):
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["design"][key] = value
+    from trackopt.design import problem
+
+    with pytest.raises(ConfigError, match=match):
+        problem(from_dict(raw))
+
+
+def test_scenario_harmonics_are_capped():
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["scenario"]["excitations"][0]["harmonics"] = 100_000
+    with pytest.raises(ConfigError, match="at most 1000 harmonics"):
+        from_dict(raw)
+
+
+def test_an_ill_conditioned_support_is_not_called_singular():
+    # 1 N/m under the car above a 1e12 N/m primary: K has no zero eigenvalue, but a ratio of 1e-12
+    with pytest.raises(ConfigError, match=r"body 'car' is supported 1\.\de\+12 times softer"):
+        _two_dof("1 N/m", "1 N*s/m", "1e12 N/m", "10 kN*s/m")
+
+
+# ----- every frequency-like input keeps its 2π, table-driven over the places that take one ---------------------
+
+def _design_grid(raw_frequencies):
+    from trackopt.design import problem
+
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["design"]["frequencies"] = raw_frequencies
+    return problem(from_dict(raw)).f_hz
+
+
+def _study_grid(raw_frequencies):
+    from trackopt.study.definition import study_from_dict
+
+    return study_from_dict({"study": {
+        "config": config_path("paper_wagon.yaml"), "outputs": ["frequencies"], "frequencies": raw_frequencies,
+        "design": {"type": "grid", "parameters": {"K_w": {"min": "1 MN/m", "max": "2 MN/m", "points": 2}}}}}).f_hz
+
+
+def _objective_band(band):
+    from trackopt.design import problem
+
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["design"]["objective"] = [{"type": "peak_transmissibility", "output": {"displacement": "car"}, "band": band}]
+    return np.asarray(problem(from_dict(raw)).terms[0].band_hz)
+
+
+def _harmonic_wavelength(field):
+    from trackopt.inputs import from_spec as parse_input
+
+    profile, _ = parse_input(f"harmonic:amplitude=1 mm,{field}", load(config_path("paper_wagon.yaml")), 10.0)
+    return np.asarray([profile.wavelength_m])
+
+
+TWO_PI = 2 * math.pi
+
+
+@pytest.mark.parametrize("where, in_hz, in_rad_s, expected", [
+    ("design.frequencies", {"min": "0.1 Hz", "max": "30 Hz", "points": 16},
+     {"min": f"{0.1 * TWO_PI!r} rad/s", "max": f"{30 * TWO_PI!r} rad/s", "points": 16}, np.geomspace(0.1, 30, 16)),
+    ("study frequencies", {"min": "0.1 Hz", "max": "30 Hz", "points": 16},
+     {"min": f"{0.1 * TWO_PI!r} rad/s", "max": f"{30 * TWO_PI!r} rad/s", "points": 16}, np.geomspace(0.1, 30, 16)),
+    ("objective band", ["0.5 Hz", "20 Hz"], [f"{0.5 * TWO_PI!r} rad/s", f"{20 * TWO_PI!r} rad/s"], np.array([0.5, 20.0])),
+    ("simulate harmonic", "frequency=1 Hz", f"omega={TWO_PI!r} rad/s", np.array([10.0])),  # L = V/f at 10 m/s
+    ("simulate harmonic omega in Hz", "omega=1 Hz", "frequency=1 Hz", np.array([10.0])),
+])
+def test_every_frequency_input_reads_hz_and_rad_s_alike(where, in_hz, in_rad_s, expected):
+    read = {"design.frequencies": _design_grid, "study frequencies": _study_grid,
+            "objective band": _objective_band}.get(where, _harmonic_wavelength)
+    np.testing.assert_allclose(read(in_hz), expected, rtol=1e-12)
+    np.testing.assert_allclose(read(in_rad_s), expected, rtol=1e-12)

@@ -17,11 +17,33 @@ import pytest
 import trackopt
 from trackopt.design import CONSTRAINTS, OBJECTIVES, problem, register_constraint, register_objective
 from trackopt.design.constraints import StaticDeflection
+from trackopt.design.quantity import Constraint
 
 
 def _design(objective, constraints=()):
     return {"variables": {"K_w": {"min": "750 kN/m", "max": "3000 kN/m"}}, "objective": objective,
             "constraints": list(constraints), "frequencies": {"min": "0.1 Hz", "max": "30 Hz", "points": 256}}
+
+
+@dataclasses.dataclass(frozen=True)
+class _SecondarySag(Constraint):
+    """Static sag of the secondary spring under the car body (hand-made example, not registered: each test
+    registers a subclass with its own type name and declarations)."""
+
+    keys: ClassVar[tuple] = ("type", "max")
+    needs: ClassVar[frozenset] = frozenset({"static"})
+    unit: ClassVar[str] = "m"
+    labels: tuple
+    inner: StaticDeflection
+    limit: float
+
+    @classmethod
+    def from_config(cls, model, raw, path):
+        inner = StaticDeflection.from_config(model, {"element": "secondary", "max": raw["max"]}, path)
+        return cls((cls.type.removeprefix("test_").replace("_", " "),), inner, inner.limit)
+
+    def value(self, case):
+        return self.inner.value(case)
 
 
 def test_builtin_types_are_registered():
@@ -79,23 +101,10 @@ def test_a_user_objective_is_one_function_and_one_registration(wagon):
 def test_a_user_constraint_is_one_class_and_one_registration(wagon):
     @register_constraint
     @dataclasses.dataclass(frozen=True)
-    class SecondarySag:
-        """Static sag of the secondary spring under the car body below a limit (hand-made example)."""
+    class SecondarySag(_SecondarySag):
+        """Static sag of the secondary spring below a limit: the base's value and an upper bound."""
 
         type: ClassVar[str] = "test_secondary_sag"
-        keys: ClassVar[tuple] = ("type", "max")
-        needs: ClassVar[frozenset] = frozenset({"static"})
-        unit: ClassVar[str] = "m"
-        labels: tuple
-        inner: StaticDeflection
-
-        @classmethod
-        def from_config(cls, model, raw, path):
-            inner = StaticDeflection.from_config(model, {"element": "secondary", "max": raw["max"]}, path)
-            return cls(("secondary sag",), inner)
-
-        def evaluate(self, case):
-            return self.inner.evaluate(case)
 
     try:
         pr = problem(wagon, _design([{"type": "rms"}], [{"type": "test_secondary_sag", "max": "300 mm"}]))
@@ -108,6 +117,70 @@ def test_a_user_constraint_is_one_class_and_one_registration(wagon):
         assert g[0] == pytest.approx(row["value"] / 0.3 - 1.0, rel=1e-12)
     finally:
         CONSTRAINTS.pop("test_secondary_sag")
+
+
+@pytest.mark.slow
+def test_a_constraint_reading_across_load_cases_needs_no_edit_outside_its_class(wagon):
+    # Two cross-case behaviours, declared on the class alone: the sag of the secondary from the tare case
+    # (static_references) and a cap relative to the baseline design's value (reference "baseline").
+    # Reference: δ = ΔM g / K_w between the cases; the baseline's own g is 1/ratio − 1.
+    @register_constraint
+    @dataclasses.dataclass(frozen=True)
+    class SagFromTare(_SecondarySag):
+        type: ClassVar[str] = "test_sag_from_tare"
+
+        @property
+        def static_references(self):
+            return ("tare",)
+
+        def value(self, case):
+            C = self.inner.outs.matrices(case.params).Cq
+            return jnp.abs(C @ (case.q_static - case.static_of("tare")))
+
+    @register_constraint
+    @dataclasses.dataclass(frozen=True)
+    class SagCap(SagFromTare):
+        type: ClassVar[str] = "test_sag_cap"
+        relative_to: ClassVar[str] = "baseline"
+
+    try:
+        design = _design([{"type": "rms"}], [{"type": "test_sag_from_tare", "max": "300 mm"},
+                                             {"type": "test_sag_cap", "max": 1.25}])
+        design["load_cases"] = [{"name": "tare", "parameters": {"M_w": "20 t"}},
+                                {"name": "laden", "parameters": {"M_w": "40 t"}}]
+        pr = problem(wagon, design)
+        rows = {r["name"]: r for r in pr.report(pr.baseline_theta)["constraints"]}
+        k_w = wagon.params["K_w"]
+        assert rows["sag from tare [laden]"]["value"] == pytest.approx(20e3 * 9.80665 / k_w, rel=1e-12)
+        assert rows["sag from tare [tare]"]["value"] == pytest.approx(0.0, abs=1e-15)
+        g = np.asarray(pr.evaluate(jnp.asarray(pr.baseline_theta))["g"])  # (cases, entries)
+        assert g[1, 1] == pytest.approx(1 / 1.25 - 1.0, rel=1e-12)  # laden: value / (1.25 × baseline) − 1
+    finally:
+        CONSTRAINTS.pop("test_sag_from_tare")
+        CONSTRAINTS.pop("test_sag_cap")
+
+
+@pytest.mark.slow
+def test_an_equality_constraint_is_a_bound_within_its_tolerance(wagon):
+    # A target rather than a cap: the secondary's static sag equals 100 mm within 1 %. Reference: the car
+    # body (M_w, 40 t) on K_w sags δ = M_w g / K_w; g = |δ/δ* − 1| − 0.01, ≤ 0 only within 1 % of δ*.
+    @register_constraint
+    @dataclasses.dataclass(frozen=True)
+    class SagTarget(_SecondarySag):
+        type: ClassVar[str] = "test_sag_target"
+        bound: ClassVar[str] = "equals"
+        equals_rtol: ClassVar[float] = 0.01
+
+    try:
+        p = wagon.params
+        sag = p["M_w"] * 9.80665 / p["K_w"]
+        for target, inside in ((sag * 1.005, True), (sag * 0.98, False), (sag / 0.98, False)):
+            pr = problem(wagon, _design([{"type": "rms"}], [{"type": "test_sag_target", "max": f"{target} m"}]))
+            g = float(np.asarray(pr.constraints(jnp.asarray(pr.baseline_theta)))[0])
+            assert g == pytest.approx(abs(sag / target - 1.0) - 0.01, rel=1e-9, abs=1e-15)
+            assert (g <= 0) == inside
+    finally:
+        CONSTRAINTS.pop("test_sag_target")
 
 
 def test_unknown_types_name_the_key_and_the_nearest_type(wagon):

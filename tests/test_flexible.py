@@ -93,7 +93,9 @@ def _flexible_ice(tmp_path, f_bend=None):
 def test_a_free_flexible_body_has_the_beam_frequencies_and_a_diagonal_mass_matrix():
     # a flexible body on one soft spring (1 N/m): its elastic modes are the free beam's, f1 and f1·(β2/β1)²
     from trackopt import modal
-    from trackopt.network import GROUND, Bending, Body, Network, assemble, at, param, spring_damper
+    from trackopt.assembly import assemble
+    from trackopt.expr import param
+    from trackopt.network import Bending, Body, GROUND, Network, at, spring_damper
 
     body = Body("car", ("z", "pitch"), param("m"), (("pitch", param("I")),),
                 bending=Bending(param("L"), param("f1"), param("zeta"), 2))
@@ -110,7 +112,9 @@ def test_a_free_flexible_body_has_the_beam_frequencies_and_a_diagonal_mass_matri
 
 
 def test_a_point_on_a_flexible_body_moves_with_its_bending_shapes():
-    from trackopt.network import Bending, Body, Network, at, end_rows, param
+    from trackopt.assembly import end_rows
+    from trackopt.expr import param
+    from trackopt.network import Bending, Body, Network, at
 
     body = Body("car", ("z", "pitch"), param("m"), (("pitch", param("I")),),
                 bending=Bending(param("L"), param("f1"), param("zeta"), 2))
@@ -343,7 +347,9 @@ def test_lateral_bending_moves_the_lateral_point_rows_only():
     with lateral and vertical bending keeps them apart: a point's lateral motion sees the lbend
     coordinates, its vertical motion the bend ones."""
     from trackopt import modal
-    from trackopt.network import GROUND, Bending, Body, Network, assemble, at, end_rows, param, spring_damper
+    from trackopt.assembly import assemble, end_rows
+    from trackopt.expr import param
+    from trackopt.network import Bending, Body, GROUND, Network, at, spring_damper
 
     lat = Bending(param("L"), param("f_lat"), param("z"), 2, direction="y")
     vert = Bending(param("L"), param("f_v"), param("z"), 1)

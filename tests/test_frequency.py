@@ -22,8 +22,9 @@ from trackopt import random_response as rr
 from trackopt.track import track_spectrum
 from trackopt.config import from_dict
 from trackopt.state_space import dof_rows, state_space_input
-from trackopt.network import Body, Network, TrackInput, assemble, at, param, series_spring_damper, \
-    spring_damper, track
+from trackopt.assembly import assemble
+from trackopt.expr import param
+from trackopt.network import Body, Network, TrackInput, at, series_spring_damper, spring_damper, track
 from trackopt.track import psd_temporal, track_spectrum
 
 # The seed wagon with its secondary damper on rubber mounts (a spring k_m in series with D_w): one

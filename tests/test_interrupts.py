@@ -15,9 +15,14 @@ import sys
 import textwrap
 import time
 
+import jax.numpy as jnp
+import numpy as np
 import pytest
 
-from conftest import ROOT
+from trackopt import interrupts
+from trackopt.design.optimizer import Box, minimize
+
+from conftest import ROOT, config_path
 
 SCRIPT = textwrap.dedent("""
     import sys, time
@@ -113,3 +118,70 @@ def test_a_users_own_command_that_imports_trackopt_keeps_its_interrupt_handling(
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert "my cleanup ran" in out and "trackopt" not in err, (proc.returncode, out, err[-1500:])
+
+
+# ----- an interrupt swallowed during the optimisation ----------------------------------------------------------
+
+BOX = Box(np.array([0.1]), np.array([10.0]), np.array([True]))
+
+
+def _fun(t):
+    return (t[0] - 2.0) ** 2, jnp.array([t[0] - 1.5])
+
+
+@pytest.fixture
+def clean_interrupts():
+    interrupts.reset()
+    yield
+    interrupts.reset()
+
+
+def test_an_interrupt_before_the_first_outer_iteration_is_not_a_result(clean_interrupts):
+    interrupts.request()  # as if a Ctrl-C had been swallowed during compilation
+    with pytest.raises(KeyboardInterrupt):
+        minimize(_fun, BOX, np.array([[5.0], [0.2]]))
+
+
+def test_a_swallowed_interrupt_ends_the_run_as_interrupted_after_the_outer_iteration(clean_interrupts):
+    def progress(entry):
+        interrupts.request()  # arrives during the first outer iteration and is swallowed
+
+    r = minimize(_fun, BOX, np.array([[5.0], [0.2]]), progress=progress)
+    assert r.interrupted and not r.converged
+    assert len(r.history) == 1 and r.iterations > 0  # the completed iteration counts
+    assert r.objective == pytest.approx(r.history[0]["objective"], rel=1e-12)
+
+
+@pytest.mark.slow
+def test_optimize_cli_reports_an_interrupt_before_the_first_iteration(clean_interrupts, tmp_path, capsys):
+    from trackopt import optimize as cli
+
+    interrupts.request()
+    rc = cli.main([config_path("paper_wagon.yaml"), "--starts", "1", "--out", str(tmp_path / "o")])
+    assert rc == 130
+    assert "nothing written" in capsys.readouterr().err
+    assert not (tmp_path / "o" / "result.json").exists()
+
+
+def test_an_interrupt_before_the_first_design_leaves_the_report_thread_to_the_watchdog(wagon, monkeypatch,
+                                                                                         clean_interrupts):
+    # The baseline report's thread may be compiling for many seconds when a Ctrl-C ends the optimiser
+    # before its first design: the driver joins it outside deferred(), so that the CLI's watchdog, which
+    # stands aside while a save is deferred, can still end an abandonable run at once.
+    from trackopt.design import driver
+
+    deferring_at_join = []
+
+    class Watched(driver.PreparedReport):
+        def join(self):
+            deferring_at_join.append(interrupts._deferring)
+            return super().join()
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(driver, "PreparedReport", Watched)
+    monkeypatch.setattr(driver, "minimize", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        driver.optimize(wagon, starts=1)
+    assert deferring_at_join == [0]

@@ -43,7 +43,7 @@ def test_write_text_leaves_no_temporary_file(tmp_path):
 
 
 def test_json_outputs_are_standard_json_with_null_for_undefined_values(tmp_path):
-    """Reliability review H3: NaN/Infinity tokens are not JSON; undefined values are written as null."""
+    """NaN/Infinity tokens are not JSON; undefined values are written as null."""
     import json
     import math
 
@@ -61,7 +61,7 @@ def test_json_outputs_are_standard_json_with_null_for_undefined_values(tmp_path)
     (lambda tmp: tmp / "file.txt" / "sub", "is not a folder"),
 ])
 def test_an_unusable_out_is_refused_before_any_work(tmp_path, capsys, make, message):
-    """Reliability review M3: optimize checks --out before optimising (the optimum would be lost)."""
+    """optimize checks --out before optimising, so an optimum is never computed only to be lost."""
     from conftest import config_path
     from trackopt.cli import main_wrapper
     from trackopt.optimize import main

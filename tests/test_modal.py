@@ -20,8 +20,9 @@ import scipy.linalg as sl
 from scipy.optimize import linear_sum_assignment
 
 from trackopt import aggregates, modal, state_space
-from trackopt.network import (Body, Network, TrackInput, assemble, at, param, series_spring_damper, spring_damper,
-                              track)
+from trackopt.assembly import assemble
+from trackopt.expr import param
+from trackopt.network import Body, Network, TrackInput, at, series_spring_damper, spring_damper, track
 
 EPS = np.finfo(float).eps
 SIZES = (2, 5, 10, 30)

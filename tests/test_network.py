@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from trackopt.config import from_dict
-from trackopt.network import (GROUND, Body, Network, TrackInput, assemble, at, param, series_spring_damper,
-                              spring_damper, track)
+from trackopt.assembly import assemble
+from trackopt.expr import param
+from trackopt.network import Body, GROUND, Network, TrackInput, at, series_spring_damper, spring_damper, track
 from trackopt.templates import expand
 
 

@@ -17,9 +17,9 @@ import yaml
 
 from trackopt import design
 from trackopt.cli import main_wrapper
+from trackopt.config import from_dict
+from trackopt.design import Box, Settings, check_gradients, gradient_summary, minimize, sample_starts
 from trackopt.optimize import main as optimize_main
-from trackopt.design import check_gradients
-from trackopt.design import Box, Settings, minimize, sample_starts
 
 from conftest import config_path
 
@@ -157,8 +157,10 @@ def wagon_run(quick_wagon, tmp_path_factory):
         seen.append(real(*args, **kw))
         return seen[-1]
 
-    with pytest.MonkeyPatch.context() as mp:  # the CLI imports design.optimize when it runs
-        mp.setattr(design, "optimize", recording)
+    import trackopt.optimize as cli
+
+    with pytest.MonkeyPatch.context() as mp:  # the CLI's own name for design.optimize
+        mp.setattr(cli, "optimize", recording)
         code = main_wrapper(optimize_main, [str(quick_wagon), "--out", str(out)])
     assert code == 0 and len(seen) == 1
     return json.loads((out / "result.json").read_text()), out, seen[0]
@@ -283,3 +285,46 @@ def test_check_gradients_passes_on_the_shipped_design_problems(name, capsys):
     # Reference: finite differences; rows within the round-off of the difference quotient are not compared
     assert main_wrapper(optimize_main, [config_path(name), "--check-gradients"]) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1] == "PASS"
+
+
+# ----- the seed and the gradient check's verdict ---------------------------------------------------------------
+
+def test_a_seed_beyond_64_bits_is_a_usage_error(capsys):
+    from trackopt import optimize as cli
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main([config_path("paper_wagon.yaml"), "--seed", "100000000000000000000000"])
+    assert exc.value.code == 2 and "--seed must be a 64-bit integer" in capsys.readouterr().err
+
+
+def test_gradient_summary_counts_non_finite_and_disagreeing_rows_and_ends_in_a_verdict():
+    rows = [{"function": "f", "variable": "k", "analytic": float("nan"), "fd": 1.0, "rel_error": float("nan")},
+            {"function": "g", "variable": "k", "analytic": 2.0, "fd": 2.0 + 2e-8, "rel_error": 1e-8}]
+    lines, ok = gradient_summary(rows)
+    assert not ok and lines[-1] == "FAIL"
+    assert lines[0].startswith("1 of 2 rows are not finite (NaN or inf), first: f / k")
+    assert "largest relative error of the smooth rows: 1.00e-08" in lines[1]
+    lines, ok = gradient_summary(rows[1:])
+    assert ok and lines[-1] == "PASS"
+    wrong = [{"function": "h", "variable": "c", "analytic": 2.0, "fd": 1.0, "rel_error": 0.5, "verdict": "FAIL"}]
+    lines, ok = gradient_summary(rows[1:] + wrong)
+    assert not ok and lines[-1] == "FAIL" and lines[0].startswith("1 of 2 compared rows disagree beyond 0.0001")
+
+
+# ----- an undamped optimum -------------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_an_optimum_of_an_undamped_model_says_its_response_is_unbounded():
+    from trackopt.design import optimize
+    from trackopt.design.optimizer import Settings
+
+    raw = yaml.safe_load(open(config_path("paper_wagon.yaml"), encoding="utf-8"))
+    raw["vehicle"]["parameters"].update({"D_w": "0 kN*s/m", "D_b": "0 kN*s/m"})
+    raw["design"]["variables"] = {k: v for k, v in raw["design"]["variables"].items() if k.startswith("K")}
+    res = optimize(from_dict(raw), starts=1, settings=Settings(outer_iterations=1, inner_iterations=3))
+    warnings = res.response_warnings
+    assert any(w.startswith("baseline [laden]: UNDAMPED mode(s) at 0.7565, 3.242 Hz") for w in warnings)
+    assert any(w.startswith("optimized [tare]: UNDAMPED") for w in warnings)
+    table = res.table()
+    assert "unbounded" in table and "UNDAMPED" in table
+    assert res.to_json()["response_warnings"] == warnings

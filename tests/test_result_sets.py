@@ -20,9 +20,10 @@ import time
 import pytest
 import yaml
 
-from conftest import ROOT, config_path
 from trackopt.errors import ConfigError
 from trackopt.io import SET_PREFIX, locked, write_set, write_text
+
+from conftest import ROOT, config_path
 
 N_FILES = 6
 
@@ -350,3 +351,26 @@ def test_an_interrupt_after_the_optimiser_finished_saves_its_result(tmp_path):
 def _set_is_whole(out) -> bool:
     names = json.loads((out / "result.json").read_text())["files"]
     return all((out / n).exists() for n in names)
+
+
+# ----- a saved optimum replaces the older set ------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_a_saved_optimum_replaces_the_older_set_and_clears_what_a_killed_run_left(wagon, tmp_path):
+    from trackopt.design import optimize
+    from trackopt.design.optimizer import Settings
+
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / ".tmp-abc123.png").write_bytes(b"")  # left by a run killed while saving
+    (out / "old_figure.png").write_bytes(b"old")
+    (out / "notes.txt").write_text("mine")
+    (out / "result.json").write_text(json.dumps({"files": ["old_figure.png", "result.json", "../escape"]}))
+    res = optimize(wagon, starts=1, settings=Settings(outer_iterations=1, inner_iterations=3))
+    written = res.save(str(out))
+    names = sorted(os.listdir(out))
+    assert ".tmp-abc123.png" not in names and "old_figure.png" not in names
+    assert "notes.txt" in names  # never a user's file
+    listed = json.loads((out / "result.json").read_text())["files"]
+    assert sorted(listed) == sorted(os.path.basename(p) for p in written)
+    assert written[-1].endswith("result.json")  # the commit mark comes last

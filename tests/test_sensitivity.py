@@ -88,9 +88,14 @@ def test_non_positive_parameter_is_refused():
         elasticities(lambda p: p["a"] * p["b"], {"a": 1.0, "b": 0.0})
 
 
-def test_save_writes_a_table_a_csv_of_the_values_and_a_heatmap(wagon_el, tmp_path):
+def test_save_writes_a_table_a_csv_of_the_values_a_heatmap_and_the_json_last(wagon_el, tmp_path):
     paths = wagon_el.save(str(tmp_path))
-    assert [os.path.basename(p) for p in paths] == ["elasticities.csv", "elasticities.md", "elasticities.png"]
+    assert [os.path.basename(p) for p in paths] == ["elasticities.csv", "elasticities.md", "elasticities.png",
+                                                    "elasticities.json"]
+    import json
+
+    data = json.loads(open(paths[3]).read())
+    assert data["parameters"] == list(wagon_el.parameters) and data["files"][-1] == "elasticities.json"
     csv = np.genfromtxt(paths[0], delimiter=",", skip_header=1, usecols=range(2, 2 + len(PARAMS)))
     np.testing.assert_array_equal(csv, wagon_el.values)  # repr floats round-trip
     assert open(paths[2], "rb").read(8) == b"\x89PNG\r\n\x1a\n"

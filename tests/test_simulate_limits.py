@@ -1,4 +1,4 @@
-"""``python -m trackopt.simulate`` at its limits (reliability review M5, L4, L6, L7): resource guards, input
+"""``python -m trackopt.simulate`` at its limits: resource guards, input
 validation, models with rigid modes, bare numbers, and what the step-budget error says.
 
 The CLI is called in process (``main_wrapper(main, argv)``: exit code and stderr as a user sees them);
@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import trackopt
+from trackopt import inputs, limits
 from trackopt import simulate as cli_mod
 from trackopt.cli import main_wrapper
 from trackopt.config import from_dict
@@ -60,7 +61,7 @@ def small_cap(monkeypatch):
     monkeypatch.setattr(cli_mod, "memory_limit", lambda: (8e9, "test cap"))
 
 
-# ----- M5: resource guards -------------------------------------------------------------------------------
+# ----- resource guards -------------------------------------------------------------------------------
 @pytest.mark.parametrize("args, message", [
     (["--duration", "1e6 s"], "--duration/--dt: 2e+08 output times (1e+06 s every 0.005 s) of 8 columns needs about"),
     (["--dt", "1 ns"], "--duration/--dt: 1e+10 output times (10 s every 1e-09 s)"),
@@ -80,7 +81,7 @@ def test_runs_that_do_not_fit_in_memory_are_refused_before_allocating(args, mess
 
 
 def test_the_memory_limit_is_half_the_physical_memory():
-    limit, source = cli_mod.memory_limit()
+    limit, source = limits.memory_limit()
     phys = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     assert limit == pytest.approx(0.5 * phys, rel=1e-12)
     assert source == f"half the {phys / 1e9:.3g} GB of physical memory"
@@ -90,11 +91,11 @@ def test_a_csv_profile_with_more_rows_than_fit_is_refused_while_reading(tmp_path
     """The file is read row by row: a budget for 100 points stops at row 101 with the numbers."""
     path = tmp_path / "long.csv"
     path.write_text("".join(f"{0.5 * i},0\n" for i in range(1000)))
-    budget = cli_mod.MemoryBudget(100.5 * cli_mod.PROFILE_POINT_BYTES, "test cap")
+    budget = limits.MemoryBudget(100.5 * limits.PROFILE_POINT_BYTES, "test cap")
     with pytest.raises(ConfigError, match=r"--input: long.csv: a profile of more than 100 rows with the output "
                                           r"needs about 3.23e-05 GB of memory, over the limit of 3.22e-05 GB"):
-        cli_mod.read_profile_csv(str(path), memory=budget)
-    assert len(cli_mod.read_profile_csv(str(path), memory=cli_mod.MemoryBudget(1e9, "cap")).s_m) == 1000
+        inputs.read_csv(str(path), memory=budget)
+    assert len(inputs.read_csv(str(path), memory=limits.MemoryBudget(1e9, "cap")).s_m) == 1000
 
 
 @pytest.mark.slow
@@ -107,15 +108,15 @@ def test_the_output_estimate_covers_the_trajectory_and_every_shipped_run(tmp_pat
     sim = simulate(model, profile=Ramp(0.01, 5.0, 0.0), t_s=t, speed_m_s=20.0)
     arrays = sum(np.asarray(a).nbytes for a in sim.trajectory[:7])
     n_state = 2 * model.n_dof
-    est = cli_mod.output_bytes(len(t), model.n_dof, n_state, 1, len(sim.output_names))
+    est = limits.output_bytes(len(t), model.n_dof, n_state, 1, len(sim.output_names))
     assert est >= 2 * arrays
     for n_times in (2001, 24001):
-        assert cli_mod.output_bytes(n_times, model.n_dof, n_state, 1, len(sim.output_names)) < 0.05e9
+        assert limits.output_bytes(n_times, model.n_dof, n_state, 1, len(sim.output_names)) < 0.05e9
     # the default random profile (2 km every 0.2 m) and the suite's random records
-    assert 2000 / 0.2 * cli_mod.PROFILE_POINT_BYTES < 0.01e9
+    assert 2000 / 0.2 * limits.PROFILE_POINT_BYTES < 0.01e9
 
 
-# ----- L6: input validation ----------------------------------------------------------------------------
+# ----- input validation ----------------------------------------------------------------------------
 @pytest.mark.parametrize("rows, message", [
     ("0,0\n1,0.001\n2,nan\n3,0\n", "nan.csv line 4: the height is not a finite number, got '2,nan'"),
     ("0,0\n1,inf\n2,0\n", "nan.csv line 3: the height is not a finite number, got '1,inf'"),
@@ -193,7 +194,7 @@ def test_save_refuses_a_non_finite_trajectory(tmp_path):
     assert fake_simulation(np.ones((3, 1))).first_non_finite() is None
 
 
-# ----- L7: models with rigid modes ------------------------------------------------------------------------
+# ----- models with rigid modes ------------------------------------------------------------------------
 def test_static_displacement_solves_regular_and_singular_stiffness():
     """Non-singular K: the solve. Singular K with a consistent load: K q = f and q ⟂ null(K) (the
     minimum-norm equilibrium, numpy.linalg.lstsq's answer), eager and under jit alike."""
@@ -251,8 +252,8 @@ def test_free_mass_starts_at_its_reference_position_under_jit():
 
 @pytest.mark.slow
 def test_cli_simulates_a_model_with_a_rigid_mode_given_bare_numbers(tmp_path, capsys, monkeypatch):
-    """The whole command on the free mass (allow_rigid_modes: true), every quantity a bare SI number
-    (L4): the CSV follows the closed form x = h (1 − e^{−β(t − t₁)})."""
+    """The whole command on the free mass (allow_rigid_modes: true), every quantity a bare SI
+    number: the CSV follows the closed form x = h (1 − e^{−β(t − t₁)})."""
     monkeypatch.setattr(cli_mod, "enable_compilation_cache", lambda: None)
     cfg = tmp_path / "free.yaml"
     cfg.write_text(FREE_MASS_YAML)
@@ -276,7 +277,7 @@ def test_cli_simulates_a_model_with_a_rigid_mode_given_bare_numbers(tmp_path, ca
     assert "Infinity" not in (out / "simulation.json").read_text()
 
 
-# ----- L4: bare numbers are SI -----------------------------------------------------------------------------
+# ----- bare numbers are SI -----------------------------------------------------------------------------
 @pytest.mark.parametrize("text, kind, si", [
     ("10", "time", 10.0), ("30", "speed", 30.0), ("0.01", "length", 0.01), ("1.5e6", "stiffness", 1.5e6),
     ("10", "angular_frequency", 10.0), ("10", "frequency", 10.0), ("-2", "length", -2.0),
@@ -301,12 +302,12 @@ def test_the_special_cases_of_units_still_hold(text, kind, message):
 
 def test_input_specs_take_bare_numbers():
     model = trackopt.load(WAGON)
-    assert cli_mod.parse_input("step:height=0.01,at=12", model, 30.0) == (Ramp(0.01, 12.0, 0.0), None)
-    prof, _ = cli_mod.parse_input("harmonic:amplitude=0.005,frequency=2", model, 30.0)
+    assert inputs.from_spec("step:height=0.01,at=12", model, 30.0) == (Ramp(0.01, 12.0, 0.0), None)
+    prof, _ = inputs.from_spec("harmonic:amplitude=0.005,frequency=2", model, 30.0)
     assert prof.amplitude_m == 0.005 and prof.wavelength_m == pytest.approx(15.0, rel=1e-15)
 
 
-# ----- L7: what the step-budget error says --------------------------------------------------------------
+# ----- what the step-budget error says --------------------------------------------------------------
 def capped(max_steps, **extra):
     def run(*args, **kw):
         kw["max_steps"] = max_steps
@@ -374,7 +375,7 @@ def test_a_random_profile_named_on_the_command_line_keeps_the_configs_wavelength
     from trackopt.track import band_from_wavelengths, track_spectrum, variance
 
     notes = []
-    profile, _ = cli_mod.parse_input(spec, ice, 83.3, notes=notes)
+    profile, _ = inputs.from_spec(spec, ice, 83.3, notes=notes)
     assert notes == [f"random profile: german_low, wavelengths {band_m[0]:g}–{band_m[1]:g} m ({rule})"]
     expected = float(variance(track_spectrum("german_low"), *band_from_wavelengths(*band_m)))
     assert float(np.mean(np.asarray(profile.z_m) ** 2)) == pytest.approx(expected, rel=1e-9)
@@ -385,5 +386,5 @@ def test_a_spectrum_named_on_the_command_line_takes_only_the_ends_the_config_mov
     # command line keeps its own 1.5 m end (FRA's stated range is 1.5-300 m) and takes the 150 m
     notes = []
     track_pads = trackopt.load(config_path("track_pads.yaml"))
-    cli_mod.parse_input("random:spectrum=fra4,length=3 km,dx=0.2 m", track_pads, 83.3, notes=notes)
+    inputs.from_spec("random:spectrum=fra4,length=3 km,dx=0.2 m", track_pads, 83.3, notes=notes)
     assert notes == ["random profile: fra4, wavelengths 1.5–150 m (the config's range)"]

@@ -16,7 +16,7 @@ from trackopt.outputs import outputs
 from trackopt import random_response as rr
 from trackopt.track import track_spectrum
 from trackopt.config import from_dict
-from trackopt.network import parse_expr
+from trackopt.expr import parse_expr
 from trackopt.profiles import Flat, Harmonic, JointDips, Ramp, Sampled, random_profile
 from trackopt.simulation import dissipated_power, energy, simulate, simulator
 from conftest import config_path
@@ -381,7 +381,7 @@ def test_lateral_bogie_above_its_critical_speed_hunts(tmp_path):
     critical speed (464 km/h, studies/hunting.md) the motion decays, above it it grows with the rate of
     the unstable root, max Re λ from trackopt.stability.check."""
     from trackopt import stability
-    from trackopt.network import with_speed
+    from trackopt.assembly import with_speed
 
     model = trackopt.load(config_path("bogie.yaml"))
     run = jax.jit(simulator(model, [("displacement", "wheelset_1", 0.0, 0.0, 0.0, "y")]))

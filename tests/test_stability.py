@@ -541,20 +541,23 @@ def test_protocol_methods_refuse_traced_values():
 
 
 def test_plot_and_save_write_the_pole_map_and_json(tmp_path):
-    """save writes stability.json (equal to to_json) and pole_map.png atomically (no temporary files
-    left); plot is a figure with the roots of the seed wagon (4 poles, all stable)."""
+    """save writes pole_map.png and stability.json (to_json with the set's files, last) as one result set
+    (no temporary files left); plot gives the figure with the roots of the seed wagon (4 poles, all
+    stable)."""
     import json
 
     report = check_model(trackopt.load(config_path("paper_wagon.yaml")))
-    fig = report.plot(title="wagon")
-    assert "pole map (stable" in fig.axes[0].get_title()
+    figs = report.plot(title="wagon")
+    assert list(figs) == ["pole_map.png"] and "pole map (stable" in figs["pole_map.png"].axes[0].get_title()
     from trackopt.plots import pyplot
 
-    pyplot().close(fig)
+    pyplot().close(figs["pole_map.png"])
     said = []
     paths = report.save(str(tmp_path / "out"), progress=said.append)
-    assert [p.rsplit("/", 1)[1] for p in paths] == ["stability.json", "pole_map.png"]
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["pole_map.png", "stability.json"]
-    assert json.loads((tmp_path / "out" / "stability.json").read_text()) == report.to_json()
+    assert [p.rsplit("/", 1)[1] for p in paths] == ["pole_map.png", "stability.json"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir() if p.name != ".lock") == ["pole_map.png",
+                                                                                          "stability.json"]
+    assert json.loads((tmp_path / "out" / "stability.json").read_text()) == {
+        **report.to_json(), "files": ["pole_map.png", "stability.json"]}
     assert said == [f"wrote {p}" for p in paths]
     assert (tmp_path / "out" / "pole_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -296,7 +296,7 @@ def test_four_sharded_cpu_devices_give_the_single_device_result_bit_for_bit(refe
 def test_two_cpu_devices_finish_an_ice_study_with_one_devices_rows(tmp_path):
     """On jaxlib 0.10.2 two CPU devices running LAPACK calls (eigh, eig) at once hang: without
     ``trackopt.cpu_devices_one_at_a_time`` this study parked every thread at its second chunk in every
-    run tried (session 18: 2 of 2, and a 128-design one 2 of 2; 4 s with it). Each device runs one program on its share of a chunk, so the table
+    run tried (2 of 2, and a 128-design one 2 of 2; 4 s with it). Each device runs one program on its share of a chunk, so the table
     is a one-device run's whose chunks are that share (8 rows): the reference, bit for bit."""
     body = {"config": config_path("ice.yaml"),
             "design": {"type": "sobol", "n": 32, "seed": 0, "parameters": {
@@ -372,7 +372,7 @@ def test_lateral_model_records_lateral_motion_and_wd_comfort(bogie_comfort):
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused_and_user_files_survive(tmp_path):
-    """Reliability review H1: two runs into one --out lost rows; the folder is locked for a run, and a
+    """Two runs into one --out would lose rows; the folder is locked for a run, and a
     restart removes only the study's own files."""
     from trackopt.study.store import locked
 

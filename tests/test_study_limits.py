@@ -1,4 +1,4 @@
-"""Study reliability (review M4, M9, L13, L15): bounded-memory Latin hypercubes, limits with one-line errors,
+"""Studies at their limits: bounded-memory Latin hypercubes, limits with one-line errors,
 physical checks of axes and designs, a full disk, interrupts, --distributed, exact axis ends.
 
 References: the LHS definition (each of the n strata once per parameter), numpy's Philox stream read from
@@ -71,7 +71,7 @@ def small_reference(tmp_path_factory):
     return path, out
 
 
-# ----- M4: the Latin hypercube, chunk by chunk ---------------------------------------------------------
+# ----- the Latin hypercube, chunk by chunk -------------------------------------------------------------
 @pytest.mark.parametrize("n", [1, 2, 3, 1000, 1023, 1025, 4099])
 def test_lhs_uses_each_of_the_n_strata_exactly_once_per_parameter(n):
     d = Design("lhs", tuple(Axis(c, 0.0, 1.0, False) for c in "abc"), n, 5)
@@ -104,7 +104,7 @@ def test_lhs_jitter_is_the_philox_stream_of_the_parameter_at_the_row():
 
 
 def test_lhs_chunk_of_a_billion_designs_holds_only_the_chunk():
-    """Review M4: n = 10⁹ materialised 10⁹-long permutations (6 GB for one chunk)."""
+    """n = 10⁹ designs never materialise 10⁹-long permutations (6 GB for one chunk)."""
     n = 10**9
     d = Design("lhs", (Axis("a", 1.0, 10.0, True), Axis("b", 0.0, 1.0, False), Axis("c", 0.0, 1.0, False)), n, 0)
     tracemalloc.start()
@@ -120,7 +120,7 @@ def test_lhs_chunk_of_a_billion_designs_holds_only_the_chunk():
     np.testing.assert_array_equal(d.unit(n - 3, n), last[-3:])  # the same rows from another start
 
 
-# ----- M4: limits ------------------------------------------------------------------------------------
+# ----- limits ----------------------------------------------------------------------------------------
 def _harmonics_config(tmp_path):
     data = yaml.safe_load(open(config_path("paper_wagon.yaml")))
     data["scenario"]["excitations"] = [{"name": f"e{i}", "wavelength": f"{10 + i} m", "harmonics": 1000}
@@ -169,8 +169,9 @@ def test_too_many_output_columns_are_refused_naming_the_harmonics(tmp_path):
 
 
 def test_a_chunk_too_large_for_the_memory_is_refused_before_anything_is_written(tmp_path, capsys):
-    """Review M4: chunk_size 10⁷ asked XLA for 500 GB and died with a RESOURCE_EXHAUSTED traceback."""
-    from trackopt.study.limits import chunk_bytes, memory_limit
+    """chunk_size 10⁷ (500 GB asked of XLA) is refused up front, not a RESOURCE_EXHAUSTED traceback."""
+    from trackopt.limits import memory_limit
+    from trackopt.study.limits import chunk_bytes, chunk_memory_limit
 
     path = _study(tmp_path, chunk_size=10**7, outputs=["frequencies", "peak_transmissibility"],
                   design={"type": "lhs", "n": 10**8, "parameters": {"K_w": {"min": "1 MN/m", "max": "2 MN/m"}}})
@@ -179,13 +180,13 @@ def test_a_chunk_too_large_for_the_memory_is_refused_before_anything_is_written(
     assert rc == 2 and len(_errors(lines)) == 1, lines
     line = _errors(lines)[0]
     assert line.startswith("error: chunk_size: one chunk of 10000000 designs needs about ") and "Traceback" not in line
-    assert "physical memory of this machine" in line and "lower chunk_size to at most " in line
+    assert "half the " in line and "of physical memory" in line and "lower chunk_size to at most " in line
     assert not out.exists()  # refused before the folder was made
     # the suggested chunk fits, one more design would not
     fit = int(line.rsplit(" ", 1)[1])
     study = st.load_study(path)
-    total, _, _ = memory_limit()
-    assert total == os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    total, _, _ = chunk_memory_limit()
+    assert total == int(memory_limit()[0]) == int(0.5 * os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     cols = len(("index", "K_w", "f_1", "f_2", "peak", "peak frequency", "status"))
     assert chunk_bytes(study, fit, cols) <= total < chunk_bytes(study, fit + 1, cols)
 
@@ -226,7 +227,7 @@ def test_max_chunks_below_one_is_refused(tmp_path, capsys, small_reference):
         st.run(st.load_study(path), str(tmp_path / "out"), max_chunks=-1)
 
 
-# ----- M9: physical axes and designs -------------------------------------------------------------------
+# ----- physical axes and designs -----------------------------------------------------------------------
 NON_PHYSICAL = [  # (config, parameter, axis, message); the same value is refused by the config itself
     ("paper_wagon.yaml", "M_w", {"min": "0 t", "max": "40 t", "scale": "linear"}, "M_w.min: expected a positive mass"),
     ("paper_wagon.yaml", "K_w", {"min": "-1 kN/m", "max": "10 kN/m", "scale": "linear"},
@@ -304,9 +305,9 @@ def test_a_design_that_leaves_a_body_unsupported_has_status_2(tmp_path, wagon):
     assert res["invalid"] == 1 and np.isnan(r["f_1"][0]) and np.isfinite(r["f_1"][1:]).all()
 
 
-# ----- L15: exact axis ends ----------------------------------------------------------------------------
+# ----- exact axis ends ---------------------------------------------------------------------------------
 def test_log_axis_ends_are_the_bounds_exactly():
-    """Review L15: min 300 kN/m was stored as 299999.9999999999, min = max = 1500 kN/m as 1500000.000000001."""
+    """An axis end is stored as written: min 300 kN/m is not 299999.9999999999, min = max = 1500 kN/m is not 1500000.000000001."""
     study = st.load_study(os.path.join(ROOT, "studies", "paper_wagon_kd.yaml"))  # K_w 300 … 6000 kN/m, log
     x = study.design.chunk(0, study.n)
     assert x[:, 0].min() == 300e3 and x[:, 0].max() == 6000e3
@@ -319,7 +320,7 @@ def test_log_axis_ends_are_the_bounds_exactly():
     assert ax.values(0.0) == 0.3 and ax.values(1.0) == 7.0 and ax.grid()[0] == 0.3 and ax.grid()[-1] == 7.0
 
 
-# ----- L13: full disk, interrupts, folders --------------------------------------------------------------
+# ----- full disk, interrupts, folders ------------------------------------------------------------------
 def _fail_writes_to(monkeypatch, suffix, nth=1, half=True, code=errno.ENOSPC):
     """Make the ``nth`` write to a file whose name ends in ``suffix`` write half its bytes, then fail with
     ``code`` (ENOSPC: a full disk; EFBIG: a file-size limit, ``ulimit -f``)."""
@@ -400,7 +401,7 @@ def test_load_results_ignores_a_last_line_cut_off_by_a_crash(tmp_path, small_ref
 
 
 def test_ctrl_c_reports_the_designs_actually_saved(tmp_path, capsys, monkeypatch, small_reference):
-    """Review L13: the message counted the designs the progress bar had seen (800), not those saved (1000)."""
+    """The message counts the designs saved (1000), not those the progress bar had seen (800)."""
     path, _ = small_reference
     out = tmp_path / "out"
     real = store.CsvAppender.append
@@ -452,7 +453,7 @@ def test_folders_inside_chunks_are_left_alone_and_one_in_the_way_is_refused(tmp_
     assert rc == 2 and len(_errors(lines)) == 1 and "is in the way of the study's chunk file" in lines[-1]
 
 
-# ----- L13: --distributed ------------------------------------------------------------------------------
+# ----- --distributed ----------------------------------------------------------------------------------
 def _free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -469,10 +470,10 @@ def _free_port():
      "error: --process-id: expected 0 <= id < --num-processes, got 2"),
 ])
 def test_bad_distributed_options_are_one_line_errors(tmp_path, capsys, monkeypatch, small_reference, extra, message):
-    import trackopt.study.__main__ as cli
+    import trackopt.study.distributed as distributed
 
     monkeypatch.delenv("JAX_COORDINATOR_ADDRESS", raising=False)
-    monkeypatch.setattr(cli, "_cluster_detected", lambda: False)  # not under SLURM, Open MPI, a TPU pod, k8s
+    monkeypatch.setattr(distributed, "cluster_detected", lambda: False)  # not under SLURM, Open MPI, a TPU pod, k8s
     rc, lines = _cli([small_reference[0], "--out", tmp_path / "out", *extra], capsys)
     assert rc == 2 and len(_errors(lines)) == 1 and _errors(lines)[0].startswith(message), lines
 

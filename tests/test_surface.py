@@ -201,3 +201,23 @@ def test_import_trackopt_loads_no_plotting_and_no_upper_layer():
             "[['trackopt', x] for x in ('design', 'study', 'cli', 'plots', 'analysis')]]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "[]"
+
+
+RESULTS = ["trackopt.analysis.Analysis", "trackopt.design.result.OptimizationResult", "trackopt.simulation.Simulation",
+           "trackopt.stability.StabilityReport", "trackopt.study.sensitivity.Elasticities", "trackopt.study.store.Results"]
+
+
+@pytest.mark.parametrize("name", RESULTS)
+def test_every_result_follows_the_result_protocol(name):
+    # table() -> str, to_json() -> plain data, plot() -> {file name: figure}, save(out, progress=None) -> the
+    # paths of one result set (written through trackopt.io.write_set: its JSON marker last)
+    import inspect
+
+    module, _, cls_name = name.rpartition(".")
+    cls = getattr(importlib.import_module(module), cls_name)
+    for method in ("table", "to_json", "plot", "save"):
+        assert callable(getattr(cls, method, None)), f"{name} has no {method}()"
+    params = list(inspect.signature(cls.save).parameters.values())[1:]
+    assert [p.name for p in params[:2]] == ["out", "progress"] and params[1].default is None, name
+    assert "write_set" in inspect.getsource(cls.save), f"{name}.save does not write one result set"
+    assert "-> dict" in inspect.getsource(cls.plot).split(":", 1)[0] + inspect.getsource(cls.plot).splitlines()[0]

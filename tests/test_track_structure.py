@@ -20,7 +20,9 @@ from trackopt import modal
 from trackopt.errors import ConfigError
 from trackopt.frequency import track_frf
 from trackopt.outputs import outputs
-from trackopt.network import GROUND, Body, Network, TrackInput, assemble, at, param, spring_damper
+from trackopt.assembly import assemble
+from trackopt.expr import param
+from trackopt.network import Body, GROUND, Network, TrackInput, at, spring_damper
 from trackopt.profiles import JointDips
 from trackopt.simulation import simulator, static_wheel_loads
 from trackopt.superstructure.continuous import winkler_beta

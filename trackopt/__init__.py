@@ -5,12 +5,14 @@ numerical core is float64 or complex128, and all quantities inside are SI. For t
 known XLA:CPU hang it also sets the workaround flags before JAX starts (:func:`configure_xla_cpu`;
 ``TRACKOPT_XLA_WORKAROUND=0`` opts out); nothing else of how JAX compiles a user's own programs changes.
 
-The public surface: :func:`load` (a config file → :class:`Model`), the core modules (``network``,
-``outputs``, ``state_space``, ``modal``, ``stability``, ``frequency``, ``random_response``, ``sdof``,
-``aggregates``, ``comfort``, ``track`` (irregularity spectra), ``superstructure`` (rails, pads, sleepers,
-ballast), ``flexible`` (bending modes of a free–free beam), ``profiles``, ``simulation``, ``hunting``,
-``friction``, ``response``), and the analysis, design, study and plotting layers (``analysis``,
-``design``, ``study``, ``plots``: imported when first used, so ``import trackopt`` loads no matplotlib).
+The public surface: :func:`load` (a config file → :class:`Model`), the core modules (``network``, the
+data model, with ``expr``, its parameter expressions, and ``assembly``, its matrices; ``outputs``,
+``state_space``, ``modal``, ``stability``, ``frequency``, ``random_response``, ``sdof``, ``aggregates``,
+``comfort``, ``track`` (irregularity spectra), ``superstructure`` (rails, pads, sleepers, ballast),
+``flexible`` (bending modes of a free–free beam), ``profiles``, ``inputs`` (track inputs from a text spec
+or a measured file), ``simulation``, ``hunting``, ``friction``, ``response``), and the analysis, design,
+study and plotting layers (``analysis``, ``design``, ``study``, ``plots``: imported when first used, so
+``import trackopt`` loads no matplotlib).
 :func:`clear_caches` forgets the programs this process compiled.
 """
 
@@ -36,14 +38,15 @@ try:
 except _PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"
 
-from . import (aggregates, comfort, flexible, frequency, friction, hunting, modal, network, outputs,  # noqa: E402
-               profiles, random_response, response, sdof, simulation, stability, state_space, superstructure,
-               track)
+from . import (aggregates, assembly, comfort, expr, flexible, frequency, friction, hunting, inputs,  # noqa: E402
+               modal, network, outputs, profiles, random_response, response, sdof, simulation, stability,
+               state_space, superstructure, track)
 from ._compile.cache import clear_caches  # noqa: E402
 from .config import load  # noqa: E402
 from .errors import ConfigError  # noqa: E402
 from .model import Model, Scenario  # noqa: E402
-from .network import Matrices, Network  # noqa: E402
+from .assembly import Matrices  # noqa: E402
+from .network import Network  # noqa: E402
 
 __all__ = [
     "__version__",
@@ -56,11 +59,14 @@ __all__ = [
     "Matrices",
     "Network",
     "aggregates",
+    "assembly",
     "comfort",
+    "expr",
     "flexible",
     "frequency",
     "friction",
     "hunting",
+    "inputs",
     "modal",
     "network",
     "outputs",

@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-from typing import Callable, Mapping
+from typing import Callable, Mapping, NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
@@ -34,11 +33,41 @@ from .model import Model
 from .outputs import outputs as outputs_of
 from .random_response import weighted_p95_from_psd
 from .response import (
+    DEFAULT_F_HZ,
     band_note, modes_below_band_note, reported_response, response_notes, response_outputs, response_summary
 )
 from .simulation import static_wheel_loads
 
-__all__ = ["Analysis", "analyze", "air_spring_table"]
+__all__ = ["Analysis", "ResponseCurves", "SpeedSweep", "HuntingCurves", "analyze", "air_spring_table"]
+
+
+class SpeedSweep(NamedTuple):
+    """The reported body's transmissibility against speed for the first harmonic of one excitation."""
+
+    excitation: str
+    wavelength_m: float
+    speeds_m_s: np.ndarray
+    amplitude: np.ndarray
+
+
+@dataclasses.dataclass
+class ResponseCurves:
+    """What the response figures draw: the reported body's FRF at the nominal speed on the grid ``f_hz``
+    (``h_body``, displacement per m of track), its acceleration PSD (or None without a spectrum) and the
+    speed sweeps of the excitations."""
+
+    f_hz: np.ndarray
+    h_body: np.ndarray
+    psd: np.ndarray | None
+    sweeps: tuple
+
+
+@dataclasses.dataclass
+class HuntingCurves:
+    """The roots against speed of a model with wheel–rail creep: ``eigenvalues`` (n_speeds, N) at ``speeds_m_s``."""
+
+    speeds_m_s: np.ndarray
+    eigenvalues: np.ndarray
 
 
 @dataclasses.dataclass
@@ -55,6 +84,8 @@ class Analysis:
     response: dict | None = None  # frequency response at nominal speed (see _response)
     hunting: dict | None = None  # critical speed of a model with wheel–rail contacts (see _hunting)
     air_springs: list | None = None  # pressure and dynamic stiffness of each air spring (air_spring_table)
+    curves: ResponseCurves | None = None  # what the response figures draw
+    hunting_curves: HuntingCurves | None = None  # the roots against speed (models with creep)
 
     # ----- machine-readable -----------------------------------------------------------------------
     def to_json(self) -> dict:
@@ -79,9 +110,9 @@ class Analysis:
             "resonance_speeds": self.resonance_speeds,
         }
         if self.response is not None:
-            out["response"] = {k: v for k, v in self.response.items() if not k.startswith("_")}
+            out["response"] = dict(self.response)
         if self.hunting is not None:
-            out["hunting"] = {k: v for k, v in self.hunting.items() if not k.startswith("_")}
+            out["hunting"] = dict(self.hunting)
         if self.air_springs:
             out["air_springs"] = self.air_springs
         if sc is not None:
@@ -204,14 +235,15 @@ class Analysis:
         if hu is not None:
             sc = self.model.scenario
             band = None if sc is None else (sc.speed_min_m_s, sc.speed_max_m_s)
-            figs["root_locus.png"] = plots.root_locus(hu["_speeds_m_s"], hu["_eigenvalues"], hu["critical_speed_m_s"],
+            curves = self.hunting_curves
+            figs["root_locus.png"] = plots.root_locus(curves.speeds_m_s, curves.eigenvalues, hu["critical_speed_m_s"],
                                                       title=self.model.name)
             figs["damping_vs_speed.png"] = plots.damping_against_speed(
-                hu["_speeds_m_s"], hu["_eigenvalues"], hu["critical_speed_m_s"], band, title=self.model.name)
+                curves.speeds_m_s, curves.eigenvalues, hu["critical_speed_m_s"], band, title=self.model.name)
         if self.response is not None:
             figs["bode.png"] = plots.bode(self)
             figs["speed_sweep.png"] = plots.speed_sweep(self)
-            if "_psd" in self.response:
+            if self.curves.psd is not None:
                 figs["psd.png"] = plots.response_psd(self)
         return figs
 
@@ -259,11 +291,10 @@ def _hunting_lines(hu: dict) -> list[str]:
     return lines
 
 
-def _hunting(model: Model, params: dict) -> dict | None:
-    """Critical speed, margin over the top speed, kinematic wavelength and eigenvalues against speed."""
-
+def _hunting(model: Model, params: dict) -> tuple[dict, HuntingCurves] | tuple[None, None]:
+    """Critical speed, margin over the top speed, kinematic wavelength; and the eigenvalues against speed."""
     if not model.network.has_contacts:
-        return None
+        return None, None
     sc = model.scenario
     vmax = None if sc is None else sc.speed_max_m_s
     lo, hi = 1.0, 4.0 * (vmax if vmax is not None else params.get("speed", 100.0))
@@ -285,9 +316,7 @@ def _hunting(model: Model, params: dict) -> dict | None:
     out["kinematic_speed_m_s"] = v_kin
     out["kinematic_wavelength_m"] = float(s.kinematic_wavelength)
     out["klingel_wavelength_m"] = float(hunting.klingel_wavelength(ct.r0(params), ct.b(params), ct.conicity(params)))
-    out["_speeds_m_s"] = np.asarray(s.speeds)
-    out["_eigenvalues"] = np.asarray(s.eigenvalues)
-    return out
+    return out, HuntingCurves(np.asarray(s.speeds), np.asarray(s.eigenvalues))
 
 
 def _resonance_speeds(model: Model, undamped: list[dict]) -> list[dict]:
@@ -316,16 +345,14 @@ def _resonance_speeds(model: Model, undamped: list[dict]) -> list[dict]:
     return rows
 
 
-#: The analysis frequency grid, Hz: log-spaced, from below any car-body mode to above the wheelset modes.
-DEFAULT_F_HZ = (0.05, 200.0, 4000)
 
 
-def _response(model: Model, params: dict, f_hz=None) -> dict | None:
-    """Transmissibility, RMS responses and ride comfort at the nominal speed (needs a scenario)."""
-
+def _response(model: Model, params: dict, f_hz=None) -> tuple[dict, ResponseCurves] | tuple[None, None]:
+    """Transmissibility, RMS responses and ride comfort at the nominal speed (needs a scenario); and the
+    curves of the response figures."""
     sc = model.scenario
     if sc is None or not model.network.inputs:
-        return None
+        return None, None
     rep = reported_response(model)  # lateral models: lateral motion and Wd comfort
     outs = response_outputs(model, rep)
     v = sc.speed_nominal_m_s
@@ -341,17 +368,15 @@ def _response(model: Model, params: dict, f_hz=None) -> dict | None:
         "stable": bool(s.stable),
         "undamped": bool(s.undamped),
         "notes": response_notes(s, f),
-        "_f_hz": f,
-        "_h_body": h[:, 0],
     }
     # speed sweeps for the first harmonic of every excitation (seed fig. 4 generalised)
     speeds = np.linspace(max(0.3 * sc.speed_min_m_s, 1.0), 1.5 * sc.speed_max_m_s, 600)
     disp = outputs_of(model, [outs.outputs[0]])  # the body displacement alone, built once
-    out["_sweeps"] = [
-        (e.name, e.wavelength_m, speeds,
-         np.asarray(frequency.speed_sweep(model, disp, params, jnp.asarray(speeds), e.wavelength_m, 1))[:, 0])
-        for e in sc.excitations
-    ]
+    sweeps = tuple(
+        SpeedSweep(e.name, e.wavelength_m, speeds,
+                   np.asarray(frequency.speed_sweep(model, disp, params, jnp.asarray(speeds), e.wavelength_m, 1))[:, 0])
+        for e in sc.excitations)
+    psd = None
     if s.psd is not None:
         rms = np.asarray(s.rms)
         travel, wheels = list(rep.travel), list(rep.wheels)
@@ -378,8 +403,8 @@ def _response(model: Model, params: dict, f_hz=None) -> dict | None:
             p95 = float(weighted_p95_from_psd(jnp.asarray(np.asarray(s.psd)[:, 1]), jnp.asarray(f), v,
                                               sc.spectrum(), "Wb_EN12299" if rep.weighting == "Wb" else rep.weighting))
             out["nmv_partial"] = {"direction": rep.direction, "a_p95_m_s2": p95, "nmv": 6.0 * p95}
-        out["_psd"] = np.asarray(s.psd)[:, 1]
-    return out
+        psd = np.asarray(s.psd)[:, 1]
+    return out, ResponseCurves(f, h[:, 0], psd, sweeps)
 
 
 def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
@@ -441,9 +466,9 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
                 "shape": model.describe_shape(cshapes[:, i], M),
             }
         )
-    response = _response(model, params, f_hz)
+    response, curves = _response(model, params, f_hz)
+    hunting_row, hunting_curves = _hunting(model, params)
     if response is not None and "band_note" in response:
-
         note = modes_below_band_note(model, response["speed_m_s"], [m["hz"] for m in undamped if not m["rigid"]])
         if note:
             response["modes_below_band"] = note
@@ -456,8 +481,10 @@ def analyze(model: Model, params: Mapping | None = None, f_hz=None) -> Analysis:
         undamped_shapes=shapes,
         eigenvalues=np.asarray(cm.eigenvalues),
         response=response,
-        hunting=_hunting(model, params),
+        hunting=hunting_row,
         air_springs=air_spring_table(model, params),
+        curves=curves,
+        hunting_curves=hunting_curves,
     )
 
 

@@ -63,13 +63,12 @@ import yaml
 from . import track
 from .airspring import stiffness_limits
 from .errors import ConfigError, shown, suggest
+from .expr import Expr, parse_expr
 from .flexible import modal_data_from_dict
 from .io import load_yaml, read_text
 from .model import Excitation, Model, ParamSpec, Scenario
-from .network import (
-    AIR_SPRING_KEYS, CONTACT_KINDS, DIRECTIONS, DOFS, GROUND, MAX_BENDING_MODES, ROT_KIND, ROTATIONS, SPEED_PARAM,
-    TRANS_KIND, Body, Element, End, Expr, Network, TrackInput, WheelRailContact, air_spring, parse_expr
-)
+from .network import (AIR_SPRING_KEYS, CONTACT_KINDS, DIRECTIONS, DOFS, GROUND, MAX_BENDING_MODES, ROT_KIND, ROTATIONS,
+                      SPEED_PARAM, TRANS_KIND, Body, Element, End, Network, TrackInput, WheelRailContact, air_spring)
 from .rules import violation
 from .schema import MAX_HARMONICS, check_choices, check_keys, check_value, join, kind_words
 from .templates import TEMPLATES, expand

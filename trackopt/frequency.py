@@ -37,12 +37,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics.batching import batch_map, chunked_under_vmap
 from ._compile.staging import evaluate_now
-from ._numerics.linsolve import (contract, dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan,
-                                 sparse_solve_rows)
+from ._numerics.batching import batch_map, chunked_under_vmap
+from ._numerics.linsolve import contract, dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan, sparse_solve_rows
 from .aggregates import band_distance, soft_max
-from .network import assemble, matrices_of, network_of, wheel_positions, with_speed
+from .assembly import assemble, matrices_of, network_of, wheel_positions, with_speed
 from .outputs import OutputSet, output_coefficients
 
 __all__ = [

@@ -39,8 +39,9 @@ import jax.numpy as jnp
 
 from ._numerics.eig import STABLE_RTOL
 from ._numerics.safe import is_concrete
+from .assembly import compiled_assembly, with_speed
 from .modal import complex_eigenvalues, damping_ratio
-from .network import SPEED_PARAM, compiled_assembly, with_speed
+from .network import SPEED_PARAM
 from .stability import check, critical_value
 
 __all__ = [

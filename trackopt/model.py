@@ -12,13 +12,14 @@ from typing import Mapping
 
 import numpy as np
 
+from .assembly import Matrices, compiled_assembly, wheel_positions
 from .errors import ConfigError, suggest
-from .network import Matrices, Network, compiled_assembly, wheel_positions
+from .network import Network
 from .outputs import OutputMatrices, OutputSet, outputs as make_outputs
 from .state_space import state_space_input
 from .track import track_spectrum
 
-__all__ = ['ParamSpec', 'Excitation', 'Band', 'Scenario', 'Model']
+__all__ = ['ParamSpec', 'Excitation', 'Band', 'Scenario', 'Model', 'default_body']
 
 
 @dataclasses.dataclass(frozen=True)
@@ -275,3 +276,10 @@ class Model:
             "connect it to the track or ground, or set vehicle.allow_rigid_modes: true",
             self.source or None,
         )
+
+
+def default_body(model) -> str:
+    """The body whose response is reported (analyses, objectives without an output, simulations): ``car``
+    if there is one, else the first body."""
+    names = model.network.body_names
+    return "car" if "car" in names else names[0]

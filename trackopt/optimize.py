@@ -10,15 +10,19 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import sys
 
-from .cli import enable_compilation_cache, run
+from . import interrupts
+from .cli import enable_compilation_cache, run, say
 from .config import load
-from .errors import ConfigError
+from .design import check_gradients, gradient_summary, optimize, problem
+from .design.driver import check_memory
 from .io import check_out_dir, locked
 from .schema import MAX_STARTS
 
-__all__ = ['build_parser', 'check_memory', 'main']
+__all__ = ["build_parser", "main"]
+
+#: What an interrupt before the first outer iteration leaves.
+NOTHING = "interrupted before the first outer iteration finished: no design to report, nothing written"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,37 +34,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="seed of the multi-start sample (default: the config's, else 0)")
     p.add_argument("--starts", type=int, help="number of starts run together (default: the config's, else 8)")
     p.add_argument("--check-gradients", action="store_true",
-                   help="compare gradients with finite differences at the baseline and exit")
+                   help="compare gradients with finite differences at the baseline, print PASS or FAIL and exit "
+                        "(1 on FAIL)")
     return p
 
 
-def _say(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
-def check_memory(pr, n_starts: int, limit=None, option: str = "design.optimizer.starts") -> int:
-    """A conservative estimate (bytes) of one value-and-gradient evaluation of every start, refused with a
-    one-line ConfigError naming ``option`` when it exceeds what one run may use (``limit``: bytes, default
-    :func:`trackopt.limits.memory_limit`, half the physical memory).
-
-    Per start and load case: the dynamic stiffness and its input columns, ``n² + n·m`` complex (16-byte)
-    numbers, at every frequency point (:attr:`Problem.frequency_points`), held for the value, its tangent
-    and the reverse pass (× 3, × 2 for a solution beside its matrix), as the study limits count a chunk."""
-    from .limits import memory_limit
-
-    model = pr.model
-    n, m = model.n_dof, max(len(model.network.inputs), 1)
-    need = int(n_starts) * pr.n_cases * 3 * 2 * 16 * (n * n + n * m) * pr.frequency_points
-    if limit is None:
-        limit, words = memory_limit()
-    else:
-        words = f"the {limit / 1e9:.1f} GB given"
-    if need > limit:
-        exc = ConfigError(option, f"{n_starts} starts of this {n}-DOF model over {pr.n_cases} load case(s) and "
-                          f"{pr.frequency_points} frequency points need about {need / 1e9:.1f} GB, more than "
-                          f"{words}: use fewer starts (--starts) or fewer design.frequencies points")
-        raise exc.with_source(model.source) if model.source and option.startswith("design") else exc
-    return need
+def _check_gradients(pr) -> int:
+    say("checking gradients against finite differences at the baseline ...")
+    rows = check_gradients(pr)
+    print(f"{'function':<60} {'variable':<12} {'analytic':>13} {'finite diff':>13} {'rel error':>10}  verdict")
+    for r in rows:
+        print(f"{r['function'][:60]:<60} {r['variable']:<12} {r['analytic']:>13.6g} {r['fd']:>13.6g} "
+              f"{r['rel_error']:>10.2e}  {r['verdict']}")
+    lines, ok = gradient_summary(rows)
+    print("\n".join(lines))
+    return 0 if ok else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,26 +59,11 @@ def main(argv: list[str] | None = None) -> int:
                      f"got {args.starts}")
     if args.seed is not None and not -2**63 <= args.seed < 2**63:
         parser.error(f"--seed must be a 64-bit integer (|seed| < 2^63), got {str(args.seed)[:30]}")
-    from .design import problem
-
     enable_compilation_cache()  # before the config: loading it compiles the model's matrices
     model = load(args.config)
     pr = problem(model)
     if args.check_gradients:
-        from .design import check_gradients, gradient_summary
-
-        _say("checking gradients against finite differences at the baseline ...")
-        rows = check_gradients(pr)
-        print(f"{'function':<60} {'variable':<12} {'analytic':>13} {'finite diff':>13} {'rel error':>10}  verdict")
-        for r in rows:
-            print(f"{r['function'][:60]:<60} {r['variable']:<12} {r['analytic']:>13.6g} {r['fd']:>13.6g} "
-                  f"{r['rel_error']:>10.2e}  {r['verdict']}")
-        lines, ok = gradient_summary(rows)
-        print("\n".join(lines))
-        return 0 if ok else 1
-
-    from . import interrupts
-    from .design import optimize
+        return _check_gradients(pr)
 
     out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.config))[0])
     check_out_dir(out)  # before the work: an optimum is never lost to an unwritable --out
@@ -98,39 +71,38 @@ def main(argv: list[str] | None = None) -> int:
     # before compiling: a job that cannot fit is refused with its numbers
     check_memory(pr, n_starts, option="--starts" if args.starts else "design.optimizer.starts")
     if model.n_dof > 40:
-        _say(f"note: a {model.n_dof}-DOF model compiles for minutes on first use (a 50-body chain: ~5 min on "
-             "2 cores, benchmarks/bench_chain.py); the compilation cache makes reruns faster")
-    nothing = "interrupted before the first outer iteration finished: no design to report, nothing written"
+        say(f"note: a {model.n_dof}-DOF model compiles for minutes on first use (a 50-body chain: ~5 min on "
+            "2 cores, benchmarks/bench_chain.py); the compilation cache makes reruns faster")
     with locked(out, "optimize run"):  # before the work: a second run into this folder is refused at once
-        _say(f"optimising {len(pr.variables)} variables, {len(pr.constraint_labels)} constraint entries, "
-             f"{pr.n_cases} load case(s), {n_starts} starts (compiling on first use) ...")
+        say(f"optimising {len(pr.variables)} variables, {len(pr.constraint_labels)} constraint entries, "
+            f"{pr.n_cases} load case(s), {n_starts} starts (compiling on first use) ...")
 
         def progress(entry):
-            _say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "
-                 f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
+            say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "
+                f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
 
         result, saved = None, False
         try:
             # until the first outer iteration an interrupt loses nothing: it acts at once, even in a compilation;
             # once a design exists (interrupts.note_result) the optimiser stops and returns it
-            with interrupts.abandonable(nothing):
+            with interrupts.abandonable(NOTHING):
                 result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)
             with interrupts.deferred():  # the report and the save of a computed result are not interrupted
                 print(result.table())
-                result.save(out, progress=_say)
+                result.save(out, progress=say)
                 saved = True
         except KeyboardInterrupt:
             if result is None:
-                _say(nothing)
+                say(NOTHING)
             elif saved:
-                _say(f"interrupted: the result was written to {out} first")
+                say(f"interrupted: the result was written to {out} first")
             else:  # the interrupt landed between the optimiser and its save: save now
                 with interrupts.deferred(raise_pending=False):
-                    result.save(out, progress=_say)
-                _say(f"interrupted: the result was written to {out}")
+                    result.save(out, progress=say)
+                say(f"interrupted: the result was written to {out}")
             return interrupts.exit_status()
     if result.result.interrupted:
-        _say("interrupted: the best design found so far was written")
+        say("interrupted: the best design found so far was written")
         return interrupts.exit_status()
     return 0
 

@@ -18,8 +18,9 @@ from typing import Mapping, NamedTuple, Sequence
 import jax
 import jax.numpy as jnp
 
+from .assembly import end_rows, kinematics, network_of
 from .errors import suggest
-from .network import ROTATIONS, TRANSLATIONS, at, end_rows, kinematics, network_of
+from .network import ROTATIONS, TRANSLATIONS, at
 
 __all__ = ["POINT_QUANTITIES", "QUANTITIES", "Output", "OutputMatrices", "OutputSet", "outputs", "output_coefficients"]
 

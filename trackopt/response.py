@@ -24,19 +24,22 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
-from .frequency import track_frf
 from ._compile.staging import exportable
+from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
+from .assembly import matrices_of, network_of, with_speed
+from .frequency import track_frf
+from .model import default_body
 from .modal import complex_eigenvalues, damping_ratio
-from .network import matrices_of, network_of, with_speed
 from .outputs import OutputSet, outputs
 from .random_response import input_band_hz, psd_from_frf, rms_from_psd, sperling_from_psd, weighted_rms_from_psd
 from .track import TrackSpectrum, track_spectrum
 
-__all__ = ["ReportedResponse", "ResponseSummary", "default_body", "reported_response", "response_outputs",
+__all__ = ["DEFAULT_F_HZ", "ReportedResponse", "ResponseSummary", "reported_response", "response_outputs",
            "response_summary", "band_note", "modes_below_band_note", "response_notes", "UNDAMPED_ZETA",
            "PEAK_REFINE_OFFSETS"]
 
+#: The analysis frequency grid, Hz: log-spaced, from below any car-body mode to above the wheelset modes.
+DEFAULT_F_HZ = (0.05, 200.0, 4000)
 #: An oscillatory root with ``|ζ| <= UNDAMPED_ZETA`` is undamped: its steady-state response is unbounded.
 UNDAMPED_ZETA = 1e-9
 #: The FRF is also evaluated at ``ω_d (1 + t ζ)`` for each oscillatory root and each ``t`` here, so a peak
@@ -45,12 +48,6 @@ PEAK_REFINE_OFFSETS = (-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0)
 #: A response at a root's ω_d larger than this times the grid's largest is taken as the root being seen by
 #: that output (an undamped root evaluated at its own frequency gives ~1/eps).
 _SEEN_RATIO = 1e6
-
-
-def default_body(model) -> str:
-    """The body whose response is reported: ``car`` if there is one, else the first body."""
-    names = model.network.body_names
-    return "car" if "car" in names else names[0]
 
 
 class ReportedResponse(NamedTuple):

@@ -18,8 +18,9 @@ from __future__ import annotations
 import dataclasses
 
 from .errors import ConfigError
+from .expr import Expr
 from .model import Model
-from .network import AIR_SPRING_KEYS, CONTACT_KINDS, ROT_KIND, ROTATIONS, TRANS_KIND, Expr
+from .network import AIR_SPRING_KEYS, CONTACT_KINDS, ROT_KIND, ROTATIONS, TRANS_KIND
 from .schema import NON_NEGATIVE_KINDS, POSITIVE_KINDS, check_value, kind_words
 
 __all__ = ["Rule", "rules", "violation", "check_range"]

@@ -59,16 +59,19 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._numerics.safe import check_n_massless, is_concrete
+from .assembly import Matrices, gravity_load, with_speed
 from .comfort import NMV_BLOCK_S, NMV_BLOCKS, comfort_category, nmv_from_time_histories
+from .errors import ConfigError
 from .io import write_set, write_text
-from .network import SPEED_PARAM, Matrices, gravity_load, with_speed
+from .model import default_body
+from .network import SPEED_PARAM
 from .outputs import OutputSet, outputs as _outputs
 from .profiles import Flat, jump_positions
-from .response import default_body
 from .state_space import state_space_input
 
 __all__ = ["Trajectory", "Simulation", "simulator", "simulate", "energy", "dissipated_power", "solver_named",
-           "static_displacement", "static_wheel_loads", "wheel_unloading", "default_outputs"]
+           "static_displacement", "static_wheel_loads", "wheel_unloading", "default_outputs", "check_solution",
+           "wheel_unloading_note"]
 
 #: A singular value of K below this fraction of the largest counts as zero (a rigid mode): the criterion of
 #: :meth:`trackopt.model.Model.check_supported` (1e-9 of the largest stiffness), so what loading refuses as
@@ -359,7 +362,7 @@ def _output_rows(om, q, v, a, u, du):
 def static_wheel_loads(model, params: Mapping, g: float = 9.80665, *, _om=None):
     """Static load of the vehicle on each vertical track input under gravity, N: (m_z,) array.
 
-    Solves ``K q = f_g`` (every body's weight on its z DOF, :func:`trackopt.network.gravity_load`) and
+    Solves ``K q = f_g`` (every body's weight on its z DOF, :func:`trackopt.assembly.gravity_load`) and
     evaluates the wheel forces; their sum is the vehicle's weight when every body rests on the track.
     With rigid modes (singular K, :func:`static_displacement`) the loads are those of the minimum-norm
     equilibrium when the springs carry the weight, and NaN when they do not (a body held vertically by
@@ -493,37 +496,12 @@ class Simulation:
                          + (f"; {r['note']}" if r["note"] else ""))
         return "\n".join(lines)
 
-    def plot(self, max_panels: int = 4):
-        """A matplotlib figure: the wheel inputs, then the outputs grouped by unit (one panel each)."""
-        from .plots import pyplot
+    def plot(self, max_panels: int = 4) -> dict:
+        """The figures of the simulation: ``{"time_history.png": figure}`` (the wheel inputs, then the
+        outputs grouped by unit, one panel each: :func:`trackopt.plots.time_histories`)."""
+        from . import plots
 
-        plt = pyplot()
-
-        tr = self.trajectory
-        t = np.asarray(tr.t)
-        units = list(dict.fromkeys(self.output_units))[:max_panels]
-        fig, axes = plt.subplots(1 + len(units), 1, figsize=(8, 2.2 * (1 + len(units))), sharex=True,
-                                 squeeze=False)
-        axes = axes[:, 0]
-        u = np.asarray(tr.u)
-        for j, name in enumerate(self.input_names):
-            axes[0].plot(t, 1e3 * u[:, j], lw=1, label=name)
-        axes[0].set_ylabel("input [mm]")
-        what = "free vibration" if type(self.profile).__name__ == "Flat" else type(self.profile).__name__
-        axes[0].set_title(f"{what} at {self.speed_m_s * 3.6:.4g} km/h")
-        if 0 < len(self.input_names) <= 8:
-            axes[0].legend(fontsize=7, ncol=4, loc="upper right")
-        y = np.asarray(tr.y)
-        for ax, unit in zip(axes[1:], units):
-            for j, (nm, un) in enumerate(zip(self.output_names, self.output_units)):
-                if un == unit:
-                    ax.plot(t, y[:, j], lw=1, label=nm)
-            ax.set_ylabel(f"[{unit}]")
-            ax.legend(fontsize=7, loc="upper right")
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("time [s]")
-        fig.tight_layout()
-        return fig
+        return {"time_history.png": plots.time_histories(self, max_panels)}
 
     def to_json(self, histories: bool = True) -> dict:
         """Plain data: speed, profile, summary, solver steps and (``histories``) the time and outputs."""
@@ -542,6 +520,12 @@ class Simulation:
             out["t_s"] = np.asarray(tr.t).tolist()
             out["outputs"] = {nm: np.asarray(tr.y[:, j]).tolist() for j, nm in enumerate(self.output_names)}
         return out
+
+    def diagnose(self, max_steps: int, model=None, solver: str = "tsit5") -> None:
+        """Raise a one-line ConfigError saying what went wrong with this simulation's solve (a non-finite
+        input or start, the step budget, an overflow), or nothing where it succeeded
+        (:func:`check_solution`; ``model`` lets it tell a stiff model)."""
+        check_solution(self.trajectory.result, max_steps, sim=self, model=model, solver=solver)
 
     def first_non_finite(self):
         """``(time, name)`` of the first non-finite output, wheel input or DOF state, or None when all
@@ -585,15 +569,120 @@ class Simulation:
                  [f"input {n} [m]" for n in self.input_names]
         data = np.column_stack([np.asarray(tr.t), np.asarray(tr.y), np.asarray(tr.u)])
         lines = [",".join(f'"{h}"' for h in header)] + [",".join(f"{v:.9g}" for v in row) for row in data]
-        figure = self.plot()
-        files = {"time_history.csv": lambda path: write_text(path, "\n".join(lines) + "\n"),
-                 "time_history.png": lambda path: plots.save(figure, path)}
+        files = {"time_history.csv": lambda path: write_text(path, "\n".join(lines) + "\n")}
+        files.update({name: (lambda path, fig=fig: plots.save(fig, path)) for name, fig in self.plot().items()})
         # simulation.json last, as the set's commit mark (trackopt.io.write_set: the folder always holds one
         # complete set)
         written = write_set(out, files, "simulation.json", self.to_json(histories=False), "simulate run")
         for path in written:
             say(f"wrote {path}")
         return written
+
+
+# ----- what went wrong, as far as it is known -----------------------------------------------------------
+def check_solution(result, max_steps: int, *, sim: Simulation | None = None, model=None,
+                   solver: str = "tsit5") -> None:
+    """What went wrong with a solve (diffrax's ``result``), as far as it is known, as a one-line ConfigError
+    named by the option of ``python -m trackopt.simulate`` that changes it (``--input``, ``--duration``).
+
+    In this order: a track input that is not finite (the profile); an initial state that is not finite (no
+    solver can start from it, so no other solver is suggested); the step budget running out (too long a
+    record for the model: the message says what sets the step count, the input's shortest feature or the
+    model's fastest mode, and suggests an implicit solver only for the latter); a result that is not finite
+    (an overflow, e.g. heights of 1e300 m). Any other solver failure is a RuntimeError with diffrax's
+    message.
+    """
+    import diffrax
+
+    if sim is not None:
+        tr = sim.trajectory
+        t = np.asarray(tr.t)
+        u = np.asarray(tr.u)
+        if u.size and not np.all(np.isfinite(u)):
+            i, j = (int(k) for k in np.argwhere(~np.isfinite(u))[0])
+            raise ConfigError("--input", f"the track input is not finite at t = {t[i]:g} s (wheel "
+                                         f"'{sim.input_names[j]}'): check the profile's heights")
+        start = np.concatenate([np.asarray(tr.q)[0], np.asarray(tr.v)[0]])
+        if not np.all(np.isfinite(start)):
+            raise ConfigError("--input", "the initial state is not finite (the static start K q = K_u u(0), "
+                                         "or the given initial displacements), so no solver can integrate from "
+                                         "it; check the input at t = 0 and the model's parameters")
+    if bool(result == diffrax.RESULTS.max_steps_reached):
+        msg = f"the solver needed more than {max_steps} steps"
+        hint = "simulate a shorter time"
+        if sim is not None:
+            msg, hint = _step_budget(sim, model, solver, max_steps, msg, hint)
+        raise ConfigError("--duration", f"{msg}; {hint}")
+    if not bool(result == diffrax.RESULTS.successful):
+        raise RuntimeError(f"simulate: the solver failed: {diffrax.RESULTS[result]}")
+    if sim is not None:
+        bad = sim.first_non_finite()
+        if bad is not None:
+            umax = float(np.max(np.abs(np.asarray(sim.trajectory.u)), initial=0.0))
+            raise ConfigError("--input", f"the response is not finite from t = {bad[0]:g} s ('{bad[1]}'): it "
+                                         f"overflows (largest track input {umax:g} m); nothing was written, "
+                                         "check the input's heights or scale")
+
+
+#: Numbers beyond this (m, m/s) leave too little room below the float64 maximum (1.8e308) for the products
+#: of the state equations (stiffness/mass ratios up to 1e12, their squares): a failed solve with such an
+#: input or state is an overflow, not a long or stiff record.
+_OVERFLOW_DANGER = 1e150
+
+
+def _step_budget(sim: Simulation, model, solver: str, max_steps: int, msg: str, hint: str):
+    """The step budget ran out: where the solver stopped and what is known to set the step count."""
+
+    tr = sim.trajectory
+    t = np.asarray(tr.t)
+    finite = np.isfinite(np.asarray(tr.q)).all(axis=1) & np.isfinite(np.asarray(tr.v)).all(axis=1)
+    reached = float(t[int(np.nonzero(finite)[0][-1])]) if finite.any() else float(t[0])
+    duration = float(t[-1] - t[0])
+    msg += f" and stopped after t = {reached:g} s of {float(t[-1]):g} s"
+    hint = "simulate a shorter --duration"
+    u = np.asarray(tr.u)
+    u_max = float(np.max(np.abs(u[np.isfinite(u)]), initial=0.0))
+    x_max = max(float(np.max(np.abs(np.asarray(a)[finite]), initial=0.0)) for a in (tr.q, tr.v))
+    if max(u_max, x_max) > _OVERFLOW_DANGER:
+        return (msg, f"the response overflows (track input up to {u_max:.3g} m, state up to {x_max:.3g}), "
+                     "which no solver or duration changes: check the input's heights or scale")
+    V = sim.speed_m_s
+    feature = float(np.asarray(sim.profile.feature_m())) if hasattr(sim.profile, "feature_m") else math.inf
+    if V > 0 and math.isfinite(feature) and feature > 0:
+        dtmax = 0.5 * feature / V
+        n_feature = duration / dtmax
+        if n_feature > 0.5 * max_steps:
+            return (msg, f"the input's shortest feature ({feature:g} m) caps the step at {dtmax:.3g} s at this "
+                         f"speed, about {n_feature:.3g} steps: {hint}, or use a coarser input (a larger dx=)")
+    if model is not None and str(solver).lower() not in ("kvaerno3", "kvaerno5"):
+        mats = model.matrices(with_speed(model.network, model.params, V))
+        A = np.asarray(state_space_input(mats.M, mats.C, mats.K, None, mats.C_u, mats.K_u, model.n_massless).A)
+        lam = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+        n_stable = duration * lam / 3.0  # an explicit Runge-Kutta step must stay below about 3/|λ|
+        if n_stable > 0.5 * max_steps:
+            return (msg, f"the model is stiff: its fastest mode (|λ| = {lam:.3g} 1/s) needs about "
+                         f"{n_stable:.3g} steps of an explicit solver; use --solver kvaerno5 or {hint}")
+    return msg, hint
+
+
+def wheel_unloading_note(model, sim: Simulation) -> str | None:
+    """A line on the wheels' largest dynamic unloading over a simulation (vertical track inputs), a
+    warning when a wheel would lift off (unloading ≥ its static load: the linear contact model fails
+    there); None without vertical inputs."""
+    if not any(inp.direction == "z" for inp in model.network.inputs):
+        return None
+    ratio = np.asarray(wheel_unloading(model, model.params, sim.trajectory))
+    if not np.isfinite(ratio).any():
+        return None
+    worst = np.nanmax(ratio, axis=0)
+    j = int(np.nanargmax(worst))
+    names = [inp.name for inp in model.network.inputs if inp.direction == "z"]
+    if worst[j] >= 1.0:
+        t_hit = float(np.asarray(sim.trajectory.t)[int(np.nanargmax(ratio[:, j] >= 1.0))])
+        return (f"warning: wheel '{names[j]}' unloads by {100 * worst[j]:.{'0f' if worst[j] < 1e4 else '3g'}} % "
+                f"of its static load (first at t = {t_hit:.3f} s): it would lift off, and the linear contact model "
+                "is not valid beyond that")
+    return f"largest wheel unloading: {100 * worst[j]:.1f} % of the static load (wheel '{names[j]}')"
 
 
 def default_outputs(model) -> list:

@@ -37,7 +37,6 @@ Tolerance policy
 
 from __future__ import annotations
 
-import os
 from typing import Callable, NamedTuple
 
 import jax
@@ -47,7 +46,7 @@ import numpy as np
 from ._compile.staging import jit_entry
 from ._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
 from ._numerics.safe import is_concrete
-from .io import write_json
+from .io import write_set
 from .modal import complex_eigenvalues, complex_modes
 
 __all__ = [
@@ -201,31 +200,32 @@ class StabilityReport(NamedTuple):
         })
         return out
 
-    def plot(self, title: str = ""):
-        """A pole map (matplotlib figure): the roots in the complex plane, rad/s, stable ones blue, unstable
-        ones red, rigid ones grey at 0, with lines of constant damping ratio. A batch plots every root."""
+    def plot(self, title: str = "") -> dict:
+        """The figures of the check: ``{"pole_map.png": figure}``, the roots in the complex plane, rad/s,
+        stable ones blue, unstable ones red, rigid ones grey at 0, with lines of constant damping ratio. A
+        batch plots every root."""
         from .plots import poles
 
         self._require_concrete("plot")
         zmin = float(np.min(self.least_damping_ratio()))
         head = "stable" if bool(np.all(np.asarray(self.stable))) else "UNSTABLE"
-        return poles(self.eigenvalues, f"{title + ': ' if title else ''}pole map ({head}"
-                     + (f", least ζ = {zmin:.3g})" if np.isfinite(zmin) else ")"),
-                     unstable=self.is_unstable, rigid=self.is_rigid)
+        return {"pole_map.png": poles(self.eigenvalues, f"{title + ': ' if title else ''}pole map ({head}"
+                                      + (f", least ζ = {zmin:.3g})" if np.isfinite(zmin) else ")"),
+                                      unstable=self.is_unstable, rigid=self.is_rigid)}
 
     def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
-        """Write ``stability.json`` (:meth:`to_json`) and ``pole_map.png`` (:meth:`plot`) into ``out``, each
-        atomically; returns the paths written. ``progress`` gets a "wrote PATH" line per file."""
+        """Write ``pole_map.png`` (:meth:`plot`) and ``stability.json`` (:meth:`to_json`, last, listing the
+        set) into ``out`` as one result set (:func:`trackopt.io.write_set`); returns the paths written.
+        ``progress`` gets a "wrote PATH" line per file."""
         from . import plots
 
         self._require_concrete("save")
         say = progress or (lambda msg: None)
-        paths = [os.path.join(out, "stability.json"), os.path.join(out, "pole_map.png")]
-        write_json(paths[0], self.to_json())
-        say(f"wrote {paths[0]}")
-        plots.save(self.plot(), paths[1])
-        say(f"wrote {paths[1]}")
-        return paths
+        files = {name: (lambda path, fig=fig: plots.save(fig, path)) for name, fig in self.plot().items()}
+        written = write_set(out, files, "stability.json", self.to_json(), "stability check")
+        for path in written:
+            say(f"wrote {path}")
+        return written
 
     def _batch_summary(self) -> str:
         stable = np.asarray(self.stable)

@@ -31,11 +31,10 @@ import dataclasses
 from typing import Callable
 
 from .errors import ConfigError
+from .expr import Expr, param
 from .model import ParamSpec
-from .network import (
-    GROUND, SPEED_PARAM, Bending, Body, Expr, Network, TrackInput, air_spring, at, param, series_spring_damper,
-    spring_damper, track, wheelset_contact
-)
+from .network import (GROUND, SPEED_PARAM, Bending, Body, Network, TrackInput, air_spring, at, series_spring_damper,
+                      spring_damper, track, wheelset_contact)
 from .superstructure.lumped import lumped_track
 from .superstructure.rail import track_parameters
 

@@ -37,7 +37,7 @@ class Case:
     ----------
     params : dict
         The case's parameters, SI.
-    matrices : trackopt.network.Matrices
+    matrices : trackopt.assembly.Matrices
         At ``params`` (creep models: at the top operating speed).
     omega, lam, modes, q_static : arrays (modes: ComplexModes) or None
         As declared (see :data:`NEEDS`).
@@ -66,10 +66,11 @@ class Case:
         self._first_case = first_case
         self._points = points or {}
 
-    def frf_points(self, term):
-        """H (n_points, len(term.outs)) at the term's own ``points`` from the shared solve, or None
-        (models with wheel–rail creep, whose matrices depend on speed: the term solves for itself)."""
-        return self._points.get(id(term))
+    def frf_points(self, quantity):
+        """H (n_points, len(outs)) at the quantity's own points (its ``frf`` request,
+        :class:`~trackopt.design.quantity.FrfRequest`) from the shared solve, or None (models with
+        wheel–rail creep, whose matrices depend on speed: the quantity solves for itself)."""
+        return self._points.get(quantity.frf.key)
 
     def static_of(self, case_name=None):
         """Static deflection (n,) of load case ``case_name`` (default the first) at this case's design."""

@@ -1,18 +1,19 @@
-"""Constraints: one type per class, registered by name, each a pure function of a load case's shared solves.
+"""Constraints: one type per class, registered by name, each a quantity of a load case with a bound.
 
-A constraint type is a frozen dataclass with
+A constraint type is a frozen dataclass deriving from :class:`~trackopt.design.quantity.Constraint` (the
+protocol: what it needs, reads across load cases and how its ``g`` follows from its value and bound are
+declared there), with
 
 * ``from_config(model, raw, path)`` — parse and check its entry of ``design.constraints`` (ConfigError
   naming the key);
-* ``labels`` (one per entry it produces) and ``unit``;
-* ``evaluate(case) -> (g, value, limit)`` — arrays of one entry per label: ``g <= 0`` when satisfied
-  (normalised: relative to the limit, or a log-distance for frequency bands), the physical value and
-  its limit for reports;
-* ``needs`` — the shared solves (:data:`trackopt.design.case.NEEDS`) it reads,
+* ``labels`` (one per entry it produces), ``unit``, ``limit`` and, where it is not an upper bound on a
+  limit, ``bound``/``bounds`` and ``relative_to``;
+* ``value(case)`` — one value per label, a pure function of the load case's shared solves;
 
 and :func:`register_constraint` adds it under its ``type`` name. The built-in types use the library's own
-primitives: :func:`trackopt.aggregates.band_distance`, :func:`trackopt.modal.damping_ratio`, the rigid-root
-and stability tolerances of the eigen-solvers, :func:`trackopt.hunting.critical_speed_bounded`.
+primitives: :func:`trackopt.aggregates.band_distance`, :func:`trackopt.modal.damping_ratio` and
+:func:`~trackopt.modal.mode_root`, the rigid-root and stability tolerances of the eigen-solvers,
+:func:`trackopt.hunting.critical_speed_bounded`.
 """
 
 from __future__ import annotations
@@ -25,27 +26,30 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._numerics.eig import RIGID_RTOL_COMPLEX, STABLE_RTOL
+from .._numerics.eig import STABLE_RTOL
 from ..aggregates import band_distance
+from ..assembly import body_load
 from ..errors import ConfigError, suggest
 from ..hunting import critical_speed_bounded
-from ..modal import OSCILLATION_SHARE, damping_ratio, mode_root, rigid_roots  # noqa: F401 (OSCILLATION_SHARE)
-from ..network import body_load
+from ..modal import damping_ratio, mode_root, rigid_roots
 from ..outputs import Output, OutputSet, outputs
 from ..schema import check_keys, join, number, speeds as parse_speeds
 from ..units import parse_quantity
+from .quantity import LOWER, UPPER, UPPER_ABSOLUTE, Constraint, FrfRequest
 
-__all__ = ["CONSTRAINTS", "register_constraint", "parse_constraint", "ResonanceAvoidance", "FrequencyWindow",
-           "FrequencyRatio", "MinDampingRatio", "StaticDeflection", "RmsTravel", "TravelEnvelope", "WheelLoadRatio", "Stability",
-           "CriticalSpeed", "MaxRatio", "mode_root", "rigid_roots", "damped_mode_hz",
-           "OSCILLATION_SHARE"]
+__all__ = ["CONSTRAINTS", "register_constraint", "parse_constraint", "Constraint", "ResonanceAvoidance",
+           "FrequencyWindow", "FrequencyRatio", "MinDampingRatio", "StaticDeflection", "RmsTravel", "TravelEnvelope",
+           "WheelLoadRatio", "Stability", "CriticalSpeed", "MaxRatio", "damped_mode_hz", "MAX_SIGMAS"]
 
 #: type name → constraint class.
 CONSTRAINTS: dict[str, type] = {}
 
 
 def register_constraint(cls):
-    """Class decorator: register ``cls`` (with a ``type`` ClassVar and ``keys``) as a constraint type."""
+    """Class decorator: register ``cls`` (a :class:`~trackopt.design.quantity.Constraint` with a ``type``
+    ClassVar and ``keys``) as a constraint type."""
+    if not (isinstance(cls, type) and issubclass(cls, Constraint)):
+        raise TypeError(f"a constraint type derives from trackopt.design.quantity.Constraint, got {cls!r}")
     CONSTRAINTS[cls.type] = cls
     return cls
 
@@ -64,8 +68,7 @@ def parse_constraint(model, raw, path):
         raise ConfigError(join(path, "load_cases"), f"expected a list of load case names, got {cases!r}")
     inst = cls.from_config(model, {k: v for k, v in raw.items() if k != "load_cases"}, path)
     # every type takes ``load_cases``: the cases it applies in (default all; the problem checks the names)
-    object.__setattr__(inst, "load_cases", None if cases is None else tuple(cases))
-    return inst
+    return dataclasses.replace(inst, load_cases=None if cases is None else tuple(cases))
 
 
 def _required(raw, key, path):
@@ -94,7 +97,7 @@ def _elements(model, raw, path):
 # ----- frequencies ---------------------------------------------------------------------------------------
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class ResonanceAvoidance:
+class ResonanceAvoidance(Constraint):
     """Undamped modes outside the widened excitation bands: ``g = −band_distance`` per mode and band."""
 
     type: ClassVar[str] = "resonance_avoidance"
@@ -138,7 +141,12 @@ class ResonanceAvoidance:
         labels = tuple(f"mode {m} outside {b.excitation} k={b.harmonic} band ±{margin:.0%}" for m in modes for b in bands)
         return cls(labels, tuple(modes), margin, tuple((b.lo_rad_s, b.hi_rad_s) for b in bands))
 
-    def evaluate(self, case):
+    def value(self, case):
+        """The modes' undamped frequencies, Hz, one per (mode, band) entry."""
+        omega = case.omega[np.asarray(self.modes) - 1]
+        return jnp.repeat(omega / (2 * jnp.pi), len(self.bands_rad_s))
+
+    def evaluate(self, case):  # g is a log-distance to the widened band, not a bound on the value
         omega = case.omega[np.asarray(self.modes) - 1]
         bands = jnp.asarray(self.bands_rad_s)  # (nb, 2)
         lo = jnp.log(bands[:, 0] * (1 - self.margin))
@@ -187,7 +195,7 @@ def _mode_dofs(model, raw, key, path) -> tuple:
 
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class FrequencyWindow:
+class FrequencyWindow(Constraint):
     """Named modes oscillate inside ``[min, max]`` Hz, on their damped frequency ``Im λ/2π``.
 
     ``mode`` names a DOF (``car.z``) or its label (``car body bounce``), or a list of them; the mode is
@@ -227,24 +235,23 @@ class FrequencyWindow:
                 labels.append(f"{label} f_d <= {hi:g} Hz")
         return cls(tuple(labels), dofs, lo, hi, model.n_dof - model.n_massless)
 
-    def evaluate(self, case):
-        g, value, limit = [], [], []
-        for d in self.dofs:
-            f = damped_mode_hz(case, d, self.n_massive)
-            if self.lo_hz > 0:
-                g.append(1.0 - f / self.lo_hz)
-                value.append(f)
-                limit.append(self.lo_hz)
-            if math.isfinite(self.hi_hz):
-                g.append(f / self.hi_hz - 1.0)
-                value.append(f)
-                limit.append(self.hi_hz)
-        return jnp.stack(g), jnp.stack(value), jnp.asarray(limit)
+    @property
+    def bounds(self) -> tuple:
+        return (((LOWER,) if self.lo_hz > 0 else ()) + ((UPPER,) if math.isfinite(self.hi_hz) else ())) * len(self.dofs)
+
+    @property
+    def limits(self) -> tuple:
+        return (((self.lo_hz,) if self.lo_hz > 0 else ()) + ((self.hi_hz,) if math.isfinite(self.hi_hz) else ())) \
+            * len(self.dofs)
+
+    def value(self, case):
+        per_mode = 1 + (self.lo_hz > 0 and math.isfinite(self.hi_hz))
+        return jnp.stack([f for d in self.dofs for f in [damped_mode_hz(case, d, self.n_massive)] * per_mode])
 
 
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class FrequencyRatio:
+class FrequencyRatio(Constraint):
     """A named mode at least ``min`` times the damped frequency of each of the ``above`` modes (mode
     separation, e.g. the car body's first bending ≥ 1.2 × every bogie bounce and pitch mode, so the body
     does not amplify them): ``g = 1 − f_d / (min · f_d,j)``. The modes are identified as in
@@ -275,7 +282,12 @@ class FrequencyRatio:
         labels = tuple(f"{label} f_d >= {ratio:g} x {model.network.dof_label(model.dof_names[o])} f_d" for o in others)
         return cls(labels, dof, others, float(ratio), model.n_dof - model.n_massless)
 
-    def evaluate(self, case):
+    bound: ClassVar[str] = LOWER
+
+    def value(self, case):
+        return jnp.broadcast_to(damped_mode_hz(case, self.dof, self.n_massive), (len(self.others),))
+
+    def evaluate(self, case):  # the limit is the other modes' frequency at this design (0: nothing to separate)
         f = damped_mode_hz(case, self.dof, self.n_massive)
         ref = jnp.stack([damped_mode_hz(case, o, self.n_massive) for o in self.others])
         limit = self.ratio * ref
@@ -285,7 +297,7 @@ class FrequencyRatio:
 
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class MinDampingRatio:
+class MinDampingRatio(Constraint):
     """The least-damped oscillating mode below ``max_frequency`` has ζ >= ``min``: g = (ζ_min − ζ)/ζ_min."""
 
     type: ClassVar[str] = "min_damping_ratio"
@@ -302,7 +314,19 @@ class MinDampingRatio:
         fmax = parse_quantity(raw.get("max_frequency", 1e9), "frequency", join(path, "max_frequency"))
         return cls((f"damping ratio >= {zmin:g} (modes below {fmax:g} Hz)",), zmin, 2 * math.pi * fmax)
 
-    def evaluate(self, case):
+    bound: ClassVar[str] = LOWER
+
+    @property
+    def limits(self):
+        return self.zeta_min
+
+    def value(self, case):
+        """The least damping ratio of the oscillating modes below the frequency (inf where there is none)."""
+        lam = case.lam
+        keep = (lam.imag > 0) & ~rigid_roots(lam) & (jnp.abs(lam) <= self.max_rad_s)
+        return jnp.min(jnp.where(keep, damping_ratio(lam), jnp.inf))[None]
+
+    def evaluate(self, case):  # g is the largest over the modes (−1 where none is in range), not of the min
         lam = case.lam
         keep = (lam.imag > 0) & ~rigid_roots(lam) & (jnp.abs(lam) <= self.max_rad_s)
         zeta = damping_ratio(lam)
@@ -313,7 +337,7 @@ class MinDampingRatio:
 
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class Stability:
+class Stability(Constraint):
     """Every non-rigid root decays: max Re λ/|λ| (= −ζ of the least-damped root) <= ``tolerance``."""
 
     type: ClassVar[str] = "stability"
@@ -328,17 +352,22 @@ class Stability:
         tol = number(raw.get("tolerance", STABLE_RTOL), join(path, "tolerance"))
         return cls(("stability: max Re λ/|λ| (−ζ_min) <= 0",), tol)
 
-    def evaluate(self, case):
+    bound: ClassVar[str] = UPPER_ABSOLUTE
+
+    @property
+    def limits(self):
+        return self.tolerance
+
+    def value(self, case):
         lam = case.lam
         rigid = rigid_roots(lam)
-        value = jnp.max(jnp.where(rigid, -1.0, lam.real / jnp.where(rigid, 1.0, jnp.abs(lam))))
-        return (value - self.tolerance)[None], value[None], jnp.asarray([self.tolerance])
+        return jnp.max(jnp.where(rigid, -1.0, lam.real / jnp.where(rigid, 1.0, jnp.abs(lam))))[None]
 
 
 # ----- deflections and loads -----------------------------------------------------------------------------
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class StaticDeflection:
+class StaticDeflection(Constraint):
     """Static deflection under gravity of each element (``element``) or the static settlement of each body
     from its unloaded position (``body``: a rail's deflection under the vehicle) <= ``max``:
     g = |δ|/δ_max − 1."""
@@ -370,14 +399,21 @@ class StaticDeflection:
         return cls(tuple(f"static deflection {e}" for e in targets),
                    outputs(model, [Output("travel", e) for e in targets]), limit, tuple(targets))
 
-    def evaluate(self, case):
-        delta = jnp.abs(self.outs.matrices(case.params).Cq @ case.q_static)
-        return delta / self.limit - 1.0, delta, jnp.full(delta.shape, self.limit)
+    @property
+    def limited_elements(self) -> tuple:
+        return self.elements
+
+    @property
+    def limited_bodies(self) -> tuple:
+        return self.bodies
+
+    def value(self, case):
+        return jnp.abs(self.outs.matrices(case.params).Cq @ case.q_static)
 
 
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class RmsTravel:
+class RmsTravel(Constraint):
     """RMS travel of one element on the track spectrum (band rule) <= ``max``: g = σ/σ_max − 1."""
 
     type: ClassVar[str] = "rms_travel"
@@ -400,9 +436,12 @@ class RmsTravel:
         return cls((f"RMS travel {targets[0]}",), outputs(model, [Output("travel", targets[0])]), limit,
                    parse_speeds(model, raw.get("speed"), join(path, "speed")))
 
-    def evaluate(self, case):
-        rms = case.rms(self.outs, self.speeds)[0]
-        return (rms / self.limit - 1.0)[None], rms[None], jnp.asarray([self.limit])
+    @property
+    def frf(self) -> FrfRequest:
+        return FrfRequest(self.outs, self.speeds)
+
+    def value(self, case):
+        return case.rms(self.outs, self.speeds)[0][None]
 
 
 #: The largest multiple of the RMS travel an envelope may take (a Gaussian response exceeds 6σ once in 10⁹).
@@ -411,7 +450,7 @@ MAX_SIGMAS = 10.0
 
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class TravelEnvelope:
+class TravelEnvelope(Constraint):
     """Static + quasi-static + dynamic travel of one element within its clearance (bump stop).
 
     ``|δ_static(case) − δ_static(reference case)| + |δ_qs| + k·σ <= clearance`` with
@@ -470,22 +509,28 @@ class TravelEnvelope:
         return cls((label,), outputs(model, [Output("travel", targets[0])]), limit,
                    parse_speeds(model, raw.get("speed"), join(path, "speed")), k, ref, a_q, levelled)
 
-    def evaluate(self, case):
+    @property
+    def frf(self) -> FrfRequest:
+        return FrfRequest(self.outs, self.speeds)
+
+    @property
+    def static_references(self) -> tuple:
+        return () if self.levelled else (self.reference,)
+
+    def value(self, case):
         C = self.outs.matrices(case.params).Cq
         static = 0.0 if self.levelled else jnp.abs((C @ (case.q_static - case.static_of(self.reference)))[0])
         quasi = 0.0
         if self.lateral_acceleration > 0:
-
             f = body_load(case.model.network, case.params, "y", self.lateral_acceleration)
             quasi = jnp.abs((C @ jnp.linalg.solve(case.matrices.K, f))[0])
         sigma = case.rms(self.outs, self.speeds)[0]
-        env = static + quasi + self.k_sigma * sigma
-        return (env / self.limit - 1.0)[None], env[None], jnp.asarray([self.limit])
+        return (static + quasi + self.k_sigma * sigma)[None]
 
 
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class WheelLoadRatio:
+class WheelLoadRatio(Constraint):
     """RMS dynamic / static wheel load of each input <= ``max``."""
 
     type: ClassVar[str] = "wheel_load_ratio"
@@ -513,16 +558,19 @@ class WheelLoadRatio:
                    outputs(model, [Output("wheel_force", i) for i in chosen]), limit,
                    parse_speeds(model, raw.get("speed"), join(path, "speed")))
 
-    def evaluate(self, case):
+    @property
+    def frf(self) -> FrfRequest:
+        return FrfRequest(self.outs, self.speeds)
+
+    def value(self, case):
         static = jnp.abs(self.outs.matrices(case.params).Cq @ case.q_static)  # static wheel loads, N
-        ratio = case.rms(self.outs, self.speeds) / static
-        return ratio / self.limit - 1.0, ratio, jnp.full(ratio.shape, self.limit)
+        return case.rms(self.outs, self.speeds) / static
 
 
 # ----- hunting -------------------------------------------------------------------------------------------
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class CriticalSpeed:
+class CriticalSpeed(Constraint):
     """Hunting speed V* >= ``min`` or (1 + ``margin``)·V_max: g = 1 − V*/V_required (see module design docs)."""
 
     type: ClassVar[str] = "critical_speed"
@@ -565,50 +613,58 @@ class CriticalSpeed:
                                                      f"{vmin * 3.6:.0f} km/h, got {bracket!r}")
         return cls((label,), vmin, lo, hi)
 
-    def evaluate(self, case):
+    bound: ClassVar[str] = LOWER
 
-        v = critical_speed_bounded(case.model, case.params, self.lo, self.hi)
-        return (1.0 - v / self.v_min)[None], v[None], jnp.asarray([self.v_min])
+    @property
+    def limits(self):
+        return self.v_min
+
+    def value(self, case):
+        return critical_speed_bounded(case.model, case.params, self.lo, self.hi)[None]
 
 
 # ----- relative to the baseline ---------------------------------------------------------------------------
 @register_constraint
 @dataclasses.dataclass(frozen=True)
-class MaxRatio:
+class MaxRatio(Constraint):
     """An objective-type quantity capped relative to its baseline value in each load case.
 
     ``{type: max_ratio, term: {type: peak_transmissibility, ...}, max: 1.05}``: the ``term`` is any
-    registered objective type (its own keys); ``g = value / (max · baseline value) − 1``. The problem
-    evaluates the baseline once (``relative = True``); ``evaluate`` returns the raw value.
+    registered objective type (its own keys); ``g = value / (max · baseline value) − 1`` (relative to the
+    baseline, whose values the problem knows).
     """
 
     type: ClassVar[str] = "max_ratio"
     keys: ClassVar[tuple] = ("type", "term", "max")
     unit: ClassVar[str] = "-"
-    relative: ClassVar[bool] = True
+    relative_to: ClassVar[str] = "baseline"
     labels: tuple
     term: object
     ratio: float
-    needs: frozenset
 
     @property
-    def outs(self):
-        return self.term.outs
+    def needs(self) -> frozenset:
+        return self.term.needs
 
     @property
-    def speeds(self):
-        return self.term.speeds
+    def limits(self):
+        return self.ratio
+
+    @property
+    def frf(self) -> FrfRequest | None:
+        return self.term.frf
+
+    @property
+    def driven_by_the_band(self) -> bool:
+        return self.term.driven_by_the_band
 
     @classmethod
     def from_config(cls, model, raw, path):
-        from .objectives import OBJECTIVES, parse_term
+        from .objectives import parse_term
 
         term = parse_term(model, _required(raw, "term", path), join(path, "term"))
         ratio = number(_required(raw, "max", path), join(path, "max"), positive=True)
-        return cls((f"{term.label} <= {ratio:g} x baseline",), term, ratio, OBJECTIVES[term.type].needs)
+        return cls((f"{term.label} <= {ratio:g} x baseline",), term, ratio)
 
-    def evaluate(self, case):
-        from .objectives import OBJECTIVES
-
-        v = OBJECTIVES[self.term.type].evaluate(self.term, case)
-        return v[None], v[None], jnp.asarray([self.ratio])
+    def value(self, case):
+        return jnp.atleast_1d(self.term.value(case))

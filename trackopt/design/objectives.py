@@ -31,11 +31,12 @@ from ..aggregates import soft_max
 from ..comfort import WB_STANDARDS
 from ..errors import ConfigError, suggest
 from ..frequency import fourier_coefficients, periodic_response as response, periodic_series
+from ..model import default_body
 from ..outputs import QUANTITIES, Output, OutputSet, outputs
 from ..profiles import JointDips
-from ..response import default_body
 from ..schema import MAX_SPEED_POINTS, check_keys, join, number, speeds as parse_speeds
 from ..units import parse_quantity, si_unit
+from .quantity import FrfRequest
 
 __all__ = ["Term", "ObjectiveType", "OBJECTIVES", "TERM_KEYS", "register_objective", "parse_term", "parse_output",
            "PEAK_TEMPERATURE", "PERIODIC_TEMPERATURE", "peak_transmissibility", "rms", "sperling", "wb_rms", "wd_rms",
@@ -47,7 +48,7 @@ PEAK_TEMPERATURE = 0.002  # log-sum-exp temperature on ln|H|: the soft peak over
 
 @dataclasses.dataclass(frozen=True)
 class Term:
-    """A parsed objective term.
+    """A parsed objective term: a quantity (:mod:`trackopt.design.quantity`) with a weight.
 
     ``outs`` (one output) and ``speeds`` (m/s) for response terms; ``band_hz`` an optional band (Hz);
     ``parameter`` the member parameter of a ``parameter`` term; ``label`` and ``unit`` for reports;
@@ -66,6 +67,31 @@ class Term:
     parameter: str | None = None
     extra: tuple = ()
     points: tuple | None = None
+
+    # ----- the quantity protocol (trackopt.design.quantity) -------------------------------------------
+    @property
+    def needs(self) -> frozenset:
+        return OBJECTIVES[self.type].needs
+
+    @property
+    def frf(self) -> FrfRequest | None:
+        if self.outs is None:
+            return None
+        if self.points is not None:
+            return FrfRequest(self.outs, self.speeds, self.points)
+        return FrfRequest(self.outs, self.speeds) if "frf" in self.needs and self.speeds else None
+
+    @property
+    def static_references(self) -> tuple:
+        return ()
+
+    @property
+    def driven_by_the_band(self) -> bool:
+        return bool(OBJECTIVES[self.type].spectrum) or self.type == "peak_transmissibility"
+
+    def value(self, case):
+        """The term's value in one load case (its registered function)."""
+        return OBJECTIVES[self.type].evaluate(self, case)
 
 
 @dataclasses.dataclass(frozen=True)

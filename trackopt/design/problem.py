@@ -20,16 +20,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import modal
-from .._numerics.eig import RIGID_RTOL_COMPLEX
-from ..errors import ConfigError
-from .._compile.staging import compile_now
-from ..frequency import track_frf, track_frf_points
 from .._compile.cache import program_identity
-from ..network import gravity_load, with_speed
+from .._compile.staging import compile_now
+from .._numerics.eig import RIGID_RTOL_COMPLEX
+from ..assembly import gravity_load, with_speed
+from ..errors import ConfigError
+from ..frequency import track_frf, track_frf_points
 from ..outputs import outputs
 from ..response import UNDAMPED_ZETA
 from .case import GRAVITY, Case
-from .objectives import OBJECTIVES, Term
+from .objectives import OBJECTIVES
 from .spec import DesignSpec, Variable, parse
 
 __all__ = ["Problem", "Variable", "problem"]
@@ -79,41 +79,35 @@ class Problem:
         for k, f in self._case_factors.items():  # the baseline of every case carries its factors too
             self._case_params[k] = self._case_params[k] * f
         needs = set()
-        for t in self.terms:
-            needs |= OBJECTIVES[t.type].needs
-        for c in self.constraint_specs:
-            needs |= c.needs
-        self._needs = frozenset(needs)
-        # One FRF solve serves every output: the grid at every speed the "frf" items ask for, and the
-        # points (ω, Ω) of terms that bring their own (a periodic feature's harmonics over a speed band).
-        outs, speeds, point_terms = [], [], []
         for item in self.terms + self.constraint_specs:
-            term = getattr(item, "term", item)  # a max_ratio constraint wraps a term
-            if getattr(term, "points", None) is not None:
-                point_terms.append(term)
-                outs += [o for o in term.outs.outputs if o not in outs]
+            needs |= item.needs
+        self._needs = frozenset(needs)
+        # One FRF solve serves every output: the grid at every speed the quantities ask for, and the points
+        # (ω, Ω) of those that bring their own (a periodic feature's harmonics over a speed band).
+        outs, speeds, point_requests = [], [], []
+        for item in self.terms + self.constraint_specs:
+            request = item.frf
+            if request is None:
                 continue
-            item_needs = OBJECTIVES[item.type].needs if isinstance(item, Term) else item.needs
-            o_set, sp = getattr(item, "outs", None), getattr(item, "speeds", None)
-            if o_set is None or not sp or "frf" not in item_needs:
-                continue
-            outs += [o for o in o_set.outputs if o not in outs]
-            speeds += [v for v in sp if v not in speeds]
+            outs += [o for o in request.outs.outputs if o not in outs]
+            if request.points is not None:
+                point_requests.append(request)
+            else:
+                speeds += [v for v in request.speeds if v not in speeds]
         self._frf_outs = outputs(model, outs) if outs else None
         self._frf_speeds = tuple(speeds)
-        self._point_terms = tuple(point_terms)
+        self._point_requests = tuple(point_requests)
         self._spectrum = model.scenario.spectrum() if model.scenario is not None else None
         lo = np.array([v.lo for v in self.variables], float)
         hi = np.array([v.hi for v in self.variables], float)
         self.bounds = (lo, hi, np.array([v.log for v in self.variables]))
-        # Static deflections of other load cases (travel envelopes measure sag from a reference case).
+        # Static deflections of other load cases (a travel envelope's sag from a reference case).
         refs = []
-        for c in self.constraint_specs:
-            ref = getattr(c, "reference", None)
-            if hasattr(c, "reference") and not getattr(c, "levelled", False):
+        for item in self.terms + self.constraint_specs:
+            for ref in item.static_references:
                 ref = self.case_names[0] if ref is None else ref
                 if ref not in self.case_names:
-                    raise ConfigError("design.constraints", f"{c.type} reference '{ref}' is not a load case "
+                    raise ConfigError("design.constraints", f"{item.type} reference '{ref}' is not a load case "
                                       f"(load cases: {', '.join(self.case_names)})")
                 refs.append(ref)
         self._reference_cases = tuple(dict.fromkeys(refs))
@@ -127,7 +121,7 @@ class Problem:
         for case in self.case_names:
             row = []
             for c in self.constraint_specs:
-                only = getattr(c, "load_cases", None)
+                only = c.load_cases
                 for name in only or ():
                     if name not in self.case_names:
                         raise ConfigError("design.constraints", f"{c.type} load_cases: '{name}' is not a load case "
@@ -136,10 +130,11 @@ class Problem:
             applies.append(row)
         self._applies = np.asarray(applies, bool).reshape(self.n_cases, -1)
         # Entries of relative constraints (max_ratio), normalised by their baseline value per load case.
-        rel = [bool(getattr(c, "relative", False)) for c in self.constraint_specs for _ in c.labels]
+        rel = [c.relative_to == "baseline" for c in self.constraint_specs for _ in c.labels]
         self._relative = np.asarray(rel, bool)
-        self._relative_ratio = np.asarray([getattr(c, "ratio", 1.0) for c in self.constraint_specs
-                                           for _ in c.labels], float)
+        self._relative_ratio = np.concatenate(
+            [np.broadcast_to(np.asarray(c.limits if c.relative_to == "baseline" else 1.0, float), (len(c.labels),))
+             for c in self.constraint_specs] or [np.zeros(0)])
         # The config's own design is the baseline, inside the bounds or not (reports and the normalisation
         # use it as it is); the optimiser's first start is its projection into the bounds.
         self.baseline_theta = np.array([model.value(v.name) for v in self.variables], float)
@@ -157,7 +152,7 @@ class Problem:
         """Frequency points one load case solves at: the grid at every speed its terms ask for, the points
         of terms that bring their own (a periodic feature over a speed band), and 64 for the eigenvalue and
         peak-refinement work."""
-        return (len(self.f_hz) * max(1, len(self._frf_speeds)) + sum(len(t.points[0]) for t in self._point_terms)
+        return (len(self.f_hz) * max(1, len(self._frf_speeds)) + sum(len(r.points[0]) for r in self._point_requests)
                 + 64)
 
     @property
@@ -212,16 +207,16 @@ class Problem:
             # matrices independent of speed: one solve at every (ω, Ω = ω/V) point of every request
             w = 2 * np.pi * self.f_hz
             nf, ns = w.size, len(self._frf_speeds)
-            ws = [np.tile(w, ns)] + [np.asarray(t.points[0]) for t in self._point_terms]
+            ws = [np.tile(w, ns)] + [np.asarray(r.points[0]) for r in self._point_requests]
             oms = [np.concatenate([w / v for v in self._frf_speeds] or [np.zeros(0)])] + [
-                np.asarray(t.points[1]) for t in self._point_terms]
+                np.asarray(r.points[1]) for r in self._point_requests]
             h_all = track_frf_points(model, self._frf_outs, p, np.concatenate(ws), np.concatenate(oms))
             H = h_all[: nf * ns].reshape(ns, nf, len(self._frf_outs.outputs))
             start = nf * ns
-            for t in self._point_terms:
-                n = len(t.points[0])
-                oi = np.array([self._frf_outs.outputs.index(o) for o in t.outs.outputs])
-                points[id(t)] = h_all[start: start + n][:, oi]
+            for r in self._point_requests:
+                n = len(r.points[0])
+                oi = np.array([self._frf_outs.outputs.index(o) for o in r.outs.outputs])
+                points[r.key] = h_all[start: start + n][:, oi]
                 start += n
         elif self._frf_outs is not None and self._frf_speeds:
             w = 2 * jnp.pi * jnp.asarray(self.f_hz)
@@ -261,7 +256,7 @@ class Problem:
 
     def _case_values(self, p):
         case = self.case(p)
-        out = {"terms": [OBJECTIVES[t.type].evaluate(t, case) for t in self.terms], "g": [], "value": [],
+        out = {"terms": [t.value(case) for t in self.terms], "g": [], "value": [],
                "limit": []}
         for c in self.constraint_specs:
             g, value, limit = c.evaluate(case)
@@ -488,17 +483,12 @@ def _unbounded(item, roots) -> bool:
     """Whether an undamped mode at ``roots`` (rad/s) makes an objective term or a constraint unbounded: an
     integral or a peak of the response over the band, or the peak of a periodic response over a speed band
     in which one of its harmonics passes through such a mode (``V = ω L / 2πk``)."""
-    term = getattr(item, "term", None)
-    if term is not None:  # max_ratio: a cap on a term
-        return _unbounded(term, roots)
-    points = getattr(item, "points", None)
-    if isinstance(item, Term) and points is not None:
-        w = np.asarray(points[0]).reshape(max(len(item.speeds), 1), -1)  # (speeds, harmonics)
+    request = item.frf
+    if request is not None and request.points is not None:
+        w = np.asarray(request.points[0]).reshape(max(len(request.speeds), 1), -1)  # (speeds, harmonics)
         lo, hi = w.min(axis=0), w.max(axis=0)
         return bool(np.any((roots[:, None] >= lo[None, :]) & (roots[:, None] <= hi[None, :])))
-    if isinstance(item, Term):
-        return bool(OBJECTIVES[item.type].spectrum) or item.type == "peak_transmissibility"
-    return "frf" in item.needs
+    return bool(item.driven_by_the_band)
 
 
 def problem(model, design: Mapping | None = None) -> Problem:

@@ -15,6 +15,7 @@ from ._base import pyplot
 
 __all__ = [
     "track_forces_before_after",
+    "time_histories",
     'mode_shapes',
     'poles',
     'pole_map',
@@ -212,7 +213,7 @@ def bode(analysis):
     """Magnitude and phase of car-body displacement / track profile at nominal speed (Hz axis)."""
     plt = pyplot()
     r = analysis.response
-    f, h = r["_f_hz"], r["_h_body"]
+    f, h = analysis.curves.f_hz, analysis.curves.h_body
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     a1.loglog(f, np.abs(h))
     _shade_bands(a1, _bands_hz(analysis.model))
@@ -234,7 +235,7 @@ def speed_sweep(analysis):
     plt = pyplot()
     sc = analysis.model.scenario
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for name, wavelength, speeds, amp in analysis.response["_sweeps"]:
+    for name, wavelength, speeds, amp in analysis.curves.sweeps:
         ax.semilogy(speeds * 3.6, amp, label=f"{name} (L = {wavelength:g} m)")
     ax.axvspan(sc.speed_min_m_s * 3.6, sc.speed_max_m_s * 3.6, color="tab:orange", alpha=0.15, lw=0,
                label="operating band")
@@ -253,7 +254,7 @@ def response_psd(analysis):
 
     plt = pyplot()
     r = analysis.response
-    f, psd = r["_f_hz"], r["_psd"]
+    f, psd = analysis.curves.f_hz, analysis.curves.psd
     w = r.get("weighting", "Wb")
     weight = np.asarray(iso_weighting_magnitude(f, w)) ** 2
     fig, ax = plt.subplots(figsize=(7, 4.2))
@@ -361,5 +362,38 @@ def damping_against_speed(speeds_m_s, eigenvalues, critical_speed_m_s=None, band
     ax.set_ylim(max(-0.3, np.min(zeta[keep], initial=0.0) - 0.02), min(1.02, np.max(zeta[keep], initial=1.0) + 0.02))
     ax.set_title(f"{title + ': ' if title else ''}damping ratio against {parameter_label}", fontsize=10)
     ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+# ----- time histories ----------------------------------------------------------------------------------
+def time_histories(sim, max_panels: int = 4):
+    """A :class:`~trackopt.simulation.Simulation`'s histories: the wheel inputs, then the outputs grouped by
+    unit (one panel each, at most ``max_panels``)."""
+    plt = pyplot()
+
+    tr = sim.trajectory
+    t = np.asarray(tr.t)
+    units = list(dict.fromkeys(sim.output_units))[:max_panels]
+    fig, axes = plt.subplots(1 + len(units), 1, figsize=(8, 2.2 * (1 + len(units))), sharex=True,
+                             squeeze=False)
+    axes = axes[:, 0]
+    u = np.asarray(tr.u)
+    for j, name in enumerate(sim.input_names):
+        axes[0].plot(t, 1e3 * u[:, j], lw=1, label=name)
+    axes[0].set_ylabel("input [mm]")
+    what = "free vibration" if type(sim.profile).__name__ == "Flat" else type(sim.profile).__name__
+    axes[0].set_title(f"{what} at {sim.speed_m_s * 3.6:.4g} km/h")
+    if 0 < len(sim.input_names) <= 8:
+        axes[0].legend(fontsize=7, ncol=4, loc="upper right")
+    y = np.asarray(tr.y)
+    for ax, unit in zip(axes[1:], units):
+        for j, (nm, un) in enumerate(zip(sim.output_names, sim.output_units)):
+            if un == unit:
+                ax.plot(t, y[:, j], lw=1, label=nm)
+        ax.set_ylabel(f"[{unit}]")
+        ax.legend(fontsize=7, loc="upper right")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     return fig

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["elasticity_heatmap", "contour_map", "resonance_map"]
+__all__ = ["elasticity_heatmap", "contour_map", "resonance_map", "study_scatter"]
 
 
 from ._base import pyplot
@@ -138,5 +138,28 @@ def resonance_map(speeds_km_h, wavelengths_m, amplitude, freqs_hz, mode_labels, 
     ax.set_ylabel("wavelength L [m]")
     ax.set_title(title or "Resonance map: mode k is excited on L = V / f_k", fontsize=9)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=7, ncol=2, framealpha=0.9)
+    fig.tight_layout()
+    return fig
+
+
+def study_scatter(results, max_outputs: int = 6):
+    """A study's table (:class:`trackopt.study.Results`): each of the first ``max_outputs`` outputs against
+    the first parameter, one panel each, the evaluated designs only (status 0)."""
+    plt = pyplot()
+    ok = results["status"] == 0 if "status" in results.columns else np.ones(len(results.data), bool)
+    x_name = results.parameters[0]
+    outs = results.outputs[:max_outputs]
+    cols = min(3, max(1, len(outs)))
+    rows = -(-len(outs) // cols) if outs else 1
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    x = results[x_name][ok]
+    for ax, name in zip(axes.ravel(), outs):
+        ax.plot(x, results[name][ok], ".", ms=3)
+        ax.set_xlabel(x_name)
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[len(outs):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{int(np.count_nonzero(ok))} designs" + (f" (of {len(ok)})" if not ok.all() else ""), fontsize=10)
     fig.tight_layout()
     return fig

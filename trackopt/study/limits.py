@@ -7,13 +7,14 @@ by :func:`trackopt.study.run`) and a chunk that cannot fit is refused with the o
 
 from __future__ import annotations
 
-import os
+import jax
 
 from ..errors import ConfigError
+from ..limits import memory_limit
 from ..schema import N_BAND_SPEEDS, frequency_grid
 
 __all__ = ["MAX_DESIGNS", "MAX_CHUNKS", "MAX_GRID_POINTS", "MAX_SOBOL_DESIGNS", "MAX_COLUMNS", "chunk_bytes",
-           "memory_limit", "check_chunk_memory"]
+           "chunk_memory_limit", "check_chunk_memory"]
 
 #: Designs in one study: the ``index`` column is a float64, exact to 2⁵³; 10¹² leaves room and is far
 #: beyond what a disk holds in results.csv.
@@ -68,12 +69,10 @@ def chunk_bytes(study, rows: int, n_columns: int) -> int:
     return int(rows) * per_design
 
 
-def memory_limit():
+def chunk_memory_limit():
     """(bytes, words, per_device) of the memory a chunk must fit in: an accelerator's memory per device
-    (``Device.memory_stats()["bytes_limit"]``), else the machine's physical memory (``os.sysconf``);
-    None when neither is known."""
-    import jax
-
+    (``Device.memory_stats()["bytes_limit"]``), else the limit of every CLI on a CPU,
+    :func:`trackopt.limits.memory_limit` (half the physical memory)."""
     dev = jax.local_devices()[0]
     if dev.platform != "cpu":
         try:
@@ -81,12 +80,9 @@ def memory_limit():
         except Exception:  # noqa: BLE001 (a backend without memory statistics)
             stats = {}
         if stats.get("bytes_limit"):
-            return int(stats["bytes_limit"]), f"memory of one {dev.platform.upper()} device", True
-    try:
-        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
-    return int(total), "physical memory of this machine", False
+            return int(stats["bytes_limit"]), f"the memory of one {dev.platform.upper()} device", True
+    limit, words = memory_limit()
+    return int(limit), words, False
 
 
 def _size(b: float) -> str:
@@ -98,12 +94,10 @@ def _size(b: float) -> str:
 
 def check_chunk_memory(study, rows: int, n_dev: int, n_columns: int, limit=None) -> int:
     """Refuse (ConfigError naming chunk_size) a chunk of ``rows`` designs (padded over ``n_dev`` devices)
-    whose estimated memory exceeds :func:`memory_limit` (or ``limit``, a (bytes, words, per_device) tuple).
+    whose estimated memory exceeds :func:`chunk_memory_limit` (or ``limit``, a (bytes, words, per_device) tuple).
     Returns the estimate, bytes."""
-    limit = memory_limit() if limit is None else limit
+    limit = chunk_memory_limit() if limit is None else limit
     need = chunk_bytes(study, rows, n_columns)
-    if limit is None:
-        return need
     avail, words, per_device = limit
     share = -(-rows // n_dev) if per_device else rows
     need_here = chunk_bytes(study, share, n_columns)
@@ -112,6 +106,6 @@ def check_chunk_memory(study, rows: int, n_dev: int, n_columns: int, limit=None)
         fit = max(1, avail // per) * (n_dev if per_device else 1)
         raise ConfigError("chunk_size", f"one chunk of {rows} designs needs about {_size(need_here)}"
                                         f"{' per device' if per_device else ''} (a conservative estimate, "
-                                        f"{_size(per)} per design), more than the {_size(avail)} {words}; "
+                                        f"{_size(per)} per design), more than the limit of {_size(avail)} ({words}); "
                                         f"lower chunk_size to at most {fit}")
     return need

@@ -38,9 +38,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import modal
+from ..assembly import with_speed
 from ..errors import ConfigError
 from ..model import Model
-from ..network import with_speed
 from ..response import reported_response, response_outputs, response_summary
 
 __all__ = ["OUTPUTS", "Evaluator", "evaluate_fn", "check_outputs"]

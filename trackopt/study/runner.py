@@ -82,6 +82,7 @@ def run(study: Study, out: str, *, progress: Callable[[int, int], None] | None =
     manifest = {"name": study.name, "fingerprint": study.fingerprint, "n": study.n, "chunk_size": study.chunk_size,
                 "n_chunks": study.n_chunks, "format": study.format, "columns": list(columns),
                 "design_type": study.design.type, "grid_shape": list(study.design.shape),
+                "n_parameters": len(study.design.axes),
                 "status_codes": {str(k): v for k, v in STATUS_CODES.items()}, "status": "running"}
 
     # a full disk anywhere else (the lock file, a folder) is the same one-line error as in the store

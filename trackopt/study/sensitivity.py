@@ -15,14 +15,13 @@ the config's values (:func:`study_elasticities`).
 from __future__ import annotations
 
 import dataclasses
-import os
 from typing import Callable, Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..io import write_text
+from ..io import write_set, write_text
 
 __all__ = ["Elasticities", "elasticities", "study_elasticities"]
 
@@ -76,21 +75,33 @@ class Elasticities:
             lines.append(",".join([quoted, repr(float(self.y[i]))] + [repr(float(e)) for e in self.values[i]]))
         return "\n".join(lines) + "\n"
 
-    def plot(self, **kwargs):
-        """Heatmap (outputs × parameters), see :func:`trackopt.study_plots.elasticity_heatmap`."""
+    def to_json(self) -> dict:
+        """The elasticities as plain data: outputs, parameters, the design, values and elasticities (NaN as
+        null when written)."""
+        return {"outputs": list(self.outputs), "parameters": list(self.parameters),
+                "at": {k: float(v) for k, v in self.at.items()}, "values": [float(x) for x in self.y],
+                "elasticities": [[float(e) for e in row] for row in self.values]}
+
+    def plot(self, **kwargs) -> dict:
+        """The figures: ``{"elasticities.png": heatmap}`` (outputs × parameters,
+        :func:`trackopt.plots.elasticity_heatmap`; ``kwargs`` go to it)."""
         from ..plots import elasticity_heatmap
 
-        return elasticity_heatmap(self, **kwargs)
+        return {"elasticities.png": elasticity_heatmap(self, **kwargs)}
 
-    def save(self, out: str, stem: str = "elasticities") -> list[str]:
-        """Write ``<stem>.csv``, ``<stem>.md`` and ``<stem>.png`` into ``out``; returns the paths."""
+    def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
+        """Write ``elasticities.csv``, ``elasticities.md``, the figures and ``elasticities.json`` (last,
+        listing the set) into ``out`` as one result set (:func:`trackopt.io.write_set`); returns the paths."""
         from .. import plots
 
-        paths = [os.path.join(out, f"{stem}.{ext}") for ext in ("csv", "md", "png")]
-        write_text(paths[0], self.to_csv())
-        write_text(paths[1], self.table() + "\n")
-        plots.save(self.plot(), paths[2])
-        return paths
+        say = progress or (lambda msg: None)
+        files = {"elasticities.csv": lambda path: write_text(path, self.to_csv()),
+                 "elasticities.md": lambda path: write_text(path, self.table() + "\n")}
+        files.update({name: (lambda path, fig=fig: plots.save(fig, path)) for name, fig in self.plot().items()})
+        written = write_set(out, files, "elasticities.json", self.to_json(), "sensitivity study")
+        for path in written:
+            say(f"wrote {path}")
+        return written
 
 
 def elasticities(fn: Callable, params: Mapping[str, float], output_names: Sequence[str] | None = None

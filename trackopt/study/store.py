@@ -36,14 +36,14 @@ import hashlib
 import io
 import json
 import os
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
 from .. import __version__
 from .._compile.cache import value_fingerprint
 from ..errors import ConfigError, suggest
-from ..io import locked as locked_folder, write_json
+from ..io import locked as locked_folder, write_json, write_set, write_text
 
 __all__ = ["Results", "load_results", "fingerprint", "prepare", "locked", "chunk_path", "save_npy", "rebuild_csv",
            "append_rows", "CsvAppender", "no_space", "count_invalid", "complete_invalid", "finish", "COMPLETE", "MISMATCH",
@@ -105,6 +105,8 @@ class Results:
     columns: tuple
     data: np.ndarray
     grid_shape: tuple | None = None
+    #: How many columns after ``index`` are the study's parameters (None: read from the grid or the names).
+    n_parameters: int | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self.columns:
@@ -119,6 +121,76 @@ class Results:
         if self.grid_shape is None:
             raise ValueError("grid() needs a grid study")
         return self[name].reshape(self.grid_shape)
+
+    @property
+    def parameters(self) -> tuple:
+        """The parameter columns (between ``index`` and the outputs)."""
+        names = [c for c in self.columns[1:] if c != "status"]
+        n_params = self.n_parameters
+        if n_params is None:
+            n_params = len(self.grid_shape) if self.grid_shape is not None else 1
+        return tuple(names[:n_params])
+
+    @property
+    def outputs(self) -> tuple:
+        """The output columns."""
+        return tuple(c for c in self.columns[1 + len(self.parameters):] if c != "status")
+
+    def _evaluated(self) -> np.ndarray:
+        status = self["status"] if "status" in self.columns else np.zeros(len(self.data))
+        return status == 0
+
+    def table(self) -> str:
+        """A summary: the number of designs, and per column its least, median and largest value over the
+        evaluated designs (status 0)."""
+        ok = self._evaluated()
+        lines = [f"{len(self.data)} designs, {int(np.count_nonzero(ok))} evaluated"
+                 + (f" (a grid of {' x '.join(map(str, self.grid_shape))})" if self.grid_shape else ""),
+                 f"  {'column':<48} {'min':>12} {'median':>12} {'max':>12}"]
+        for name in self.parameters + self.outputs:
+            x = self[name][ok]
+            x = x[np.isfinite(x)]
+            cells = [f"{v:>12.5g}" for v in (np.min(x), np.median(x), np.max(x))] if x.size else ["-".rjust(12)] * 3
+            lines.append(f"  {name[:48]:<48} " + " ".join(cells))
+        return "\n".join(lines)
+
+    def to_json(self) -> dict:
+        """The table's shape and per-column summary (the rows themselves are the CSV of :meth:`save`)."""
+        ok = self._evaluated()
+
+        def stats(x):
+            x = x[ok]
+            x = x[np.isfinite(x)]
+            return {"min": float(np.min(x)), "median": float(np.median(x)), "max": float(np.max(x))} if x.size else None
+
+        return {"n": int(len(self.data)), "evaluated": int(np.count_nonzero(ok)), "columns": list(self.columns),
+                "grid_shape": None if self.grid_shape is None else list(self.grid_shape),
+                "parameters": list(self.parameters), "outputs": list(self.outputs),
+                "summary": {c: stats(self[c]) for c in self.parameters + self.outputs}}
+
+    def plot(self, max_outputs: int = 6) -> dict:
+        """The figures: ``{"results.png": figure}``, each of the first ``max_outputs`` outputs against the
+        first parameter (a scatter of the evaluated designs)."""
+        from .. import plots
+
+        return {"results.png": plots.study_scatter(self, max_outputs)}
+
+    def save(self, out: str, progress: Callable[[str], None] | None = None) -> list[str]:
+        """Write ``results.csv`` (every row), the figures and ``results.json`` (:meth:`to_json`, last) into
+        ``out`` as one result set (:func:`trackopt.io.write_set`); returns the paths."""
+        from .. import plots
+
+        say = progress or (lambda msg: None)
+        header = ",".join(f'"{c}"' for c in self.columns)
+        text = header + "\n" + "".join(",".join(repr(float(v)) for v in row) + "\n" for row in self.data)
+        files = {"results.csv": lambda path: write_text(path, text)}
+        files.update({name: (lambda path, fig=fig: plots.save(fig, path)) for name, fig in self.plot().items()})
+        written = write_set(out, files, "results.json", self.to_json(), "study results")
+        for path in written:
+            say(f"wrote {path}")
+        return written
+
+
 
 
 def load_results(out: str) -> Results:
@@ -139,7 +211,7 @@ def load_results(out: str) -> Results:
         reader = csv.reader(lines[1:-1])
         data = np.array([[float(v) for v in row] for row in reader], float).reshape(-1, len(columns))
     shape = tuple(manifest["grid_shape"]) if manifest.get("design_type") == "grid" else None
-    return Results(columns, data, shape)
+    return Results(columns, data, shape, manifest.get("n_parameters"))
 
 
 def fingerprint(definition: Mapping, config_text: str, model=None) -> str:

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from ..assembly import with_speed
 from ..errors import ConfigError
 from ..model import Model
-from ..network import with_speed
 from ..rules import Rule, check_range, rules, violation
 
 __all__ = ["STATUS_OK", "STATUS_NONPHYSICAL", "STATUS_UNSUPPORTED", "STATUS_CODES", "Rule", "rules", "violation",

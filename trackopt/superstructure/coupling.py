@@ -30,8 +30,8 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
+from ..assembly import network_of, wheel_positions
 from ..frequency import output_frf
-from ..network import network_of, wheel_positions
 from ..outputs import OutputSet, outputs
 from .continuous import receptance
 

@@ -1,0 +1,154 @@
+"""The trade-off report of an optimum: the shipped ICE and wagon optima rechecked from their result.json
+with an independent numpy computation, and a baseline outside the bounds reported as it is.
+
+References: the car-body response |H|·√S of the numpy frequency response on the stored optimum; the ISO
+2631 Wb and Sperling indices recomputed with numpy at 40, 80 and 120 km/h.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from trackopt import comfort
+from trackopt.design import problem
+
+from conftest import wagon_design
+
+
+# ----- the shipped ICE optimum, checked from its result.json -------------------------------------------------
+SHIPPED_ICE = "studies/results/ice/result.json"
+
+
+def _numpy_car_response(model, p, V, f, x):
+    """Car-body displacement and acceleration FRF at ``x`` per m of profile, by numpy (wheel delays)."""
+    mats = model.matrices(p)
+    M, C, K, C_u, K_u = (np.asarray(a) for a in (mats.M, mats.C, mats.K, mats.C_u, mats.K_u))
+    xw = np.asarray(model.wheel_positions(p))
+    w = 2 * np.pi * f
+    Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
+    U = (K_u[None] + 1j * w[:, None, None] * C_u[None]) @ np.exp(1j * w[:, None] * xw[None, :] / V)[..., None]
+    q = np.linalg.solve(Z, U)[..., 0]
+    z = q[:, 0] - x * q[:, 1]  # u_z = z_cm − x·pitch (trackopt.network's sign convention)
+    return z, -(w**2) * z
+
+
+@pytest.mark.slow
+def test_shipped_ice_optimum_passes_the_design_review(ice):
+    """Recomputes, with numpy and closed forms (not the objective's code path), the acceptance figures of
+    the optimum that ``python -m trackopt.optimize configs/ice.yaml`` ships in studies/results/ice."""
+    import hashlib
+    import json
+
+    from conftest import ROOT, config_path, energy_mode_hz
+    from trackopt.track import psd_temporal
+    from trackopt.units import parse_quantity
+
+    res = json.loads((ROOT / SHIPPED_ICE).read_text())
+    digest = hashlib.sha256(open(config_path("ice.yaml"), "rb").read()).hexdigest()
+    assert res["config_sha256"] == digest, "configs/ice.yaml changed: rerun the main job and copy out/ice"
+    assert res["feasible"]
+    sc = ice.scenario
+    V = sc.speed_nominal_m_s
+    spec = sc.spectrum()
+    f = np.geomspace(V / spec.wavelength_max_m, min(V / spec.wavelength_min_m, 80.0), 20000)
+    band = f >= 0.1
+    for case in ice.design["load_cases"]:
+        over = {k: parse_quantity(v, "mass" if k == "m_c" else "inertia", k) for k, v in case["parameters"].items()}
+        figures = {}
+        for which in ("baseline", "optimized"):
+            p = ice.parameters(dict(res[which]["params"], **over))
+            mats = ice.matrices(p)
+            f_body = energy_mode_hz(mats.M, mats.C, mats.K, (0, 1))
+            # primary static deflection of a symmetric coach: each plane primary carries (m_c/4 + m_b/2)·g
+            delta_p = (p["m_c"] / 4 + p["m_b"] / 2) * 9.80665 / p["primary_1.k"]
+            z0, a0 = _numpy_car_response(ice, p, V, f, 0.0)
+            _, a1 = _numpy_car_response(ice, p, V, f, p["l_c"])
+            S = np.asarray(psd_temporal(spec, f, V, unit="Hz", sided="one"))
+            wb = [np.sqrt(np.trapezoid((np.abs(np.asarray(comfort.iso_weighting(f, "Wb"))) * np.abs(a)) ** 2 * S * band, f))
+                  for a in (a0, a1)]
+            wf = np.sqrt(np.trapezoid((np.abs(np.asarray(comfort.iso_weighting(f, "Wf"))) * np.abs(a0)) ** 2 * S * band, f))
+            ff = np.geomspace(0.05, 200.0, 40000)
+            zt, _ = _numpy_car_response(ice, p, V, ff, 0.0)
+            figures[which] = dict(f_body=f_body, delta_p=delta_p, wb=wb, wf=wf, peak=np.max(np.abs(zt)))
+        b, o = figures["baseline"], figures["optimized"]
+        name = case["name"]
+        assert min(o["f_body"]) >= 0.7 * (1 - 1e-6), (name, o["f_body"])
+        assert o["delta_p"] <= 0.070, (name, o["delta_p"])
+        assert o["peak"] <= 1.1 * b["peak"] * (1 + 1e-3), (name, o["peak"], b["peak"])
+        assert o["wf"] <= 1.1 * b["wf"] * (1 + 1e-3), (name, o["wf"], b["wf"])
+        assert max(o["wb"][0] / b["wb"][0], o["wb"][1] / b["wb"][1]) <= 0.9, (name, o["wb"], b["wb"])
+
+
+SHIPPED_WAGON = "studies/results/paper_wagon/result.json"
+
+
+def test_shipped_wagon_optimum_makes_no_ride_index_worse(wagon):
+    """The optimum that ``python -m trackopt.optimize configs/paper_wagon.yaml`` ships in
+    studies/results/paper_wagon, rechecked with numpy (2-DOF FRF, FRA class 4 PSD, the Wb and Sperling
+    formulas of REFERENCES §4) at 40, 80 and 120 km/h separately in each load case: Wb and Sperling no
+    worse than the baseline by more than 5 %, the body's peak transmissibility lower, its
+    damping ratio >= 0.1 and the static deflections M g / K within the config's limits."""
+    import hashlib
+    import json
+
+    from conftest import ROOT, config_path
+    from trackopt.track import psd_temporal
+    from trackopt.units import parse_quantity
+
+    res = json.loads((ROOT / SHIPPED_WAGON).read_text())
+    digest = hashlib.sha256(open(config_path("paper_wagon.yaml"), "rb").read()).hexdigest()
+    assert res["config_sha256"] == digest, "configs/paper_wagon.yaml changed: rerun its optimisation"
+    assert res["feasible"]
+    spec = wagon.scenario.spectrum()
+    g = 9.80665
+    for case in wagon.design["load_cases"]:
+        M_w = parse_quantity(case["parameters"]["M_w"], "mass", "M_w")
+        fig = {}
+        for which in ("baseline", "optimized"):
+            q = res[which]["params"]
+            M = np.diag([M_w, wagon.params["M_b"]])
+            K = np.array([[q["K_w"], -q["K_w"]], [-q["K_w"], q["K_w"] + q["K_b"]]])
+            C = np.array([[q["D_w"], -q["D_w"]], [-q["D_w"], q["D_w"] + q["D_b"]]])
+            rows = []
+            for V in (40 / 3.6, 80 / 3.6, 120 / 3.6):
+                f = np.geomspace(V / spec.wavelength_max_m, V / spec.wavelength_min_m, 20000)
+                w = 2 * np.pi * f
+                Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
+                u = np.stack([np.zeros_like(w), q["K_b"] + 1j * w * q["D_b"]], axis=-1)[..., None]
+                a = -(w**2) * np.linalg.solve(Z, u)[:, 0, 0]  # car acceleration per m of track
+                S = np.asarray(psd_temporal(spec, f, V, unit="Hz", sided="one"))
+                wb = np.sqrt(np.trapezoid(np.abs(np.asarray(comfort.iso_weighting(f, "Wb"))) ** 2 * np.abs(a) ** 2 * S, f))
+                fb = f  # Sperling: B(f) of REFERENCES §4 on cm/s^2, from 0.5 Hz (the band rule)
+                B2 = 0.588**2 * (1.911 * fb**2 + (0.25 * fb**2) ** 2) / (
+                    (1 - 0.277 * fb**2) ** 2 + (1.563 * fb - 0.0368 * fb**3) ** 2)
+                wz = np.trapezoid(B2 * np.abs(a) ** 2 * S * 1e4 * (f >= 0.5), f) ** (1 / 6.67)
+                rows.append((wb, wz))
+            A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+            lam = np.linalg.eigvals(A)
+            zeta = -lam.real / np.abs(lam)
+            ff = np.geomspace(0.05, 30.0, 40000)
+            w = 2 * np.pi * ff
+            Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
+            u = np.stack([np.zeros_like(w), q["K_b"] + 1j * w * q["D_b"]], axis=-1)[..., None]
+            peak = np.max(np.abs(np.linalg.solve(Z, u)[:, 0, 0]))
+            sag = (M_w * g / q["K_w"], (M_w + wagon.params["M_b"]) * g / q["K_b"])
+            fig[which] = dict(rows=np.array(rows), zeta=zeta.min(), peak=peak, sag=sag)
+        b, o = fig["baseline"], fig["optimized"]
+        name = case["name"]
+        assert np.all(o["rows"] <= 1.05 * b["rows"]), (name, o["rows"], b["rows"])
+        assert o["peak"] < b["peak"], (name, o["peak"], b["peak"])
+        assert o["zeta"] >= 0.1 * (1 - 1e-4), (name, o["zeta"])
+        assert o["sag"][0] <= 0.270 * (1 + 1e-6) and o["sag"][1] <= 0.200 * (1 + 1e-6), (name, o["sag"])
+
+
+def test_a_baseline_outside_the_bounds_is_reported_as_it_is(wagon):
+    """The config's design is the baseline (normalisation and report), flagged;
+    the optimiser starts from its projection into the bounds."""
+    design = wagon_design([])
+    design["variables"] = {"K_w": {"min": "5 MN/m", "max": "20 MN/m"}}
+    pr = problem(wagon, design)
+    assert pr.baseline_outside == ("K_w",)
+    assert float(pr.baseline_theta[0]) == wagon.params["K_w"] and float(pr.start_theta[0]) == 5e6
+    ref = problem(wagon, wagon_design([]))  # bounds around the baseline: the same baseline values
+    np.testing.assert_allclose(pr.baseline_terms, ref.baseline_terms, rtol=1e-14)
