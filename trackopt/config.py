@@ -52,6 +52,7 @@ elements. Lengths may be expressions of parameters (``x: l_c + l_b``).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import os
@@ -74,7 +75,7 @@ from .schema import MAX_HARMONICS, check_choices, check_keys, check_value, join,
 from .templates import TEMPLATES, expand
 from .units import parse_quantity
 
-__all__ = ['load', 'from_dict', 'read_modal_data', 'ELEMENT_TYPES', 'TOP_KEYS']
+__all__ = ['load', 'from_dict', 'variant', 'read_modal_data', 'ELEMENT_TYPES', 'TOP_KEYS']
 
 TOP_KEYS = ("name", "description", "vehicle", "scenario", "design", "study")
 VEHICLE_TEMPLATE_KEYS = ("template", "options", "parameters", "allow_rigid_modes", "convention", "modal_data")
@@ -157,6 +158,8 @@ def from_dict(data: Any, source: str = "", base_dir: str | None = None) -> Model
         design=design,
         source=source,
         template=template,
+        config=data,
+        base_dir=base_dir,
     )
     _check_modal_data(model)
     _check_rules(model)
@@ -166,6 +169,44 @@ def from_dict(data: Any, source: str = "", base_dir: str | None = None) -> Model
     if not allow:
         model.check_supported("vehicle")
     return model
+
+
+def variant(model: Model, options: dict | None = None, parameters: dict | None = None, path: str = "") -> Model:
+    """The model's vehicle rebuilt with template ``options`` and ``parameters`` changed (a design's variant:
+    a damper on its end bushes, the flexible body, a ballasted track, a bush stiffness from its scatter).
+
+    ``parameters`` are config values (``"5 MN/m"``); ``None`` removes a parameter the new options no
+    longer have (``k_s`` when the secondary becomes an air spring). The variant keeps the model's name,
+    scenario, design section, source and digest. A ConfigError names ``path`` (the variant's entry) and
+    the key that is wrong. Needs a model read from a config (:attr:`Model.config`)."""
+    if model.config is None:
+        raise ConfigError(path, "a variant rebuilds the vehicle from its config; this model was built in Python")
+    data = copy.deepcopy(model.config)
+    vehicle = data["vehicle"]
+    if options:
+        if "template" not in vehicle:
+            raise ConfigError(join(path, "options"), "a hand-written network has no options (give parameters)")
+        vehicle["options"] = {**(vehicle.get("options") or {}), **options}
+    if parameters:
+        merged = dict(vehicle.get("parameters") or {})
+        for name, value in parameters.items():
+            if value is None:
+                merged.pop(name, None)
+            else:
+                merged[name] = value
+        vehicle["parameters"] = merged
+    try:
+        built = from_dict(data, source=model.source, base_dir=model.base_dir)
+    except ConfigError as exc:
+        where = exc.path
+        if where.startswith("vehicle.parameters.") and parameters and where.split(".", 2)[2] in parameters:
+            where = join(join(path, "parameters"), where.split(".", 2)[2])
+        elif where.startswith("vehicle.options"):
+            where = join(path, "options") + where[len("vehicle.options"):]
+        else:
+            where = f"{path} ({where})" if where else path
+        raise ConfigError(where, exc.detail) from None
+    return dataclasses.replace(built, digest=model.digest)
 
 
 # ----- template vehicles -----------------------------------------------------------------------------

@@ -126,6 +126,10 @@ class Model:
     digest : str
         SHA-256 of the config file's bytes ("" for a model not read from a file): results record it, so
         that a stored result can be checked against the config it came from.
+    config : dict | None
+        The config mapping the model was built from (None for a model built in Python), with ``base_dir``
+        where the files it names are looked for: a design's variants rebuild the vehicle from it
+        (:func:`trackopt.config.variant`).
     """
 
     name: str
@@ -137,6 +141,8 @@ class Model:
     source: str = ""
     template: str | None = None
     digest: str = ""
+    config: dict | None = dataclasses.field(default=None, repr=False, compare=False)
+    base_dir: str | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "_matrices", compiled_assembly(self.network))

@@ -74,8 +74,9 @@ def main(argv: list[str] | None = None) -> int:
         say(f"note: a {model.n_dof}-DOF model compiles for minutes on first use (a 50-body chain: ~5 min on "
             "2 cores, benchmarks/bench_chain.py); the compilation cache makes reruns faster")
     with locked(out, "optimize run"):  # before the work: a second run into this folder is refused at once
+        variants = f" on {len(pr.parts)} variants of the vehicle" if pr.variants else ""
         say(f"optimising {len(pr.variables)} variables, {len(pr.constraint_labels)} constraint entries, "
-            f"{pr.n_cases} load case(s), {n_starts} starts (compiling on first use) ...")
+            f"{pr.n_cases} load case(s){variants}, {n_starts} starts (compiling on first use) ...")
 
         def progress(entry):
             say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "

@@ -54,9 +54,9 @@ def check_gradients(pr: Problem, theta=None, rel_step: float = 1e-6, rtol: float
     eps = float(np.finfo(float).eps)
 
     def values(t):
-        ev = pr.evaluate(t)
+        ev = pr.evaluate_all(t)
         terms = (ev["terms"] * jnp.asarray(weights / scale)).ravel()
-        return jnp.concatenate([terms, ev["g"].ravel()])
+        return jnp.concatenate([terms, ev["g"]])
 
     # One compiled program gives both the values and a directional derivative (forward mode): the
     # analytic column j is its tangent along e_j, the finite differences are its values at θ ± h_j e_j.

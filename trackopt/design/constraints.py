@@ -62,13 +62,18 @@ def parse_constraint(model, raw, path):
     if typ not in CONSTRAINTS:
         raise ConfigError(join(path, "type"), f"unknown constraint '{typ}'{suggest(str(typ), list(CONSTRAINTS))}")
     cls = CONSTRAINTS[typ]
-    check_keys(raw, tuple(cls.keys) + ("load_cases",), path)
-    cases = raw.get("load_cases")
-    if cases is not None and (not isinstance(cases, list) or not cases or not all(isinstance(c, str) for c in cases)):
-        raise ConfigError(join(path, "load_cases"), f"expected a list of load case names, got {cases!r}")
-    inst = cls.from_config(model, {k: v for k, v in raw.items() if k != "load_cases"}, path)
-    # every type takes ``load_cases``: the cases it applies in (default all; the problem checks the names)
-    return dataclasses.replace(inst, load_cases=None if cases is None else tuple(cases))
+    check_keys(raw, tuple(cls.keys) + ("load_cases", "variants"), path)
+    picked = {}
+    for key, what in (("load_cases", "load case"), ("variants", "variant")):
+        names = raw.get(key)
+        if names is not None and (not isinstance(names, list) or not names
+                                  or not all(isinstance(c, str) for c in names)):
+            raise ConfigError(join(path, key), f"expected a list of {what} names, got {names!r}")
+        picked[key] = None if names is None else tuple(names)
+    inst = cls.from_config(model, {k: v for k, v in raw.items() if k not in picked}, path)
+    # every type takes ``load_cases`` and ``variants``: the cases and the variants of the vehicle it applies
+    # in (default all; the names are checked by the design section's parser and the problem)
+    return dataclasses.replace(inst, **picked)
 
 
 def _required(raw, key, path):

@@ -98,14 +98,18 @@ def check_memory(pr, n_starts: int, limit=None, option: str = "design.optimizer.
     numbers, at every frequency point (:attr:`Problem.frequency_points`), held for the value, its tangent
     and the reverse pass (× 3, × 2 for a solution beside its matrix), as the study limits count a chunk."""
     model = pr.model
-    n, m = model.n_dof, max(len(model.network.inputs), 1)
-    need = int(n_starts) * pr.n_cases * 3 * 2 * 16 * (n * n + n * m) * pr.frequency_points
+    n = max(part.model.n_dof for part in pr.parts)
+    need = int(n_starts) * sum(part.n_cases * 3 * 2 * 16 * part.frequency_points
+                               * (part.model.n_dof ** 2 + part.model.n_dof * max(len(part.model.network.inputs), 1))
+                               for part in pr.parts)
+    cases = sum(part.n_cases for part in pr.parts)
     if limit is None:
         limit, words = memory_limit()
     else:
         words = f"the {limit / 1e9:.1f} GB given"
     if need > limit:
-        exc = ConfigError(option, f"{n_starts} starts of this {n}-DOF model over {pr.n_cases} load case(s) and "
+        over = f"{cases} load case(s)" + (f" of {len(pr.parts)} variants" if pr.variants else "")
+        exc = ConfigError(option, f"{n_starts} starts of this {n}-DOF model over {over} and "
                           f"{pr.frequency_points} frequency points need about {need / 1e9:.1f} GB, more than "
                           f"{words}: use fewer starts (--starts) or fewer design.frequencies points")
         raise exc.with_source(model.source) if model.source and option.startswith("design") else exc

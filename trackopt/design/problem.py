@@ -11,6 +11,7 @@ design variables, in the order of ``problem.variables``); every load case is eva
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import Mapping
@@ -24,13 +25,15 @@ from .._compile.cache import program_identity
 from .._compile.staging import compile_now
 from .._numerics.eig import RIGID_RTOL_COMPLEX
 from ..assembly import gravity_load, with_speed
+from ..config import variant as variant_model
 from ..errors import ConfigError
 from ..frequency import track_frf, track_frf_points
 from ..outputs import outputs
 from ..response import UNDAMPED_ZETA
 from .case import GRAVITY, Case
 from .objectives import OBJECTIVES
-from .spec import DesignSpec, Variable, parse
+from ..schema import join
+from .spec import NOMINAL, DesignSpec, Variable, parse
 
 __all__ = ["Problem", "Variable", "problem"]
 
@@ -59,11 +62,22 @@ class Problem:
     identity : str or None
         A fingerprint of everything the problem's programs are traced from; where it is not None they are
         kept once per machine (the traced-program cache, ``trackopt._compile.cache``) and a later process does not trace them.
+    variant : str
+        The variant of the vehicle this problem evaluates (``"nominal"``: the config's own).
+    spec_variants : tuple of Variant
+        The parsed ``design.variants`` entries, in the order of ``variants``.
+    variants : tuple of Problem
+        The design's other variants (``design.variants``), each the same design on that vehicle, without
+        objective terms: the optimiser sees the objective of this problem and the constraints of every
+        variant (:meth:`objective_and_constraints`), reports show every variant.
     """
 
-    def __init__(self, model, spec: DesignSpec):
+    def __init__(self, model, spec: DesignSpec, variant: str = NOMINAL):
         self.model = model
         self.spec = spec
+        self.variant = variant
+        self.variants: tuple = ()
+        self.spec_variants: tuple = ()
         self.variables = tuple(spec.variables)
         self.terms = tuple(spec.terms)
         self.constraint_specs = tuple(spec.constraints)
@@ -315,6 +329,9 @@ class Problem:
 
         derived = {k for c in type(self).__mro__ for k, v in vars(c).items() if isinstance(v, functools.cached_property)}
         state = {k: v for k, v in vars(self).items() if k not in derived}
+        state["variants"] = tuple(v.identity for v in self.variants)
+        if None in state["variants"]:
+            return None
         return program_identity("trackopt.design.Problem", (type(self), state, OBJECTIVES, CONSTRAINTS))
 
     @property
@@ -322,7 +339,7 @@ class Problem:
         """(:attr:`identity` of :meth:`objective_and_constraints`, its number of constraints), the
         ``identity`` :func:`~trackopt.design.optimizer.minimize` takes; None without an identity."""
         ident = program_identity(self.identity, "objective_and_constraints")
-        return None if ident is None else (ident, int(self._applies.size))
+        return None if ident is None else (ident, int(sum(part._applies.size for part in self.parts)))
 
     @functools.cached_property
     def _raw_compiled(self):
@@ -357,14 +374,21 @@ class Problem:
     def check_baseline(self) -> None:
         """Refuse a problem that is undefined at its baseline (one-line ConfigError naming the entries): a
         NaN objective term or constraint (a massless node without damping, a singular matrix), or modes
-        the eigenvalues cannot tell from rigid motion (:func:`trackopt.modal.check_resolved`). The
-        optimiser would otherwise start from NaN and report "infeasible" as if it were a design result."""
+        the eigenvalues cannot tell from rigid motion (:func:`trackopt.modal.check_resolved`), in any
+        variant. The optimiser would otherwise start from NaN and report "infeasible" as if it were a design
+        result."""
+        for part in self.parts:
+            part._check_baseline()
+
+    def _check_baseline(self) -> None:
         raw = self._baseline_raw
         ev = self._normalise({k: jnp.asarray(v) for k, v in raw.items()})
         bad = [f"{t.label} [{case}]" for ci, case in enumerate(self.case_names) for j, t in enumerate(self.terms)
                if np.isnan(raw["terms"][ci, j])]
         g = np.asarray(ev["g"]).ravel()
-        bad += [lab for lab, x, on in zip(self.constraint_labels, g, self.applied) if on and np.isnan(x)]
+        labels = [f"{lab}{self.where(case)}" for case in self.case_names for c in self.constraint_specs
+                  for lab in c.labels]
+        bad += [lab for lab, x, on in zip(labels, g, self._applies.ravel()) if on and np.isnan(x)]
         src = self.model.source or None
         if bad:
             raise ConfigError("design", source=src, message=f"the baseline design gives NaN for {', '.join(bad[:3])}"
@@ -379,6 +403,8 @@ class Problem:
                                      self.model.dof_names)
             except ValueError as exc:
                 where = "design" if self.n_cases == 1 else f"design.load_cases ({case})"
+                if self.variant != NOMINAL:
+                    where = f"design.variants ({self.variant}{'' if self.n_cases == 1 else ', ' + case})"
                 raise ConfigError(where, str(exc), src) from None
 
     # ----- what the optimiser sees ---------------------------------------------------------------------
@@ -391,33 +417,67 @@ class Problem:
         """Weighted sum of the terms, each divided by its baseline value; aggregated over load cases."""
         return self._aggregate(self.evaluate(theta)["terms"])
 
-    def objective_and_constraints(self, theta):
-        """(objective, constraints) from one evaluation of every load case: what the optimiser calls."""
+    @property
+    def parts(self) -> tuple:
+        """This problem and its variants' (:attr:`variants`), in the order of the constraint vector."""
+        return (self,) + self.variants
+
+    def evaluate_all(self, theta) -> dict:
+        """``terms`` of this problem (n_cases, n_terms) and ``g``, every constraint entry of every variant
+        and load case (flat, aligned with :attr:`constraint_labels`), from one evaluation."""
         ev = self.evaluate(theta)
-        return self._aggregate(ev["terms"]), ev["g"].ravel()
+        g = [ev["g"].ravel()] + [v.evaluate(theta)["g"].ravel() for v in self.variants]
+        return {"terms": ev["terms"], "g": jnp.concatenate(g) if self.variants else g[0]}
+
+    def objective_and_constraints(self, theta):
+        """(objective, constraints) from one evaluation of every load case of every variant: what the
+        optimiser calls."""
+        ev = self.evaluate_all(theta)
+        return self._aggregate(ev["terms"]), ev["g"]
 
     def constraints(self, theta):
-        """All constraint entries of all load cases, normalised, each <= 0 when satisfied."""
-        return self.evaluate(theta)["g"].ravel()
+        """All constraint entries of all load cases and variants, normalised, each <= 0 when satisfied."""
+        return self.evaluate_all(theta)["g"]
 
     @property
     def applied(self) -> np.ndarray:
         """(n_entries_total,) bool, aligned with :attr:`constraint_labels` and :meth:`constraints`: whether the
         entry applies in its load case (a constraint's ``load_cases``; elsewhere its g is −1)."""
-        return self._applies.ravel()
+        return np.concatenate([part._applies.ravel() for part in self.parts])
+
+    def where(self, case: str) -> str:
+        """The suffix that names load case ``case`` of this problem's variant in labels: none for the one
+        case of the config's vehicle, `` [laden]``, `` [soft bushes: worn wheels]``, `` [soft bushes]``."""
+        if self.variant == NOMINAL:
+            return "" if self.n_cases == 1 else f" [{case}]"
+        if self.n_cases == 1 and case == NOMINAL:
+            return f" [{self.variant}]"
+        return f" [{self.variant}: {case}]"
 
     @property
     def constraint_labels(self) -> list[str]:
-        labels = [lab for c in self.constraint_specs for lab in c.labels]
-        if self.n_cases == 1:
-            return labels
-        return [f"{lab} [{case}]" for case in self.case_names for lab in labels]
+        return [f"{lab}{part.where(case)}" for part in self.parts for case in part.case_names
+                for c in part.constraint_specs for lab in c.labels]
 
     def report(self, theta, tol: float = 1e-6) -> dict:
         """Concrete evaluation at θ for reports: parameters, objective, terms, frequencies, constraints.
 
-        ``tol``: a constraint entry counts as satisfied when ``g <= tol``.
+        ``tol``: a constraint entry counts as satisfied when ``g <= tol``. The constraint rows are those of
+        every variant (named with :meth:`where`; ``index`` into :meth:`constraints`); ``variants`` holds each
+        variant's own report (its frequencies and rows) by name.
         """
+        out = self._report(theta, tol, 0)
+        if self.variants:
+            offset = self._applies.size
+            out["variants"] = {}
+            for v in self.variants:
+                sub = v._report(theta, tol, offset)
+                offset += v._applies.size
+                out["constraints"] = out["constraints"] + sub["constraints"]
+                out["variants"][v.variant] = sub
+        return out
+
+    def _report(self, theta, tol: float, offset: int) -> dict:
         theta = np.asarray(theta, float)
         ev = jax.tree_util.tree_map(np.asarray, self._normalise(self._raw_now(theta)))
         freqs, undamped = [], []
@@ -452,9 +512,9 @@ class Problem:
                     if not self._applies[ci, k]:  # not applied in this load case: no row
                         k += 1
                         continue
-                    name = lab if self.n_cases == 1 else f"{lab} [{case}]"
+                    name = f"{lab}{self.where(case)}"
                     rows.append({
-                        "index": ci * n_entries + k,
+                        "index": offset + ci * n_entries + k,
                         "name": name,
                         "type": spec.type,
                         "value": float(ev["value"][ci, k]),
@@ -471,6 +531,7 @@ class Problem:
         ]
         return {
             "params": self.params_dict(np.asarray(theta)),
+            "theta": [float(x) for x in theta],
             "objective": obj,
             "objective_terms": terms,
             "natural_frequencies_hz": freqs[0],
@@ -498,6 +559,51 @@ def problem(model, design: Mapping | None = None) -> Problem:
     """
     design = model.design if design is None else design
     try:
-        return Problem(model, parse(model, design))
+        spec = parse(model, design)
+        pr = Problem(model, _for_variant(spec, NOMINAL, None))
+        pr.variants = tuple(_variant_problem(model, design, spec, i, v, pr) for i, v in enumerate(spec.variants))
+        pr.spec_variants = tuple(spec.variants)
+        return pr
     except ConfigError as exc:
         raise exc.with_source(model.source) if model.source and not exc.source else exc
+
+
+def _for_variant(spec: DesignSpec, name: str, cases, objective: bool = True) -> DesignSpec:
+    """``spec`` as variant ``name`` evaluates it: the constraints that hold on it (their ``variants``), in
+    its load cases ``cases`` (None: all; a constraint's own ``load_cases`` are narrowed to them, and one that
+    applies in none of them is left out), the objective's terms only where ``objective``."""
+    constraints = []
+    for c in spec.constraints:
+        if c.variants is not None and name not in c.variants:
+            continue
+        if cases is not None and c.load_cases is not None:
+            only = tuple(x for x in c.load_cases if x in cases)
+            if not only:
+                continue
+            c = dataclasses.replace(c, load_cases=only)
+        constraints.append(c)
+    kept = spec.cases if cases is None else tuple(c for c in spec.cases if c.name in cases)
+    return dataclasses.replace(spec, constraints=tuple(constraints), cases=kept,
+                               terms=spec.terms if objective else (), variants=())
+
+
+def _variant_problem(model, design, spec: DesignSpec, i: int, v, nominal: Problem) -> Problem:
+    """The problem of variant ``v`` (entry ``i`` of ``design.variants``): the design section read again on
+    the variant's vehicle (the same variables, at the same baseline values), without objective terms."""
+    path = join("design.variants", i)
+    designed = {name for var in spec.variables for name in (var.name,) + var.members + var.scaled}
+    for name in v.parameters:
+        if name in designed:
+            raise ConfigError(join(join(path, "parameters"), name), f"'{name}' is a design variable: the "
+                              "optimiser sets it in every variant (a load case's factors can scale it)")
+    vm = variant_model(model, v.options, v.parameters, path)
+    try:
+        vspec = parse(vm, design, objective=False)
+        sub = Problem(vm, _for_variant(vspec, v.name, v.load_cases, objective=False), variant=v.name)
+    except ConfigError as exc:
+        raise ConfigError(f"{path} ({v.name})", f"{exc.path}: {exc.detail}" if exc.path else exc.detail) from None
+    if [x.name for x in sub.variables] != [x.name for x in nominal.variables] or not np.allclose(
+            sub.baseline_theta, nominal.baseline_theta, rtol=1e-12, atol=0.0):
+        raise ConfigError(path, f"variant '{v.name}' changes the baseline of a design variable; every variant "
+                                "starts from the config's design")
+    return sub

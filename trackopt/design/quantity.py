@@ -22,10 +22,11 @@ A constraint adds a bound (OpenMDAO's idea): ``bound`` ``"upper"`` (``value <= l
 relative tolerance ``equals_rtol``, ``g = |value/limit − 1| − equals_rtol``) or ``"upper_absolute"`` (``g =
 value − limit``), per entry where ``bounds`` says so, and a ``reference``: ``"limit"`` (its ``limit``, in its
 unit) or ``"baseline"`` (an upper bound of ``limit`` times the baseline design's value in the same load case,
-e.g. a cap of 1.1 × the baseline's transmissibility peak). ``load_cases`` names the cases it applies in. The
-problem computes ``g`` (≤ 0 when satisfied) from these declarations alone, so a new constraint type, whatever
-it reads across load cases, is one class and needs no edit elsewhere; a type whose ``g`` is not a bound on a
-value (a log-distance to a band) overrides :meth:`Constraint.evaluate`.
+e.g. a cap of 1.1 × the baseline's transmissibility peak). ``load_cases`` names the cases it applies in,
+``variants`` the variants of the vehicle (a design's ``variants``; default every one: a robust constraint).
+The problem computes ``g`` (≤ 0 when satisfied) from these declarations alone, so a new constraint type,
+whatever it reads across load cases, is one class and needs no edit elsewhere; a type whose ``g`` is not a
+bound on a value (a log-distance to a band) overrides :meth:`Constraint.evaluate`.
 """
 
 from __future__ import annotations
@@ -93,8 +94,8 @@ class Constraint:
     they declare ``type``, ``keys``, ``needs`` and ``unit`` as class variables, ``labels`` and ``limit`` as
     fields (``limit``: a number, or one per entry), and ``bound``/``bounds`` and ``relative_to`` where they
     differ from an upper bound on a limit. They build themselves from the config with
-    ``from_config(model, raw, path)``. ``load_cases`` (every type takes it) is the cases the constraint
-    applies in, None for all.
+    ``from_config(model, raw, path)``. ``load_cases`` and ``variants`` (every type takes them) are the cases
+    and the variants of the vehicle the constraint applies in, None for all.
     """
 
     type: ClassVar[str] = ""
@@ -109,6 +110,8 @@ class Constraint:
     #: cap relative to the design the optimisation starts from).
     relative_to: ClassVar[str] = "limit"
     load_cases: tuple | None = dataclasses.field(default=None, kw_only=True)
+    #: The variants of the vehicle it must hold on (``"nominal"``: the config's own; None: every variant).
+    variants: tuple | None = dataclasses.field(default=None, kw_only=True)
 
     @property
     def bounds(self) -> tuple:

@@ -41,7 +41,7 @@ class PreparedReport:
         self._thread = None
         self._cancelled = False
         self.report = self.trade_offs = self.curves = None
-        self.table = None
+        self.tables = None  # a TradeOffTable per variant (Problem.parts), with trade_offs the baseline's entries
         self.failed = False  # a step raised: the result computes what is missing in turn
 
     def start(self) -> None:
@@ -57,9 +57,9 @@ class PreparedReport:
 
     def _run(self) -> None:
         pr = self._pr
-        steps = (("table", lambda: TradeOffTable(pr)),
+        steps = (("tables", lambda: [TradeOffTable(part) for part in pr.parts]),
                  ("report", lambda: pr.report(pr.baseline_theta, self._tol)),
-                 ("trade_offs", lambda: self.table.entries("baseline", self.report)),
+                 ("trade_offs", lambda: [table.entries("baseline", self.report) for table in self.tables]),
                  ("curves", lambda: (frf_curves(pr, self.report, "--", "baseline") if pr.model.network.inputs
                                      else None)))
         try:
@@ -146,7 +146,8 @@ class TradeOffTable:
         def put(name, unit, better, which, case, value):
             entries.append((name, unit, better, which, case, value))
 
-        for case, p in zip(pr.case_names, case_params(pr, d)):
+        for name_of_case, p in zip(pr.case_names, case_params(pr, d)):
+            case = pr.where(name_of_case)[2:-1] or name_of_case  # "laden", "soft bushes: worn wheels"
             mats = pr.case_matrices(p)
             cm = self.modes_of(p)
             lam = np.asarray(cm.eigenvalues)
@@ -205,8 +206,9 @@ class TradeOffTable:
 
 
 def case_params(pr: Problem, d: dict) -> list[dict]:
-    """The parameters of every load case of the design ``d`` (a report's dict: its ``params``)."""
-    theta = jnp.asarray([d["params"][var.members[0]] for var in pr.variables])
+    """The parameters of every load case of the design ``d`` (a report's dict: its ``theta``, the design
+    vector every variant shares; else its ``params``)."""
+    theta = jnp.asarray(d["theta"] if "theta" in d else [d["params"][var.members[0]] for var in pr.variables])
     p_all = pr.params(theta)
     return [{k: val[c] for k, val in p_all.items()} for c in range(pr.n_cases)]
 
@@ -233,7 +235,7 @@ def frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list]
               if rep.ground and rep.wheels else None)
     curves, track_curves = [], []
     for case, p in zip(pr.case_names, case_params(pr, d)):
-        label = name + ("" if pr.n_cases == 1 else f" [{case}]")
+        label = name + pr.where(case)
         curves.append((label, style, np.abs(np.asarray(frequency.track_frf(model, outs, p, v, w)[:, 0]))))
         if forces is not None:
             track_curves.append((label, style, np.abs(np.asarray(frequency.track_frf(model, forces, p, v, w)))))

@@ -131,22 +131,26 @@ class OptimizationResult:
         Returned with the :attr:`response_warnings` lines.
         """
         prepared = self.prepared
-        table = prepared.table if prepared is not None and prepared.table is not None else TradeOffTable(self.problem)
+        parts = self.problem.parts
+        tables = (prepared.tables if prepared is not None and prepared.tables is not None
+                  else [TradeOffTable(part) for part in parts])
         base = prepared.trade_offs if prepared is not None else None
         rows: dict[str, dict] = {}
         warnings, other = [], set()
-        for entries, notes, labels in (base or table.entries("baseline", self.baseline),
-                                       table.entries("optimized", self.optimized)):
-            for name, unit, better, which, case, value in entries:
-                row = rows.setdefault(name, {"name": name, "unit": unit, "better": better, "baseline": {},
-                                             "optimized": {}})
-                row[which][case] = float(value)
-            warnings += notes
-            other |= labels
+        for i, table in enumerate(tables):  # the config's vehicle, then each variant (its cases named by it)
+            for entries, notes, labels in (base[i] if base else table.entries("baseline", self.baseline),
+                                           table.entries("optimized", self.optimized)):
+                for name, unit, better, which, case, value in entries:
+                    row = rows.setdefault(name, {"name": name, "unit": unit, "better": better, "baseline": {},
+                                                 "optimized": {}})
+                    row[which][case] = float(value)
+                warnings += notes
+                other |= labels
+        threshold = max(t.other_below_hz for t in tables)
         for label in other:  # other bodies' modes only where they matter: below 20 Hz (a track's: in the
             # analysis range) or overdamped
             f = [x for w in ("baseline", "optimized") for x in rows[f"{label} f_d"][w].values()]
-            if all(math.isfinite(x) and x > table.other_below_hz for x in f):
+            if all(math.isfinite(x) and x > threshold for x in f):
                 rows.pop(f"{label} f_d")
                 rows.pop(f"{label} damping ratio")
         return list(rows.values()), warnings
@@ -181,7 +185,7 @@ class OptimizationResult:
 
     def to_json(self) -> dict:
         def design(d):
-            return {
+            out = {
                 "params": d["params"],
                 "objective": d["objective"],
                 "objective_terms": d["objective_terms"],
@@ -190,6 +194,10 @@ class OptimizationResult:
                 "constraints": [{k: c[k] for k in ("name", "value", "limit", "satisfied", "unit", "g", "active")}
                                 for c in d["constraints"]],
             }
+            if "variants" in d:  # the variants' own rows are among the constraints (named by variant)
+                out["variants"] = {name: {"natural_frequencies_hz_by_case": v["natural_frequencies_hz_by_case"]}
+                                   for name, v in d["variants"].items()}
+            return out
 
         sc = self.problem.model.scenario
         model = self.problem.model
@@ -212,6 +220,10 @@ class OptimizationResult:
             "starts": self.starts,
             "best_start": self.result.best_start,
             "load_cases": list(self.problem.case_names),
+            **({"variants": [{"name": v.name, "options": v.options, "parameters": v.parameters,
+                              "load_cases": list(part.case_names)}
+                             for v, part in zip(self.problem.spec_variants, self.problem.variants)]}
+               if self.problem.variants else {}),
             "bound_limited": self.bound_limited(),
             "baseline_outside_bounds": list(self.problem.baseline_outside),
             "trade_offs": self._trade_offs,
@@ -305,9 +317,12 @@ class OptimizationResult:
         head = "Trade-offs (every comfort and safety figure"
         if sc is not None:
             head += f", {sc.speed_nominal_m_s * 3.6:.0f} km/h"
-        lines = [head + f"; WORSE: more than {worse - 1:.0%} worse than the baseline)"]
-        lines.append(f"  {'figure':<52} {'case':<8} {'baseline':>10} {'optimized':>10} {'ratio':>7}")
-        n_worse = 0
+        lines = [head + f"; WORSE: more than {worse - 1:.0%} worse than the baseline; CHANGED: a figure with no "
+                 f"better direction moved by more than {worse - 1:.0%})"]
+        width = max([52] + [len(f"{r['name']} [{r['unit']}]") for r in rows])
+        case_width = max([8] + [len(case) for r in rows for case in r["baseline"]])
+        lines.append(f"  {'figure':<{width}} {'case':<{case_width}} {'baseline':>10} {'optimized':>10} {'ratio':>7}")
+        n_worse = n_changed = 0
         for r in rows:
             for case in r["baseline"]:
                 b, o = r["baseline"][case], r["optimized"][case]
@@ -315,13 +330,18 @@ class OptimizationResult:
                 flag = ""
                 if r["better"] == "lower" and ratio > worse or r["better"] == "higher" and ratio < 1 / worse:
                     flag, n_worse = "  WORSE", n_worse + 1
+                elif r["better"] is None and (ratio > worse or ratio < 1 / worse):
+                    flag, n_changed = "  CHANGED", n_changed + 1
                 mode_row = r["name"].endswith((" f_d", " damping ratio"))
                 fmt = lambda x: (f"{x:.4g}" if math.isfinite(x) else "overdamped" if mode_row  # noqa: E731
                                  else "unbounded" if math.isinf(x) else "undefined")
-                lines.append(f"  {r['name'] + ' [' + r['unit'] + ']':<52} {case[:8]:<8} {fmt(b):>10} {fmt(o):>10} "
-                             f"{ratio:>7.3f}{flag}")
+                lines.append(f"  {r['name'] + ' [' + r['unit'] + ']':<{width}} {case:<{case_width}} {fmt(b):>10} "
+                             f"{fmt(o):>10} {ratio:>7.3f}{flag}")
         lines.append(f"  {n_worse} figure(s) worse than the baseline by more than {worse - 1:.0%}" if n_worse
                      else f"  no figure worse than the baseline by more than {worse - 1:.0%}")
+        if n_changed:
+            lines.append(f"  {n_changed} figure(s) with no better direction (frequencies, damping) CHANGED by more "
+                         f"than {worse - 1:.0%}")
         dead = sorted({r["name"][:-4] for r in rows if r["name"].endswith(" f_d")
                        and any(not math.isfinite(x) for x in r["optimized"].values())})
         if dead:

@@ -59,10 +59,14 @@ from ..units import parse_quantity
 from .constraints import parse_constraint
 from .objectives import parse_term
 
-__all__ = ["DESIGN_KEYS", "DRIVER_KEYS", "METHODS", "Variable", "LoadCase", "DriverSpec", "DesignSpec", "parse"]
+__all__ = ["DESIGN_KEYS", "DRIVER_KEYS", "VARIANT_KEYS", "METHODS", "NOMINAL", "Variable", "LoadCase", "Variant",
+           "DriverSpec", "DesignSpec", "parse"]
 
-DESIGN_KEYS = ("variables", "objective", "constraints", "load_cases", "load_case_objective", "frequencies",
-               "optimizer")
+DESIGN_KEYS = ("variables", "objective", "constraints", "load_cases", "load_case_objective", "variants",
+               "frequencies", "optimizer")
+VARIANT_KEYS = ("name", "options", "parameters", "load_cases")
+#: The name of the config's own vehicle among a design's variants.
+NOMINAL = "nominal"
 DRIVER_KEYS = ("method", "starts", "seed", "outer_iterations", "inner_iterations", "learning_rate")
 METHODS = ("lbfgs", "adam")
 
@@ -82,6 +86,18 @@ class LoadCase:
     name: str
     overrides: dict
     factors: dict = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """A variant of the vehicle a design must also satisfy: the config's vehicle with template ``options``
+    and ``parameters`` changed (config values, read by :func:`trackopt.config.variant`), evaluated in
+    ``load_cases`` (names of the design's load cases; None: all)."""
+
+    name: str
+    options: dict
+    parameters: dict
+    load_cases: tuple | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,27 +123,78 @@ class DesignSpec:
     case_objective: str
     f_hz: object
     driver: DriverSpec
+    variants: tuple = ()
 
 
-def parse(model, design) -> DesignSpec:
-    """Read a ``design:`` mapping into a :class:`DesignSpec` (ConfigError naming the key on bad input)."""
+def parse(model, design, objective: bool = True) -> DesignSpec:
+    """Read a ``design:`` mapping into a :class:`DesignSpec` (ConfigError naming the key on bad input).
+
+    ``objective=False`` leaves the objective's terms out (a variant of the vehicle: the objective is the
+    config's own vehicle's)."""
     if not design:
         raise ConfigError("design", "missing required key: the config has no design section to optimise")
     check_keys(design, DESIGN_KEYS, "design", required=("variables", "objective"))
     variables = _variables(model, design["variables"], "design.variables")
     f_hz = frequency_grid(design.get("frequencies") or {}, "design.frequencies")
     terms = [parse_term(model, t, join("design.objective", i))
-             for i, t in enumerate(as_list(design["objective"], "design.objective"))]
+             for i, t in enumerate(as_list(design["objective"], "design.objective"))] if objective else [None]
     if not terms:
         raise ConfigError("design.objective", "expected at least one objective term")
+    terms = [t for t in terms if t is not None]
     constraints = [parse_constraint(model, c, join("design.constraints", i))
                    for i, c in enumerate(as_list(design.get("constraints") or [], "design.constraints"))]
     cases = _load_cases(model, design.get("load_cases"), "design.load_cases", variables)
     agg = design.get("load_case_objective", "max")
     if agg not in ("max", "mean"):
         raise ConfigError("design.load_case_objective", f"expected max or mean, got {agg!r}")
+    variants = _variants(model, design.get("variants"), "design.variants", cases)
+    names = {v.name for v in variants} | {NOMINAL}
+    for i, c in enumerate(constraints):
+        for name in c.variants or ():
+            if name not in names:
+                raise ConfigError(join(join("design.constraints", i), "variants"), f"unknown variant '{name}'"
+                                  f"{suggest(str(name), sorted(names))}")
     return DesignSpec(tuple(variables), tuple(terms), tuple(constraints), tuple(cases), agg, f_hz,
-                      _driver(design.get("optimizer") or {}, "design.optimizer"))
+                      _driver(design.get("optimizer") or {}, "design.optimizer"), tuple(variants))
+
+
+def _variants(model, raw, path, cases) -> list[Variant]:
+    """``design.variants``: names, template options (checked when the variant is built), parameter values
+    (config values; null removes one) and the load cases each is evaluated in."""
+    if raw is None:
+        return []
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError(path, f"expected a list of variants such as [{{name: soft bushes, parameters: "
+                                f"{{k_yd: 5 MN/m}}}}], got {raw!r}")
+    case_names = [c.name for c in cases]
+    out = []
+    for i, entry in enumerate(raw):
+        p = join(path, i)
+        check_keys(entry, VARIANT_KEYS, p, required=("name",))
+        name = str(entry["name"])
+        if name == NOMINAL:
+            raise ConfigError(join(p, "name"), f"'{NOMINAL}' is the config's own vehicle; give the variant another name")
+        if name in [v.name for v in out]:
+            raise ConfigError(join(p, "name"), f"duplicate variant name '{name}'")
+        options = entry.get("options") or {}
+        parameters = entry.get("parameters") or {}
+        for key, value in (("options", options), ("parameters", parameters)):
+            if not isinstance(value, dict):
+                raise ConfigError(join(p, key), f"expected a mapping, got {value!r}")
+        if not options and not parameters:
+            raise ConfigError(p, "a variant changes options, parameters or both")
+        if options and model.template is None:
+            raise ConfigError(join(p, "options"), "a hand-written network has no options (give parameters)")
+        only = entry.get("load_cases")
+        if only is not None:
+            if not isinstance(only, list) or not only or not all(isinstance(c, str) for c in only):
+                raise ConfigError(join(p, "load_cases"), f"expected a list of load case names, got {only!r}")
+            for c in only:
+                if c not in case_names:
+                    raise ConfigError(join(p, "load_cases"), f"'{c}' is not a load case{suggest(c, case_names)}")
+            only = tuple(only)
+        out.append(Variant(name, dict(options), dict(parameters), only))
+    return out
 
 
 def _scaled(model, v: Variable, raw, path) -> tuple[str, ...]:
