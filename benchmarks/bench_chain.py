@@ -41,7 +41,7 @@ def chain_config(n: int) -> dict:
         "design": {"variables": {"k_link": {"min": "0.5 MN/m", "max": "8 MN/m"},
                                  "c_link": {"min": "5 kN*s/m", "max": "100 kN*s/m"}},
                    "objective": [{"type": "rms", "output": {"acceleration": f"b{n - 1}"}}],
-                   "constraints": [{"type": "resonance_avoidance", "modes": [1]},
+                   "constraints": [{"type": "resonance_avoidance", "modes": [1], "frequency": "undamped"},
                                    {"type": "min_damping_ratio", "min": 0.02}, {"type": "stability"}],
                    "frequencies": {"min": "0.1 Hz", "max": "30 Hz", "points": 128},
                    "optimizer": {"method": "lbfgs", "starts": 2, "seed": 0, "outer_iterations": 3,

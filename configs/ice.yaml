@@ -64,8 +64,9 @@ design:
   load_case_objective: max
   constraints:
     - {type: frequency_window, mode: [car body bounce, car body pitch], min: 0.7 Hz, max: 1.2 Hz}
-    - {type: resonance_avoidance, modes: [1, 2], margin: 0.1}
-    - {type: resonance_avoidance, modes: [3, 4, 5, 6], margin: 0.1, excitations: [bridge spans]}
+    - {type: resonance_avoidance, modes: [car body bounce, car body pitch], margin: 0.1}
+    - {type: resonance_avoidance, modes: [front bogie bounce, front bogie pitch, rear bogie bounce, rear bogie pitch],
+       margin: 0.1, excitations: [bridge spans]}
     - {type: static_deflection, element: primary_1, max: 65 mm}
     - {type: travel_envelope, element: secondary_1, clearance: 30 mm, k: 3, levelled: true, speed: nominal}
     - {type: min_damping_ratio, min: 0.1, max_frequency: 20 Hz}

@@ -72,7 +72,7 @@ design:
   constraints:
     - {type: static_deflection, body: rail_1, max: 1.2 mm}
     - {type: wheel_load_ratio, inputs: [wheel_1], max: 0.2, speed: max}
-    - {type: resonance_avoidance, modes: [7, 8, 9, 10], margin: 0.1, harmonics: [1]}
+    - {type: resonance_avoidance, modes: [7, 8, 9, 10], frequency: undamped, margin: 0.1, harmonics: [1]}
     - {type: stability}
     - {type: max_ratio, term: {type: wb_rms, output: {acceleration: car, x: 0 m}, speed: nominal}, max: 1.02}
   frequencies: {min: 0.3 Hz, max: 200 Hz, points: 256}   # the input band ends at 178 Hz at 320 km/h

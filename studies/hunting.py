@@ -41,6 +41,11 @@ def bogie_variant(**options) -> trackopt.Model:
     data["vehicle"]["options"].update(options)
     data.pop("design", None)
     params = data["vehicle"]["parameters"]
+    opts = data["vehicle"]["options"]
+    if opts.get("secondary") != "car":
+        params.pop("m_c", None)
+    if opts.get("yaw_dampers") != "series":
+        params.pop("k_yd", None)
     if options.get("yaw_dampers") == "no" or options.get("secondary") == "none":
         params.pop("c_yd", None)
     if options.get("secondary") == "none":
@@ -73,16 +78,19 @@ def critical_speed_figure(x, curves, levels, limit_m_s, xlabel, title, name):
 
 def main():
     wheelset = trackopt.load(os.path.join(ROOT, "configs", "wheelset.yaml"))
-    bogie = trackopt.load(os.path.join(ROOT, "configs", "bogie.yaml"))
+    shipped = trackopt.load(os.path.join(ROOT, "configs", "bogie.yaml"))
+    # the reference bogie: configs/bogie.yaml's, on a fixed car body with rigidly mounted yaw dampers
+    bogie = bogie_variant(secondary="ground", yaw_dampers="yes")
     top = bogie.scenario.speed_max_m_s
 
     # ---- 1. critical speeds ------------------------------------------------------------------------
     rows = []
     v_ws = float(hunting.critical_speed(wheelset, wheelset.params, 1.0, 400.0))
     rows.append(("wheelset (configs/wheelset.yaml)", v_ws, routh_hurwitz(wheelset.params)))
-    variants = [("bogie, yaw dampers (configs/bogie.yaml)", bogie),
-                ("bogie, no yaw dampers", bogie_variant(yaw_dampers="no")),
-                ("bogie, free frame (no secondary)", bogie_variant(secondary="none"))]
+    variants = [("bogie on a fixed car body, rigid yaw dampers", bogie),
+                ("bogie, no yaw dampers", bogie_variant(secondary="ground", yaw_dampers="no")),
+                ("bogie, free frame (no secondary)", bogie_variant(secondary="none", yaw_dampers="no")),
+                ("bogie under a free car body, yaw dampers on 10 MN/m bushes (configs/bogie.yaml as shipped)", shipped)]
     summaries = {}
     for name, model in variants:
         s = hunting.summary(model, model.params, 1.0, 400.0, top, 300)
@@ -103,7 +111,7 @@ def main():
     band = (wheelset.scenario.speed_min_m_s, wheelset.scenario.speed_max_m_s)
     save(plots.damping_against_speed(s_ws.speeds, s_ws.eigenvalues, float(s_ws.critical_speed), band,
                                      title="wheelset"), "hunting_wheelset_damping.png")
-    model, s_b = summaries["bogie, yaw dampers (configs/bogie.yaml)"]
+    model, s_b = summaries["bogie on a fixed car body, rigid yaw dampers"]
     band = (bogie.scenario.speed_min_m_s, bogie.scenario.speed_max_m_s)
     save(plots.root_locus(s_b.speeds, s_b.eigenvalues, float(s_b.critical_speed), title="bogie"),
          "hunting_bogie_root_locus.png")
@@ -131,7 +139,7 @@ def main():
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax.semilogx(speeds * KMH, L_free, label="free wheelset (k_y = k_ψ = 0)")
     ax.semilogx(speeds * KMH, L_susp, label="wheelset on its primary springs")
-    ax.semilogx(speeds * KMH, L_bogie, label="bogie (configs/bogie.yaml)")
+    ax.semilogx(speeds * KMH, L_bogie, label="bogie on a fixed car body, rigid yaw dampers")
     ax.axhline(klingel, color="k", ls="--", lw=0.8, label=f"Klingel 2π√(r₀b/λ) = {klingel:.2f} m")
     ax.axhline(rigid_bogie, color="0.5", ls=":", lw=0.8, label=f"rigid bogie {rigid_bogie:.2f} m")
     ax.set_xlabel("speed [km/h]")
@@ -195,7 +203,7 @@ def main():
     print("|---|---|---|")
     for i in range(0, 17, 4):
         print(f"| {kpx[i] / 1e6:.2f} | {vk[i] * KMH:.1f} | {vk0[i] * KMH:.1f} |")
-    print(f"\nSensitivities at configs/bogie.yaml: dV*/dk_px = {kpx_grad * 1e6 * KMH:.3f} km/h per MN/m, "
+    print(f"\nSensitivities of the bogie on a fixed car body, rigid yaw dampers: dV*/dk_px = {kpx_grad * 1e6 * KMH:.3f} km/h per MN/m, "
           f"dV*/dc_yd = {float(grad['c_yd']) * 1e3 * KMH:.4f} km/h per kN·s/m, "
           f"dV*/dλ = {float(grad['conicity']) * KMH:.1f} km/h per unit conicity")
 

@@ -1,7 +1,7 @@
 # The seed wagon with its first, resonance-avoidance design section: the problem the K-D and K-K maps
 # (studies/paper_wagon_kd.yaml, paper_wagon_kk.yaml, studies/kd_map.md) chart, whose feasible region
 # they show. The shipped design problem of the wagon is configs/paper_wagon.yaml (Wb and the joints'
-# forced response; issue 13): this one makes Sperling 4.05/4.75 at its optimum and is kept as the map's
+# forced response): this one makes Sperling 4.05/4.75 at its optimum and is kept as the map's
 # subject, not as a design to use.
 # The seed paper's §6 wagon: car body on one bogie (2-DOF bogie–car model, seed eqs 15–16).
 # Quantities are the paper's; the track displacement Y enters the bogie through K_b and D_b.
@@ -37,7 +37,7 @@ design:
   objective:
     - {type: rms, output: {acceleration: car}, speed: band}
   constraints:
-    - {type: resonance_avoidance, modes: [1], harmonics: [1], margin: 0.05}
+    - {type: resonance_avoidance, modes: [1], frequency: undamped, harmonics: [1], margin: 0.05}   # the seed's test: undamped
     - {type: min_damping_ratio, min: 0.1}
     - {type: static_deflection, element: [secondary, primary], max: 0.1 m}
     - {type: stability}

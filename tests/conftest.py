@@ -93,7 +93,26 @@ def ice():
 
 @pytest.fixture(scope="session")
 def bogie():
-    """configs/bogie.yaml: the lateral bogie (hunting)."""
+    """The bogie of configs/bogie.yaml on a fixed car body with rigidly mounted yaw dampers (options
+    ``secondary: ground, yaw_dampers: "yes"``): the lateral physics tests' model and studies/hunting.md's
+    reference bogie (V* 464 km/h). Its design section is the config's without the variants, the failed
+    damper's factor on c_yd alone."""
+    from trackopt.config import from_dict
+
+    data = config_variant("bogie.yaml", drop=(), secondary="ground", yaw_dampers="yes")
+    for name in ("m_c", "k_yd"):
+        data["vehicle"]["parameters"].pop(name)
+    design = data["design"]
+    design.pop("variants")
+    for case in design["load_cases"]:
+        (case.get("factors") or {}).pop("k_yd", None)
+    return from_dict(data, source="bogie.yaml on a fixed car body with rigid yaw dampers")
+
+
+@pytest.fixture(scope="session")
+def shipped_bogie():
+    """configs/bogie.yaml as shipped: the bogie under its share of a free car body, yaw dampers on end
+    bushes, the design checked on soft and stiff bushes."""
     return trackopt.load(config_path("bogie.yaml"))
 
 

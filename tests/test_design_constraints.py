@@ -2,7 +2,8 @@
 travel envelopes from a reference load case, caps relative to the baseline, periodic forced response, load
 cases.
 
-References: the damped frequency ω_n√(1 − ζ²) of a single-DOF oscillator and its derivative in C; the
+References: the damped frequency ω_n√(1 − ζ²) of a single-DOF oscillator and its derivative in C, and
+its log-distance to the edge of a band a periodic feature excites (f = kV/L, widened by the margin); the
 static sag Δm·g/(2k) of the seed wagon's secondary under the laden payload; the quasi-static lateral
 offset m_c·a/k of a car body on its secondary lateral spring; the steady state of a time simulation for the
 periodic response.
@@ -66,6 +67,45 @@ def test_frequency_window_names_an_unknown_mode():
     with pytest.raises(ConfigError, match="design.constraints.0.mode: unknown mode 'mas'"):
         m = _sdof(4.0)
         problem(m, dict(m.design, constraints=[{"type": "frequency_window", "mode": "mas", "min": "1 Hz"}]))
+
+
+# ----- resonance_avoidance on the damped or the undamped frequency ------------------------------------------
+def _sdof_avoiding(c, **entry):
+    """The oscillator on a track with one periodic feature: 20 m at 40–60 km/h excites 0.556–0.833 Hz, and
+    its second harmonic 1.11–1.67 Hz; the entry's band is the second harmonic widened by 10 %."""
+    return from_dict({"vehicle": {"template": "one_dof", "parameters": {"M": M, "K": K, "C": c}},
+                      "scenario": {"speed": {"nominal": "50 km/h", "min": "40 km/h", "max": "60 km/h"},
+                                   "excitations": [{"name": "joints", "wavelength": "20 m", "harmonics": [2]}]},
+                      "design": {"variables": {"C": {"min": "0.1 N*s/m", "max": "200 N*s/m"}},
+                                 "objective": [{"type": "parameter", "parameter": "C"}],
+                                 "constraints": [dict({"type": "resonance_avoidance", "margin": 0.1}, **entry)]}})
+
+
+def test_resonance_avoidance_judges_the_damped_frequency_by_default():
+    c = 40.0  # ζ = 0.5: f_d = 2.757 Hz, f_n = 3.183 Hz
+    pr = problem(_sdof_avoiding(c, modes=["mass bounce"]))
+    assert pr.constraint_labels == ["mass bounce f_d outside joints k=2 band ±10%"]
+    hi = 2 * (60 / 3.6) / 20 * 1.1  # the widened band's upper edge, Hz
+    ev = pr.evaluate(jnp.asarray([c]))
+    np.testing.assert_allclose(np.asarray(ev["value"])[0], [_fd_hz(c)], rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(ev["g"])[0], [-math.log(_fd_hz(c) / hi)], rtol=1e-12)
+    undamped = problem(_sdof_avoiding(c, modes=[1], frequency="undamped"))
+    assert undamped.constraint_labels == ["mode 1 outside joints k=2 band ±10%"]
+    np.testing.assert_allclose(np.asarray(undamped.evaluate(jnp.asarray([c]))["value"])[0],
+                               [math.sqrt(K / M) / (2 * math.pi)], rtol=1e-12)
+
+
+def test_resonance_avoidance_is_satisfied_by_a_mode_that_no_longer_oscillates():
+    c = 1.5 * 2 * math.sqrt(K * M)  # ζ = 1.5: no resonance peak to keep out of the band
+    ev = problem(_sdof_avoiding(c, modes=["mass.z"])).evaluate(jnp.asarray([c]))
+    assert np.asarray(ev["value"])[0, 0] == 0.0 and np.asarray(ev["g"])[0, 0] < 0
+
+
+def test_resonance_avoidance_refuses_mode_numbers_on_the_damped_frequency():
+    with pytest.raises(ConfigError, match="design.constraints.0.modes: mode numbers rank the undamped frequencies"):
+        problem(_sdof_avoiding(40.0, modes=[1]))
+    with pytest.raises(ConfigError, match="design.constraints.0.frequency: expected damped or undamped"):
+        problem(_sdof_avoiding(40.0, modes=["mass.z"], frequency="natural"))
 
 
 @pytest.mark.slow

@@ -152,3 +152,56 @@ def test_a_baseline_outside_the_bounds_is_reported_as_it_is(wagon):
     assert float(pr.baseline_theta[0]) == wagon.params["K_w"] and float(pr.start_theta[0]) == 5e6
     ref = problem(wagon, wagon_design([]))  # bounds around the baseline: the same baseline values
     np.testing.assert_allclose(pr.baseline_terms, ref.baseline_terms, rtol=1e-14)
+
+
+# ----- the shipped bogie optimum, checked from its result.json -------------------------------------------
+SHIPPED_BOGIE = "studies/results/bogie/result.json"
+
+
+@pytest.mark.slow
+def test_shipped_bogie_optimum_keeps_its_hunting_margins_on_every_bush(shipped_bogie):
+    """The optimum that ``python -m trackopt.optimize configs/bogie.yaml`` ships in studies/results/bogie,
+    recomputed with ``hunting.critical_speed`` (a scan and refinement of its own, not the design code's
+    bounded constraint) and scipy's eigenvalues of the first-order state matrix: V* >= 1.1 x 300 km/h at
+    conicity 0.05, 0.15 and 0.3 and >= 300 km/h with one damper failed, with the yaw dampers' end bushes
+    at 5, 10 and 20 MN/m and the car body free; every mode below 20 Hz at least 5 % damped at 250 km/h
+    on worn wheels."""
+    import hashlib
+    import json
+
+    import scipy.linalg
+
+    from conftest import ROOT, config_path
+    from trackopt import hunting
+    from trackopt.assembly import with_speed
+
+    model = shipped_bogie
+    res = json.loads((ROOT / SHIPPED_BOGIE).read_text())
+    digest = hashlib.sha256(open(config_path("bogie.yaml"), "rb").read()).hexdigest()
+    assert res["config_sha256"] == digest, "configs/bogie.yaml changed: rerun it and copy the output to studies/results/bogie"
+    assert res["feasible"]
+    assert model.config["vehicle"]["options"] == {"secondary": "car", "yaw_dampers": "series"}
+    opt = res["optimized"]["params"]
+    design = {"k_px": opt["primary_x_1l.k"], "c_yd": opt["c_yd"]}
+    for k_yd in (5e6, 10e6, 20e6):
+        for lam, c_yd, k, need_kmh in ((0.05, 1.0, 1.0, 330.0), (0.15, 1.0, 1.0, 330.0), (0.3, 1.0, 1.0, 330.0),
+                                       (0.15, 0.5, 0.5, 300.0)):
+            p = model.parameters({"k_px": design["k_px"], "c_yd": c_yd * design["c_yd"], "k_yd": k * k_yd,
+                                  "conicity": lam})
+            v_star = float(hunting.critical_speed(model, p, 1.0, 400.0)) * 3.6
+            assert v_star >= need_kmh * (1 - 1e-6), (k_yd, lam, c_yd, v_star)
+        p = model.parameters({"k_px": design["k_px"], "c_yd": design["c_yd"], "k_yd": k_yd, "conicity": 0.3})
+        mats = model.matrices(with_speed(model.network, p, 250 / 3.6))
+        M, C, K = (np.asarray(a) for a in (mats.M, mats.C, mats.K))
+        n0 = model.n_massless  # the massless nodes b (first order): C_ba v_a + C_bb q_b' + K_ba q_a + K_bb q_b = 0
+        a, b = slice(0, M.shape[0] - n0), slice(M.shape[0] - n0, None)
+        nm = M.shape[0] - n0
+        G = np.linalg.solve(C[b, b], np.hstack([K[b, a], C[b, a], K[b, b]]))  # q_b' = −G [q_a, v_a, q_b]
+        F = np.hstack([K[a, a], C[a, a], K[a, b]]) - C[a, b] @ G  # M_aa v_a' = −F [q_a, v_a, q_b]
+        A = np.zeros((2 * nm + n0, 2 * nm + n0))
+        A[:nm, nm:2 * nm] = np.eye(nm)
+        A[nm:2 * nm] = -np.linalg.solve(M[a, a], F)
+        A[2 * nm:] = -G
+        lam = scipy.linalg.eigvals(A)
+        osc = (lam.imag > 1e-6 * np.abs(lam).max()) & (np.abs(lam) <= 2 * np.pi * 20.0)
+        assert np.min(-lam.real[osc] / np.abs(lam[osc])) >= 0.05 * (1 - 1e-6), k_yd

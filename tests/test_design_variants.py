@@ -24,7 +24,7 @@ from trackopt.design import optimize, problem
 from trackopt.errors import ConfigError
 
 G = 9.80665
-ZETA = "damping ratio >= 0.01 (modes below 20 Hz)"
+ZETA = "damping ratio >= 0.01 (modes below 20 Hz)"  # modes: all
 
 
 def _wagon(design):
@@ -56,7 +56,8 @@ def test_a_parameter_variant_is_evaluated_on_its_own_vehicle_in_every_load_case(
 
 def test_a_structural_variant_gives_the_figures_of_the_config_with_that_option():
     data = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
-    data["design"]["constraints"] = [{"type": "min_damping_ratio", "min": 0.01, "max_frequency": "20 Hz"},
+    data["design"]["constraints"] = [{"type": "min_damping_ratio", "min": 0.01, "max_frequency": "20 Hz",
+                                      "modes": "all"},
                                      {"type": "static_deflection", "element": "primary_1", "max": "65 mm"}]
     data["design"]["variants"] = [{"name": "flexible", "options": {"body": "flexible"},
                                    "parameters": {"L_c": "24.8 m", "f_bend": "9 Hz"}, "load_cases": ["tare"]}]
@@ -68,14 +69,52 @@ def test_a_structural_variant_gives_the_figures_of_the_config_with_that_option()
     alone["vehicle"]["parameters"].update({"L_c": "24.8 m", "f_bend": "9 Hz"})
     ref = _rows(problem(from_dict(alone, source="ice.yaml")))
     assert [k for k in rows if k.endswith("[flexible: tare]")] == [
-        "damping ratio >= 0.01 (modes below 20 Hz) [flexible: tare]", "static deflection primary_1 [flexible: tare]"]
+        f"{ZETA} [flexible: tare]", "static deflection primary_1 [flexible: tare]"]
     assert not any("flexible: laden" in k for k in rows)  # the variant's own load cases only
-    assert rows[f"{ZETA} [flexible: tare]"] == pytest.approx(
-        ref[f"{ZETA} [tare]"], rel=1e-10)
+    assert rows[f"{ZETA} [flexible: tare]"] == pytest.approx(ref[f"{ZETA} [tare]"], rel=1e-10)
     # the bending mode (ζ_bend 2 %) is the least damped below 20 Hz; the rigid body's are not
     assert rows[f"{ZETA} [flexible: tare]"] < 0.03 < rows[f"{ZETA} [tare]"]
     assert rows["static deflection primary_1 [flexible: tare]"] == pytest.approx(
         rows["static deflection primary_1 [tare]"], rel=1e-9)
+
+
+def _energy_share_reference(model, p, dofs):
+    """ζ of every oscillating root below 20 Hz and its kinetic-energy share in ``dofs``, from scipy's
+    eigenvectors of the state matrix (the ICE's rigid vehicle has no massless node)."""
+    mats = model.matrices(p)
+    M, C, K = (np.asarray(a) for a in (mats.M, mats.C, mats.K))
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam, vec = scipy.linalg.eig(A)
+    keep = (lam.imag > 0) & (np.abs(lam) <= 2 * np.pi * 20.0)
+    energy = np.abs(vec[:n, keep]) ** 2 * np.diag(M)[:, None]
+    share = energy[list(dofs)].sum(axis=0) / energy.sum(axis=0)
+    return -lam.real[keep] / np.abs(lam[keep]), share
+
+
+def test_the_damping_floor_applies_to_the_suspension_modes_of_a_flexible_body():
+    # The default (modes: suspension) leaves out the roots with most of their kinetic energy in the
+    # bending coordinates: the least ζ of the others, from scipy's eigenvectors.
+    data = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    data["vehicle"]["options"]["body"] = "flexible"
+    data["vehicle"]["parameters"].update({"L_c": "24.8 m", "f_bend": "9 Hz"})
+    data["design"]["constraints"] = [{"type": "min_damping_ratio", "min": 0.1, "max_frequency": "20 Hz"},
+                                     {"type": "min_damping_ratio", "min": 0.01, "max_frequency": "20 Hz",
+                                      "modes": ["car.bend1"]}]
+    data["design"]["load_cases"] = data["design"]["load_cases"][:1]
+    model = from_dict(data, source="ice.yaml")
+    pr = problem(model)
+    rows = _rows(pr)
+    bend = [model.dof_names.index(n) for n in model.dof_names if ".bend" in n]
+    zeta, share = _energy_share_reference(model, model.parameters(pr.params_dict(pr.baseline_theta)), bend)
+    assert rows["damping ratio >= 0.1 (suspension modes below 20 Hz)"] == pytest.approx(
+        zeta[share < 0.5].min(), rel=1e-8)
+    first = [model.dof_names.index("car.bend1")]
+    zeta1, share1 = _energy_share_reference(model, model.parameters(pr.params_dict(pr.baseline_theta)), first)
+    assert rows["damping ratio >= 0.01 (modes of car body 1st vertical bending below 20 Hz)"] == pytest.approx(
+        zeta1[share1 >= 0.5].min(), rel=1e-8)
+    assert zeta1[share1 >= 0.5].min() < 0.03  # the bending mode itself (ζ_bend 2 % plus the suspension's share)
+    assert zeta[share < 0.5].min() > 0.1
 
 
 def test_a_constraint_can_hold_on_some_variants_only():

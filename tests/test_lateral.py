@@ -229,22 +229,30 @@ def test_critical_speed_constraint_value_and_gradient_match_finite_differences(b
 
 
 @pytest.mark.slow
-def test_shipped_bogie_design_checks_every_conicity_and_a_failed_yaw_damper(bogie):
+def test_shipped_bogie_design_checks_every_conicity_and_a_failed_yaw_damper(shipped_bogie):
     """configs/bogie.yaml's load cases: conicity 0.05/0.15/0.3 and one yaw damper failed (factor 0.5 on
-    whatever c_yd the design gives). Reference: hunting.critical_speed on the parameters set by hand."""
-    pr = problem(bogie)
+    whatever c_yd the design gives and on the bushes' k_yd: the one damper left on its bushes), on each
+    variant's bushes. Reference: hunting.critical_speed on the parameters set by hand."""
+    model = shipped_bogie
+    pr = problem(model)
     assert pr.case_names == ("new wheels", "nominal", "worn wheels", "one yaw damper failed")
+    assert [part.variant for part in pr.parts] == ["nominal", "soft bushes", "stiff bushes"]
     theta = jnp.asarray([6e6, 300e3])  # a design away from the baseline: the factor follows it
-    p = pr.params(theta)
-    np.testing.assert_allclose(np.asarray(p["c_yd"]), [300e3, 300e3, 300e3, 150e3], rtol=1e-15)
-    np.testing.assert_allclose(np.asarray(p["conicity"]), [0.05, 0.15, 0.3, 0.15], rtol=1e-15)
-    values = np.asarray(pr.evaluate(theta)["value"])  # (cases, 2 constraints): V* where each applies
-    for i, (lam, c_yd) in enumerate([(0.05, 300e3), (0.15, 300e3), (0.3, 300e3), (0.15, 150e3)]):
-        ref = float(hunting.critical_speed(bogie, bogie.parameters({"k_px": 6e6, "c_yd": c_yd, "conicity": lam}),
-                                           1.0, 340.0))
+    for part, k_yd in zip(pr.parts, (10e6, 5e6, 20e6)):
+        p = part.params(theta)
+        np.testing.assert_allclose(np.asarray(p["c_yd"]), [300e3, 300e3, 300e3, 150e3], rtol=1e-15)
+        np.testing.assert_allclose(np.asarray(p["k_yd"]), [k_yd, k_yd, k_yd, k_yd / 2], rtol=1e-15)
+        np.testing.assert_allclose(np.asarray(p["conicity"]), [0.05, 0.15, 0.3, 0.15], rtol=1e-15)
+    part = pr.parts[1]  # soft bushes
+    values = np.asarray(part.evaluate(theta)["value"])  # (cases, 3 constraints): V*, V*, ζ where each applies
+    for i, (lam, c_yd, k_yd) in enumerate([(0.05, 300e3, 5e6), (0.15, 300e3, 5e6), (0.3, 300e3, 5e6),
+                                           (0.15, 150e3, 2.5e6)]):
+        ref = float(hunting.critical_speed(model, model.parameters(
+            {"k_px": 6e6, "c_yd": c_yd, "conicity": lam, "k_yd": k_yd}), 1.0, 340.0))
         assert values[i, 0 if i < 3 else 1] == pytest.approx(ref, rel=1e-7)
-    g = np.asarray(pr.evaluate(theta)["g"])
+    g = np.asarray(part.evaluate(theta)["g"])
     assert g[3, 0] == -1.0 and np.all(g[:3, 1] == -1.0)  # each constraint only in its load cases
+    assert np.all(g[[0, 1, 3], 2] == -1.0)  # the damping margin on worn wheels only
 
 
 def test_load_case_factor_is_refused_on_a_mass_at_zero_and_with_an_override(bogie):

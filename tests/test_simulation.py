@@ -376,14 +376,15 @@ def test_cli_bad_input_in_a_real_process_is_one_line_exit_2(tmp_path):
 
 
 @pytest.mark.slow
-def test_lateral_bogie_above_its_critical_speed_hunts(tmp_path):
-    """configs/bogie.yaml (no track inputs) from a 5 mm lateral offset of the front wheelset: below the
-    critical speed (464 km/h, studies/hunting.md) the motion decays, above it it grows with the rate of
-    the unstable root, max Re λ from trackopt.stability.check."""
+def test_lateral_bogie_above_its_critical_speed_hunts(tmp_path, bogie):
+    """The bogie of configs/bogie.yaml on a fixed body with rigid yaw dampers (no track inputs) from a 5 mm
+    lateral offset of the front wheelset: below the critical speed (464 km/h, studies/hunting.md) the
+    motion decays, above it it grows with the rate of the unstable root, max Re λ from
+    trackopt.stability.check."""
     from trackopt import stability
     from trackopt.assembly import with_speed
 
-    model = trackopt.load(config_path("bogie.yaml"))
+    model = bogie
     run = jax.jit(simulator(model, [("displacement", "wheelset_1", 0.0, 0.0, 0.0, "y")]))
     q0 = np.zeros(model.n_dof)
     q0[model.dof_names.index("wheelset_1.y")] = 0.005

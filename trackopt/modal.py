@@ -55,6 +55,7 @@ __all__ = [
     "rigid_root_count",
     "check_resolved",
     "rigid_roots",
+    "energy_shares",
     "mode_root",
     "OSCILLATION_SHARE",
 ]
@@ -557,18 +558,28 @@ def rigid_roots(lam):
 OSCILLATION_SHARE = 1.0
 
 
-def mode_root(modes, M, dof: int, n_massive: int):
-    """The root of the mode dominated by DOF ``dof``: ``(index, oscillates)`` (traced, no derivative).
+def energy_shares(modes, M, n_massive: int):
+    """Kinetic-energy share of each massive DOF in each root: ``(n_massive, N)``, columns summing to 1.
 
-    Each root's kinetic-energy share in the DOF is ``|φ_d|² M_dd / Σ_j |φ_j|² M_jj`` (massive DOFs).
-    The mode is the oscillating root (``Im λ > 0``, not rigid) with the largest share; it ``oscillates``
-    unless a real, overdamped root holds a larger share of the DOF (then the DOF's motion no longer has
-    a frequency: a window is violated, and band avoidance would be meaningless).
+    ``share[d, r] = |φ_dr|² M_dd / Σ_j |φ_jr|² M_jj`` over the massive DOFs (the diagonal of ``M``: a
+    lumped-mass measure, exact for the bodies' own DOFs). Traced, no derivative: it tells which root is
+    which mode, never enters a value.
     """
     phi = jax.lax.stop_gradient(modes.shapes[:n_massive])
     m = jax.lax.stop_gradient(jnp.real(jnp.diag(M))[:n_massive])
     energy = (jnp.abs(phi) ** 2) * m[:, None]
-    share = energy[dof] / jnp.maximum(jnp.sum(energy, axis=0), 1e-300)
+    return energy / jnp.maximum(jnp.sum(energy, axis=0), 1e-300)
+
+
+def mode_root(modes, M, dof: int, n_massive: int):
+    """The root of the mode dominated by DOF ``dof``: ``(index, oscillates)`` (traced, no derivative).
+
+    Each root's kinetic-energy share in the DOF is ``|φ_d|² M_dd / Σ_j |φ_j|² M_jj`` (massive DOFs,
+    :func:`energy_shares`). The mode is the oscillating root (``Im λ > 0``, not rigid) with the largest
+    share; it ``oscillates`` unless a real, overdamped root holds a larger share of the DOF (then the DOF's
+    motion no longer has a frequency: a window is violated, and band avoidance would be meaningless).
+    """
+    share = energy_shares(modes, M, n_massive)[dof]
     osc = (modes.damped_frequencies > 0) & ~modes.is_rigid
     best = jnp.argmax(jnp.where(osc, share, -1.0))
     real_best = jnp.max(jnp.where(modes.is_overdamped, share, 0.0))

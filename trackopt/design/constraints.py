@@ -28,10 +28,10 @@ import numpy as np
 
 from .._numerics.eig import STABLE_RTOL
 from ..aggregates import band_distance
-from ..assembly import body_load
+from ..assembly import body_load, with_speed
 from ..errors import ConfigError, suggest
 from ..hunting import critical_speed_bounded
-from ..modal import damping_ratio, mode_root, rigid_roots
+from ..modal import complex_eigenvalues, damping_ratio, energy_shares, mode_root, rigid_roots
 from ..outputs import Output, OutputSet, outputs
 from ..schema import check_keys, join, number, speeds as parse_speeds
 from ..units import parse_quantity
@@ -39,7 +39,8 @@ from .quantity import LOWER, UPPER, UPPER_ABSOLUTE, Constraint, FrfRequest
 
 __all__ = ["CONSTRAINTS", "register_constraint", "parse_constraint", "Constraint", "ResonanceAvoidance",
            "FrequencyWindow", "FrequencyRatio", "MinDampingRatio", "StaticDeflection", "RmsTravel", "TravelEnvelope",
-           "WheelLoadRatio", "Stability", "CriticalSpeed", "MaxRatio", "damped_mode_hz", "MAX_SIGMAS"]
+           "WheelLoadRatio", "Stability", "CriticalSpeed", "MaxRatio", "damped_mode_hz", "MAX_SIGMAS",
+           "MODE_SHARE", "structural_dofs"]
 
 #: type name → constraint class.
 CONSTRAINTS: dict[str, type] = {}
@@ -103,32 +104,65 @@ def _elements(model, raw, path):
 @register_constraint
 @dataclasses.dataclass(frozen=True)
 class ResonanceAvoidance(Constraint):
-    """Undamped modes outside the widened excitation bands: ``g = −band_distance`` per mode and band."""
+    """Modes outside the widened excitation bands: ``g = −band_distance`` per mode and band.
+
+    ``frequency: damped`` (the default): ``modes`` names DOFs or their labels (``car body bounce``; or
+    ``all``: every massive DOF), each mode the oscillating root with the largest kinetic-energy share in
+    its DOF (:func:`mode_root`), found again at every design, judged on its damped frequency ``Im λ/2π``
+    (where the response peaks). A mode that no longer oscillates (overdamped) has no resonance: its
+    entries are satisfied, its value reads 0 Hz and the trade-off table flags it OVERDAMPED.
+    ``frequency: undamped``: ``modes`` are 1-based ranks of the undamped frequencies (or ``all``), the
+    classical band test of the undamped model.
+    """
 
     type: ClassVar[str] = "resonance_avoidance"
-    keys: ClassVar[tuple] = ("type", "modes", "margin", "excitations", "harmonics")
-    needs: ClassVar[frozenset] = frozenset({"undamped"})
+    keys: ClassVar[tuple] = ("type", "modes", "margin", "excitations", "harmonics", "frequency")
     unit: ClassVar[str] = "Hz"
     labels: tuple
     modes: tuple
     margin: float
     bands_rad_s: tuple
+    damped: bool = True
+    n_massive: int = 0
+
+    @property
+    def needs(self) -> frozenset:
+        return frozenset({"modes"}) if self.damped else frozenset({"undamped"})
 
     @classmethod
     def from_config(cls, model, raw, path):
+        frequency = raw.get("frequency", "damped")
+        if frequency not in ("damped", "undamped"):
+            raise ConfigError(join(path, "frequency"), f"expected damped or undamped, got {frequency!r}")
+        damped = frequency == "damped"
         if model.network.has_contacts:
-            raise ConfigError(join(path, "type"), "resonance_avoidance uses undamped modes, which a model with "
-                              "wheel-rail creep (non-symmetric stiffness) does not have; use critical_speed")
+            raise ConfigError(join(path, "type"), "resonance_avoidance on a model with wheel-rail creep (its "
+                              "roots depend on speed): use min_damping_ratio and critical_speed")
         sc = model.scenario
         if sc is None or not sc.excitations:
             raise ConfigError(join(path, "type"), "resonance_avoidance needs scenario.excitations")
         n_mass = model.n_dof - model.n_massless
         modes = raw.get("modes", "all")
-        if modes == "all":
-            modes = list(range(1, n_mass + 1))
-        if not isinstance(modes, list) or not modes or not all(
-                isinstance(m, int) and not isinstance(m, bool) and 1 <= m <= n_mass for m in modes):
-            raise ConfigError(join(path, "modes"), f"expected 'all' or a list of mode numbers 1..{n_mass}, got {modes!r}")
+        if damped:
+            if modes == "all":
+                modes = [model.dof_names[d] for d in range(n_mass)]
+            listed = modes if isinstance(modes, list) else [modes]
+            if any(isinstance(m, int) and not isinstance(m, bool) for m in listed):
+                raise ConfigError(join(path, "modes"), "mode numbers rank the undamped frequencies: name the "
+                                  "modes (a DOF or its label, e.g. car body bounce) to judge their damped "
+                                  "frequency, or give frequency: undamped")
+            dofs = _mode_dofs(model, dict(raw, modes=modes), "modes", path)
+            words = [model.network.dof_label(model.dof_names[d]) for d in dofs]
+            labels = [f"{w} f_d outside {{}} band ±{{}}" for w in words]
+            modes = dofs
+        else:
+            if modes == "all":
+                modes = list(range(1, n_mass + 1))
+            if not isinstance(modes, list) or not modes or not all(
+                    isinstance(m, int) and not isinstance(m, bool) and 1 <= m <= n_mass for m in modes):
+                raise ConfigError(join(path, "modes"), f"expected 'all' or a list of mode numbers 1..{n_mass} "
+                                  f"(frequency: undamped), got {modes!r}")
+            labels = [f"mode {m} outside {{}} band ±{{}}" for m in modes]
         margin = number(raw.get("margin", 0.1), join(path, "margin"))
         if not 0 <= margin < 1:
             raise ConfigError(join(path, "margin"), f"expected a relative margin in [0, 1), got {margin!r}")
@@ -143,16 +177,21 @@ class ResonanceAvoidance(Constraint):
         bands = [b for b in sc.bands() if b.excitation in wanted and (harmonics is None or b.harmonic in harmonics)]
         if not bands:
             raise ConfigError(path, "selects no band (check excitations and harmonics)")
-        labels = tuple(f"mode {m} outside {b.excitation} k={b.harmonic} band ±{margin:.0%}" for m in modes for b in bands)
-        return cls(labels, tuple(modes), margin, tuple((b.lo_rad_s, b.hi_rad_s) for b in bands))
+        labels = tuple(lab.format(f"{b.excitation} k={b.harmonic}", f"{margin:.0%}") for lab in labels for b in bands)
+        return cls(labels, tuple(modes), margin, tuple((b.lo_rad_s, b.hi_rad_s) for b in bands), damped, n_mass)
+
+    def _omega(self, case):
+        """The modes' frequencies, rad/s (damped: 0 where a mode no longer oscillates)."""
+        if self.damped:
+            return 2 * jnp.pi * jnp.stack([damped_mode_hz(case, d, self.n_massive) for d in self.modes])
+        return case.omega[np.asarray(self.modes) - 1]
 
     def value(self, case):
-        """The modes' undamped frequencies, Hz, one per (mode, band) entry."""
-        omega = case.omega[np.asarray(self.modes) - 1]
-        return jnp.repeat(omega / (2 * jnp.pi), len(self.bands_rad_s))
+        """The modes' frequencies, Hz, one per (mode, band) entry."""
+        return jnp.repeat(self._omega(case) / (2 * jnp.pi), len(self.bands_rad_s))
 
     def evaluate(self, case):  # g is a log-distance to the widened band, not a bound on the value
-        omega = case.omega[np.asarray(self.modes) - 1]
+        omega = self._omega(case)
         bands = jnp.asarray(self.bands_rad_s)  # (nb, 2)
         lo = jnp.log(bands[:, 0] * (1 - self.margin))
         hi = jnp.log(bands[:, 1] * (1 + self.margin))
@@ -300,24 +339,85 @@ class FrequencyRatio(Constraint):
         return g, jnp.broadcast_to(f, ref.shape), limit
 
 
+#: A root belongs to the DOFs holding at least this share of its kinetic energy (:class:`MinDampingRatio`).
+MODE_SHARE = 0.5
+
+
+def structural_dofs(model) -> tuple:
+    """Indices of the DOFs of structural modes: a flexible body's bending coordinates (``car.bend1``)."""
+    return tuple(i for i, n in enumerate(model.dof_names[:model.n_dof - model.n_massless])
+                 if n.rpartition(".")[2].startswith(("bend", "lbend")))
+
+
 @register_constraint
 @dataclasses.dataclass(frozen=True)
 class MinDampingRatio(Constraint):
-    """The least-damped oscillating mode below ``max_frequency`` has ζ >= ``min``: g = (ζ_min − ζ)/ζ_min."""
+    """The least-damped oscillating mode below ``max_frequency`` has ζ >= ``min``: g = (ζ_min − ζ)/ζ_min.
+
+    ``modes`` picks the roots the floor applies to, by where their kinetic energy is
+    (:func:`~trackopt.modal.energy_shares`): ``suspension`` (the default) — every root but those with at
+    least half their kinetic energy in a flexible body's bending coordinates (a structural mode, whose
+    damping no suspension parameter sets: give it the test that fits it, e.g. ``frequency_ratio`` on the
+    bending mode); ``all``; or a list of DOFs or their labels — the roots with at least half their
+    kinetic energy in those DOFs. On a model without bending, ``suspension`` is every mode.
+
+    On a model with wheel–rail creep the roots depend on speed: ``speed`` (``max``, the default, where
+    the creep damping is least; ``nominal``, ``min`` or a speed) is where they are taken, e.g. the
+    operating speed at which a bogie must keep a margin of damping below its critical speed.
+    """
 
     type: ClassVar[str] = "min_damping_ratio"
-    keys: ClassVar[tuple] = ("type", "min", "max_frequency")
-    needs: ClassVar[frozenset] = frozenset({"complex"})
+    keys: ClassVar[tuple] = ("type", "min", "max_frequency", "modes", "speed")
     unit: ClassVar[str] = "-"
     labels: tuple
     zeta_min: float
     max_rad_s: float
+    #: The speed (m/s) of a creep model's roots where it is not the top speed the load case is taken at.
+    speed_m_s: float | None = None
+    #: DOF indices whose share selects the roots (empty: every root).
+    dofs: tuple = ()
+    #: True: keep the roots whose share in ``dofs`` is below MODE_SHARE (suspension); False: at or above it.
+    exclude: bool = True
+    n_massive: int = 0
+
+    @property
+    def needs(self) -> frozenset:
+        return frozenset({"complex", "modes"}) if self.dofs else frozenset({"complex"})
 
     @classmethod
     def from_config(cls, model, raw, path):
         zmin = number(_required(raw, "min", path), join(path, "min"), positive=True)
         fmax = parse_quantity(raw.get("max_frequency", 1e9), "frequency", join(path, "max_frequency"))
-        return cls((f"damping ratio >= {zmin:g} (modes below {fmax:g} Hz)",), zmin, 2 * math.pi * fmax)
+        which = raw.get("modes", "suspension")
+        n_mass = model.n_dof - model.n_massless
+        if which == "all":
+            dofs, exclude, words = (), True, "modes"
+        elif which == "suspension":
+            dofs, exclude = structural_dofs(model), True
+            words = "suspension modes" if dofs else "modes"
+        else:
+            if model.network.has_contacts:
+                raise ConfigError(join(path, "modes"), "modes by DOF on a model with wheel-rail creep: its "
+                                  "roots depend on speed; give suspension or all")
+            if not isinstance(which, (list, str)) or not which:
+                raise ConfigError(join(path, "modes"), f"expected suspension, all, or a list of DOFs or their "
+                                  f"labels, got {which!r}")
+            dofs, exclude = _mode_dofs(model, dict(raw, modes=which), "modes", path), False
+            words = "modes of " + ", ".join(model.network.dof_label(model.dof_names[d]) for d in dofs)
+        speed, where = None, ""
+        if "speed" in raw:
+            if not model.network.has_contacts:
+                raise ConfigError(join(path, "speed"), "this model's roots do not depend on speed (no wheel-rail "
+                                                       "creep): leave speed out")
+            (v,) = parse_speeds(model, raw["speed"], join(path, "speed"), allow_band=False)
+            if v != model.scenario.speed_max_m_s:
+                speed = float(v)
+            if speed is not None and dofs:
+                raise ConfigError(join(path, "speed"), "roots picked by their DOFs are taken at the top speed; "
+                                                       "give modes: all at another speed")
+            where = f" at {v * 3.6:.0f} km/h"
+        return cls((f"damping ratio >= {zmin:g} ({words} below {fmax:g} Hz){where}",), zmin, 2 * math.pi * fmax,
+                   speed_m_s=speed, dofs=tuple(dofs), exclude=exclude, n_massive=n_mass)
 
     bound: ClassVar[str] = LOWER
 
@@ -325,15 +425,26 @@ class MinDampingRatio(Constraint):
     def limits(self):
         return self.zeta_min
 
+    def _roots(self, case):
+        """``(λ, keep)``: the load case's roots (at this constraint's speed) and those the floor applies to."""
+        if self.speed_m_s is None:
+            lam = case.lam
+        else:  # a creep model at another speed than the case's: its own eigenvalues
+            mats = case.model.matrices(with_speed(case.model.network, case.params, self.speed_m_s))
+            lam = complex_eigenvalues(mats.M, mats.C, mats.K, case.model.n_massless)
+        keep = (lam.imag > 0) & ~rigid_roots(lam) & (jnp.abs(lam) <= self.max_rad_s)
+        if self.dofs:
+            share = jnp.sum(energy_shares(case.modes, case.matrices.M, self.n_massive)[np.asarray(self.dofs)], axis=0)
+            keep = keep & ((share < MODE_SHARE) if self.exclude else (share >= MODE_SHARE))
+        return lam, keep
+
     def value(self, case):
         """The least damping ratio of the oscillating modes below the frequency (inf where there is none)."""
-        lam = case.lam
-        keep = (lam.imag > 0) & ~rigid_roots(lam) & (jnp.abs(lam) <= self.max_rad_s)
+        lam, keep = self._roots(case)
         return jnp.min(jnp.where(keep, damping_ratio(lam), jnp.inf))[None]
 
     def evaluate(self, case):  # g is the largest over the modes (−1 where none is in range), not of the min
-        lam = case.lam
-        keep = (lam.imag > 0) & ~rigid_roots(lam) & (jnp.abs(lam) <= self.max_rad_s)
+        lam, keep = self._roots(case)
         zeta = damping_ratio(lam)
         g = jnp.where(keep, (self.zeta_min - zeta) / self.zeta_min, -1.0)
         # The least-damped mode decides; max is piecewise smooth, which the augmented Lagrangian handles.

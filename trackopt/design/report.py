@@ -14,11 +14,17 @@ import numpy as np
 from .. import frequency, modal
 from .._compile.cache import identified_program, program_identity
 from .._compile.flags import once_program_options
-from ..assembly import gravity_load
+from ..assembly import gravity_load, with_speed
+from ..hunting import critical_speed_bounded
 from ..outputs import Output, outputs, outputs as make_outputs
 from ..response import DEFAULT_F_HZ, reported_response, response_notes, response_outputs, response_summary
 from .case import GRAVITY
+from .constraints import MODE_SHARE, structural_dofs
 from .problem import Problem
+
+#: The trade-off table's critical speeds are searched up to this multiple of the top speed (higher reads as
+#: that bound: stable on the whole bracket).
+CRITICAL_SPEED_REPORT_FACTOR = 4.0
 
 __all__ = ["TradeOffTable", "PreparedReport", "case_params", "frf_grid", "frf_curves"]
 
@@ -59,7 +65,10 @@ class PreparedReport:
         pr = self._pr
         steps = (("tables", lambda: [TradeOffTable(part) for part in pr.parts]),
                  ("report", lambda: pr.report(pr.baseline_theta, self._tol)),
-                 ("trade_offs", lambda: [table.entries("baseline", self.report) for table in self.tables]),
+                 # a creep model's rows run the critical-speed search, which beside the optimiser's program
+                 # deadlocked XLA's CPU runtime (both threads idle): computed in turn, after the optimiser
+                 ("trade_offs", lambda: (None if pr.model.network.has_contacts else
+                                         [table.entries("baseline", self.report) for table in self.tables])),
                  ("curves", lambda: (frf_curves(pr, self.report, "--", "baseline") if pr.model.network.inputs
                                      else None)))
         try:
@@ -162,9 +171,27 @@ class TradeOffTable:
                 put(f"{label} f_d", "Hz", None, which, case, f_d)
                 put(f"{label} damping ratio", "-", None, which, case, -lam[k].real / abs(lam[k]) if osc else np.nan)
             keep = (lam.imag > 0) & ~np.asarray(modal.rigid_roots(jnp.asarray(lam))) & (np.abs(lam) <= 2 * np.pi * 20.0)
+            structural = structural_dofs(model)
+            if structural and not net.has_contacts:  # the suspension's modes: a bending mode has its own rows
+                share = np.asarray(modal.energy_shares(cm, mats.M, model.n_dof - model.n_massless))
+                keep &= share[np.asarray(structural)].sum(axis=0) < MODE_SHARE
+            top = f" at {model.scenario.speed_max_m_s * 3.6:.0f} km/h" if net.has_contacts and model.scenario else ""
             if keep.any():
-                put("least damping ratio below 20 Hz", "-", "higher", which, case,
+                put("least damping ratio of suspension modes below 20 Hz" if structural else
+                    f"least damping ratio below 20 Hz{top}", "-", "higher", which, case,
                     np.min(-lam.real[keep] / np.abs(lam[keep])))
+            if net.has_contacts and model.scenario is not None:  # hunting: V* and the margin at operating speed
+                sc = model.scenario
+                put("critical speed", "km/h", "higher", which, case,
+                    3.6 * float(critical_speed_bounded(model, p, 1.0, CRITICAL_SPEED_REPORT_FACTOR * sc.speed_max_m_s)))
+                if sc.speed_nominal_m_s != sc.speed_max_m_s:
+                    mn = model.matrices(with_speed(net, p, sc.speed_nominal_m_s))
+                    lam_n = np.asarray(modal.complex_eigenvalues(mn.M, mn.C, mn.K, model.n_massless))
+                    keep_n = ((lam_n.imag > 0) & ~np.asarray(modal.rigid_roots(jnp.asarray(lam_n)))
+                              & (np.abs(lam_n) <= 2 * np.pi * 20.0))
+                    if keep_n.any():
+                        put(f"least damping ratio below 20 Hz at {sc.speed_nominal_m_s * 3.6:.0f} km/h", "-", "higher",
+                            which, case, np.min(-lam_n.real[keep_n] / np.abs(lam_n[keep_n])))
             if self.vertical and not net.has_contacts:
                 load, c_travel, c_settle, c_out = self.statics_of(p)
                 q = np.linalg.solve(np.asarray(mats.K), np.asarray(load))

@@ -83,13 +83,26 @@ class OptimizationResult:
         sc = model.scenario
         vmax = sc.speed_max_m_s if sc is not None else model.params.get("speed", 50.0)
         v = np.linspace(1.0, 2.0 * vmax, 300)
-        curves = []
-        for d, style, name in designs:
-            lam = np.asarray(hunting.speed_sweep_eigenvalues(model, case_params(pr, d)[0], v))
+
+        def least_zeta(part, p):
+            lam = np.asarray(hunting.speed_sweep_eigenvalues(part.model, p, v))
             mag = np.abs(lam)
             zeta = np.where(lam.imag > STABLE_RTOL * mag.max(), -lam.real / np.where(mag > 0, mag, 1.0), np.inf)
-            curves.append((name, style, zeta.min(axis=1)))
-        return {"kind": "damping", "speeds_m_s": v, "curves": curves,
+            return zeta.min(axis=1)
+
+        # every load case of every variant; the governing one (least damping up to 1.1 V_max at the
+        # optimum) drawn for both designs and named, the others of the optimum drawn thin
+        sweeps = {which: [(part.where(case)[2:-1] or case, least_zeta(part, p)) for part in pr.parts
+                          for case, p in zip(part.case_names, case_params(part, d))]
+                  for d, _, which in designs}
+        upto = v <= 1.1 * vmax
+        governing = int(np.argmin([z[upto].min() for _, z in sweeps["optimised"]]))
+        name = sweeps["optimised"][governing][0]
+        curves = [(f"{which}{f' [{name}]' if len(sweeps[which]) > 1 else ''}", style, sweeps[which][governing][1])
+                  for _, style, which in designs]
+        others = [(case, z) for i, (case, z) in enumerate(sweeps["optimised"]) if i != governing]
+        return {"kind": "damping", "speeds_m_s": v, "curves": curves, "others": others,
+                "governing": name if len(sweeps["optimised"]) > 1 else None,
                 "band_m_s": None if sc is None else (sc.speed_min_m_s, sc.speed_max_m_s)}
 
     @functools.cached_property
@@ -176,9 +189,11 @@ class OptimizationResult:
         from .. import plots
 
         before_after = self.before_after()
-        figures = {"transmissibility.png": plots.transmissibility_before_after(before_after, self.bands_hz()),
-                   "frequencies.png": plots.frequencies_against_bands(self),
-                   "convergence.png": plots.convergence(self)}
+        figures = {"transmissibility.png": plots.transmissibility_before_after(before_after, self.bands_hz())}
+        if not self.problem.model.network.has_contacts:  # a creep model has no natural frequencies (its report
+            # and the damping-against-speed figure say why)
+            figures["frequencies.png"] = plots.frequencies_against_bands(self)
+        figures["convergence.png"] = plots.convergence(self)
         if "track_curves" in before_after:
             figures["track_forces.png"] = plots.track_forces_before_after(before_after, self.bands_hz())
         return figures
@@ -298,12 +313,13 @@ class OptimizationResult:
                 lines.append(f"    mode {i:>2}: {a:>9.3f} -> {b:>9.3f}   {_band_note(a, bands, labels)} -> "
                              f"{_band_note(b, bands, labels)}")
         lines.append("")
-        lines.append(f"  {'constraint':<58} {'baseline':>11} {'optimized':>11} {'limit':>11}  status")
+        width = max([58] + [len(co["name"]) for co in self.optimized["constraints"]])
+        lines.append(f"  {'constraint':<{width}} {'baseline':>11} {'optimized':>11} {'limit':>11}  status")
         for cb, co in zip(self.baseline["constraints"], self.optimized["constraints"]):
             status = "ok" if co["satisfied"] else "VIOLATED"
             if co["satisfied"] and co.get("active"):
                 status = "ok (active)"
-            lines.append(f"  {co['name'][:58]:<58} {_shown(cb['value'], 11, '.4g')} {_shown(co['value'], 11, '.4g')} "
+            lines.append(f"  {co['name']:<{width}} {_shown(cb['value'], 11, '.4g')} {_shown(co['value'], 11, '.4g')} "
                          f"{co['limit']:>11.4g}  {status}")
         lines.append("")
         lines.extend(self._trade_off_lines())
@@ -328,7 +344,7 @@ class OptimizationResult:
                 b, o = r["baseline"][case], r["optimized"][case]
                 ratio = o / b if b and math.isfinite(b) and math.isfinite(o) else math.nan
                 flag = ""
-                if r["better"] == "lower" and ratio > worse or r["better"] == "higher" and ratio < 1 / worse:
+                if _worse(r["better"], b, o, worse):
                     flag, n_worse = "  WORSE", n_worse + 1
                 elif r["better"] is None and (ratio > worse or ratio < 1 / worse):
                     flag, n_changed = "  CHANGED", n_changed + 1
@@ -400,3 +416,13 @@ def _band_note(f_hz, bands, labels=None) -> str:
     return ("in " + ", ".join(inside)) if inside else "out of all bands"
 
 
+def _worse(better, baseline: float, optimized: float, worse: float) -> bool:
+    """A figure worse than the baseline by more than the factor ``worse``: above ``worse`` × a positive
+    baseline (``better: lower``) or below it divided by ``worse`` (``higher``); for a baseline at or below
+    zero (a negative damping ratio: unstable) by more than the same fraction of its magnitude."""
+    if better is None or not (math.isfinite(baseline) and math.isfinite(optimized)):
+        return False
+    if baseline > 0:
+        return optimized > worse * baseline if better == "lower" else optimized < baseline / worse
+    margin = (1.0 - 1.0 / worse) * abs(baseline)
+    return optimized > baseline + margin if better == "lower" else optimized < baseline - margin

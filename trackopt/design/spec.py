@@ -16,8 +16,8 @@
                                                 # for curving, a small damper for cost), any model
       load_case_objective: max         # max (worst case) | mean over the load cases
       constraints:
-        - {type: resonance_avoidance, modes: [1, 2], margin: 0.1}   # undamped modes, 1-based, ascending
-        - {type: resonance_avoidance, modes: [5, 6], excitations: [slab-track units], harmonics: [1]}
+        - {type: resonance_avoidance, modes: [car body bounce, car body pitch], margin: 0.1}   # damped frequency
+        - {type: resonance_avoidance, modes: [5, 6], frequency: undamped, excitations: [slab-track units], harmonics: [1]}
         - {type: min_damping_ratio, min: 0.1, max_frequency: 3 Hz}
         - {type: static_deflection, element: secondary_1, max: 60 mm}
         - {type: rms_travel, element: secondary_1, max: 20 mm, speed: nominal}

@@ -124,15 +124,22 @@ def transmissibility_before_after(before_after: dict, bands_hz=()):
         ax.set_title(f"Transmissibility at {d['speed_m_s'] * 3.6:.0f} km/h")
         ax.grid(True, which="both", alpha=0.3)
     else:
+        kmh = np.asarray(d["speeds_m_s"]) * 3.6
+        for i, (_, zeta) in enumerate(d.get("others", ())):
+            ax.plot(kmh, zeta, "-", color="0.6", lw=0.8, label="optimised, the other load cases" if i == 0 else None)
         for label, style, zeta in d["curves"]:
-            ax.plot(np.asarray(d["speeds_m_s"]) * 3.6, zeta, style, label=label)
+            ax.plot(kmh, zeta, style, lw=2, label=label)
         if d.get("band_m_s") is not None:
             lo, hi = d["band_m_s"]
             ax.axvspan(lo * 3.6, hi * 3.6, color="tab:orange", alpha=0.15, lw=0, label="operating band")
         ax.axhline(0, color="k", lw=0.8)
         ax.set_xlabel("speed [km/h]")
         ax.set_ylabel("least damping ratio ζ [-]")
-        ax.set_title("Hunting: least damping ratio against speed (no track inputs: no transmissibility)", fontsize=9)
+        governing = f"; governing case: {d['governing']}" if d.get("governing") else ""
+        ax.set_title(f"Hunting: least damping ratio against speed{governing}", fontsize=9)
+        finite = [z[np.isfinite(z)] for _, _, z in d["curves"]] + [z[np.isfinite(z)] for _, z in d.get("others", ())]
+        top = max((float(np.max(z)) for z in finite if z.size), default=1.0)
+        ax.set_ylim(min(-0.05, min((float(np.min(z)) for z in finite if z.size), default=0.0)), min(top, 0.5) * 1.05)
         ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
