@@ -23,7 +23,7 @@ the CPU times of numpy's run meaningless.
 
 Usage::
 
-    python benchmarks/bench_eig.py [--sizes 1000 10000 100000] [--repeat 3] [--config configs/ice.yaml ...]
+    python benchmarks/bench_eig.py [--sizes 1000 10000 100000] [--repeat 3] [--config configs/ice_source.yaml ...]
 
 Several ``--config`` files run one after another (e.g. the 6-DOF bogie, the 10-DOF ICE and the 18-DOF
 track_pads vehicle on its track: state dimensions 12, 20 and 36).
@@ -73,7 +73,7 @@ def main(argv=None) -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--config", nargs="+",
-                        default=[os.path.join(os.path.dirname(__file__), "..", "configs", "ice.yaml")])
+                        default=[os.path.join(os.path.dirname(__file__), "..", "configs", "ice_source.yaml")])
     args = parser.parse_args(argv)
     for config in args.config:
         run_config(config, args.sizes, args.repeat)

@@ -131,7 +131,7 @@ def main(argv=None):
     gflops = matmul_gflops()
     print(f"devices: {jax.devices()}; float64 matmul (numpy, 2000x2000): {gflops:.1f} GFLOP/s")
     wagon = trackopt.load("configs/paper_wagon.yaml")
-    ice = trackopt.load("configs/ice.yaml")
+    ice = trackopt.load("configs/ice_source.yaml")
     cases = [
         ("2-DOF wagon", wagon, "K_w", "D_w", ("acceleration", "car"), 30.0, np.linspace(0.5, 2 * np.pi * 20, args.freqs)),
         ("10-DOF ICE3", ice, "k_s", "c_s", ("acceleration", "car", 8.6875), 83.3,

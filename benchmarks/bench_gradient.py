@@ -13,7 +13,7 @@ and a Latin hypercube), times side by side in one process, warm (compile exclude
 
 Each timing is the best of ``--repeat`` interleaved calls.
 
-    python benchmarks/bench_gradient.py [--repeat 20] [configs/ice.yaml configs/paper_wagon.yaml ...]
+    python benchmarks/bench_gradient.py [--repeat 20] [configs/ice_source.yaml configs/paper_wagon.yaml ...]
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ def measure(path, repeat):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("configs", nargs="*", default=["configs/ice.yaml", "configs/paper_wagon.yaml",
+    ap.add_argument("configs", nargs="*", default=["configs/ice_source.yaml", "configs/paper_wagon.yaml",
                                                    "configs/track_pads.yaml"])
     ap.add_argument("--repeat", type=int, default=20)
     args = ap.parse_args(argv)

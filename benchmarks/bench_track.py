@@ -2,7 +2,7 @@
 
     python benchmarks/bench_track.py [--designs 10000] [--freqs 512] [--numpy-designs 200] [--quick]
 
-(i) Coupled vehicle–track FRF. The ICE3 coach (configs/ice.yaml, 10 DOF, wheels on contact springs) on the
+(i) Coupled vehicle–track FRF. The ICE3 coach (configs/ice_source.yaml, 10 DOF, wheels on contact springs) on the
     continuous Euler rail by receptance coupling (``coupled_track_frf``: the four wheel forces per m of
     profile at 300 km/h, 512 frequencies 0.6–160 Hz), batched over N track designs with k_pad ~ log-U(100,
     1000) MN/m and k_b ~ log-U(40, 200) MN/m per rail seat (60E1, ballasted preset otherwise). Per design the
@@ -113,7 +113,7 @@ def np_coupled(hq, tp, w, x, V):
 
 
 def bench_coupled(args):
-    model = trackopt.load(os.path.join(ROOT, "configs", "ice.yaml"))
+    model = trackopt.load(os.path.join(ROOT, "configs", "ice_source.yaml"))
     p = model.params
     wo = wheel_load_outputs(model)
     tp0 = track_parameters("60E1", "ballasted")

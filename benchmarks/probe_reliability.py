@@ -34,7 +34,7 @@ import yaml
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIGS = os.path.join(ROOT, "configs")
 WAGON = os.path.join(CONFIGS, "paper_wagon.yaml")
-ICE = os.path.join(CONFIGS, "ice.yaml")
+ICE = os.path.join(CONFIGS, "ice_source.yaml")
 RSS_LIMIT_MB = 2500
 
 
@@ -238,7 +238,7 @@ def beam_modes(stations, scale=1.0, **mode):
 
 def flexible_ice(c: Ctx, modes, name="flex.yaml", **params):
     c.write("modes.yaml", modes)
-    data = config("ice.yaml", drop_design=True)
+    data = config("ice_source.yaml", drop_design=True)
     data["vehicle"]["options"] = {"track": "elastic", "body": "flexible"}
     data["vehicle"]["modal_data"] = "modes.yaml"
     data["vehicle"]["parameters"].update(params)
@@ -265,7 +265,7 @@ def _(c):
 
 @probe("H1b", "negative load-case values are refused (k_H -2 GN/m, D_w -10 kN*s/m)")
 def _(c):
-    for name, case, says in (("ice.yaml", {"k_H": "-2 GN/m"}, "expected a non-negative stiffness"),
+    for name, case, says in (("ice_source.yaml", {"k_H": "-2 GN/m"}, "expected a non-negative stiffness"),
                              ("paper_wagon.yaml", {"D_w": "-10 kN*s/m"}, "load_cases")):
         data = config(name)
         data["design"]["load_cases"].append({"name": "neg", "parameters": case})
@@ -486,7 +486,7 @@ def _(c):
     bad = refused(c.cli("analyze", c.path("fifo.yaml"), timeout=30), "not a regular file")
     if bad:
         return bad
-    data = config("ice.yaml", drop_design=True)
+    data = config("ice_source.yaml", drop_design=True)
     data["vehicle"]["options"] = {"body": "flexible"}
     data["vehicle"]["modal_data"] = "fifo.yaml"
     return refused(c.cli("analyze", c.write("f.yaml", data), timeout=30), "not a regular file")
@@ -507,7 +507,7 @@ def _(c):
 # --- Low ---
 @probe("L1a", "a frequency window from 0 Hz alone names its key")
 def _(c):
-    data = config("ice.yaml")
+    data = config("ice_source.yaml")
     data["design"]["constraints"] = [{"type": "frequency_window", "mode": "car.z", "min": "0 Hz"}]
     return refused(c.cli("optimize", c.write("fw.yaml", data), "--out", c.path("o")), "design.constraints.0.min")
 
@@ -558,7 +558,7 @@ def _(c):
     bad = refused(c.cli("optimize", c.write("s.yaml", data), "--out", c.path("o")), "design.variables.C_s.min")
     if bad:
         return bad
-    data = config("ice.yaml")
+    data = config("ice_source.yaml")
     data["vehicle"]["options"] = {"secondary": "air"}
     data["vehicle"]["parameters"].pop("k_s")
     data["design"]["variables"] = {"n_poly": {"min": -1, "max": 1.4, "scale": "linear"}}
@@ -581,12 +581,12 @@ def _(c):
 
 @probe("L3c", "a frequency_ratio mode in its own above list, a travel envelope with k 1e300")
 def _(c):
-    data = config("ice.yaml")
+    data = config("ice_source.yaml")
     data["design"]["constraints"] = [{"type": "frequency_ratio", "mode": "car.z", "above": ["car.z"], "min": 2}]
     bad = refused(c.cli("optimize", c.write("fr.yaml", data), "--out", c.path("o")), "its own above list")
     if bad:
         return bad
-    data = config("ice.yaml")
+    data = config("ice_source.yaml")
     env = next(x for x in data["design"]["constraints"] if x["type"] == "travel_envelope")
     env["k"] = 1e300
     return refused(c.cli("optimize", c.write("te.yaml", data), "--out", c.path("o")), ".k: expected a multiple")
@@ -644,7 +644,7 @@ def _(c):
     bad = refused(c.cli("simulate", WAGON, "--input", "dips:wavelength=0 m", "--out", c.path("s")), "dips.wavelength")
     if bad:
         return bad
-    data = config("ice.yaml", drop_design=True)
+    data = config("ice_source.yaml", drop_design=True)
     data["vehicle"]["options"] = {"secondary": "air"}
     bad = refused(c.cli("analyze", c.write("ks.yaml", data)), "vehicle.parameters.k_s", "those options replace it")
     return bad or refused(c.cli("study", WAGON, "--out", c.path("t")), "this is a vehicle config, not a study")

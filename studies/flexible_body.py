@@ -28,17 +28,17 @@ BENDING_HZ = (8.0, 10.0, 12.0)
 
 
 def flexible_ice() -> trackopt.Model:
-    """configs/ice.yaml with ``body: flexible`` (L_c = 26.4 m, ζ = 2 %), no design section."""
-    with open(os.path.join(ROOT, "configs", "ice.yaml"), encoding="utf-8") as fh:
+    """configs/ice_source.yaml with ``body: flexible`` (L_c = 26.4 m, ζ = 2 %), no design section."""
+    with open(os.path.join(ROOT, "configs", "ice_source.yaml"), encoding="utf-8") as fh:
         data = yaml.safe_load(fh)
     data.pop("design")
     data["vehicle"]["options"]["body"] = "flexible"
     data["vehicle"]["parameters"]["L_c"] = "26.4 m"
-    return from_dict(data, source="ice.yaml with a flexible car body")
+    return from_dict(data, source="ice_source.yaml with a flexible car body")
 
 
 def main():
-    rigid = trackopt.load(os.path.join(ROOT, "configs", "ice.yaml"))
+    rigid = trackopt.load(os.path.join(ROOT, "configs", "ice_source.yaml"))
     flex = flexible_ice()
     lc = rigid.params["l_c"]
     f = np.geomspace(0.3, 80.0, 2000)

@@ -393,16 +393,16 @@ def dipped_joint():
 
 # ------------------------------------------------------------------------------------------ d. ICE3 on track
 def ice_variant(track):
-    with open(os.path.join(ROOT, "configs", "ice.yaml"), encoding="utf-8") as fh:
+    with open(os.path.join(ROOT, "configs", "ice_source.yaml"), encoding="utf-8") as fh:
         data = yaml.safe_load(fh)
     data.pop("design", None)
     data["vehicle"]["options"]["track"] = track
-    return from_dict(data, source=f"configs/ice.yaml with track: {track}")
+    return from_dict(data, source=f"configs/ice_source.yaml with track: {track}")
 
 
 def ice_on_track():
     plt = plots.pyplot()
-    rigid = ice_variant("elastic")      # configs/ice.yaml as is
+    rigid = ice_variant("elastic")      # configs/ice_source.yaml as is
     ball = ice_variant("ballasted")
     tp = track_parameters("60E1", "ballasted")
     spec = rigid.scenario.spectrum()
@@ -446,7 +446,7 @@ def ice_on_track():
     hq_b_old = output_frf(ball, wo_b, pb_old, w)
     x_b = wheel_positions(ball.network, pb)
     models = [
-        ("(i) rigid inputs, contact spring (ice.yaml)", lambda v: profile_frf(rigid, hq_r, x_r, v), q0),
+        ("(i) rigid inputs, contact spring (ice_source.yaml)", lambda v: profile_frf(rigid, hq_r, x_r, v), q0),
         ("(ii) lumped ballasted track (track: ballasted)", lambda v: profile_frf(ball, hq_b, x_b, v), q0_b),
         ("(iii) continuous rail, receptance coupling (Euler)", cpl, q0),
         ("(iii-T) continuous rail, Timoshenko", lambda v: cpl(v, "timoshenko"), q0),
@@ -464,7 +464,7 @@ def ice_on_track():
     t_frf = time.perf_counter() - t0
 
     print("\n## d. ICE3 coach on three track models: σ_Q/Q0\n")
-    print(f"configs/ice.yaml (plane model: one wheel-load output per wheelset, both rails); german_low spectrum "
+    print(f"configs/ice_source.yaml (plane model: one wheel-load output per wheelset, both rails); german_low spectrum "
           f"extended to λ_max = {spec.wavelength_max_m:.0f} m, λ_min = {spec.wavelength_min_m} m; input band at "
           f"{V * KMH:.0f} km/h {band[0]:.3f}–{band[1]:.1f} Hz, at 320 km/h {320 / KMH / spec.wavelength_max_m:.3f}–"
           f"{320 / KMH / spec.wavelength_min_m:.1f} Hz. Q0 = {q0[0] / 1e3:.1f} kN per wheelset "

@@ -87,7 +87,14 @@ def wagon():
 
 @pytest.fixture(scope="session")
 def ice():
-    """configs/ice.yaml: the 10-DOF ICE pitch-plane vehicle."""
+    """configs/ice_source.yaml: the 10-DOF ICE pitch-plane vehicle as its source describes it (springs,
+    viscous dampers, a rigid body)."""
+    return trackopt.load(config_path("ice_source.yaml"))
+
+
+@pytest.fixture(scope="session")
+def shipped_ice():
+    """configs/ice.yaml, the main job: the ICE with air springs, damper end bushes and the flexible body."""
     return trackopt.load(config_path("ice.yaml"))
 
 
@@ -166,6 +173,38 @@ def energy_mode_hz(M, C, K, dofs):
     share = share / share.sum(axis=0)
     osc = lam.imag > 1e-9
     return [lam[np.argmax(np.where(osc, share[d], -1.0))].imag / (2 * np.pi) for d in dofs]
+
+
+def state_matrix(M, C, K, n_massless=0):
+    """Reference first-order state matrix by numpy, for (M, C, K) whose last ``n_massless`` DOFs b are
+    massless nodes (C_ba v_a + C_bb q_b' + K_ba q_a + K_bb q_b = 0, first order): the state
+    [q_a, v_a, q_b], with q_b' = −G [q_a, v_a, q_b] and M_aa v_a' = −(F − C_ab G) [q_a, v_a, q_b]."""
+    import numpy as np
+
+    M, C, K = (np.asarray(x) for x in (M, C, K))
+    nm = M.shape[0] - n_massless
+    a, b = slice(0, nm), slice(nm, None)
+    G = np.linalg.solve(C[b, b], np.hstack([K[b, a], C[b, a], K[b, b]])) if n_massless else np.zeros((0, 2 * nm))
+    F = np.hstack([K[a, a], C[a, a], K[a, b]]) - (C[a, b] @ G if n_massless else 0.0)
+    A = np.zeros((2 * nm + n_massless, 2 * nm + n_massless))
+    A[:nm, nm:2 * nm] = np.eye(nm)
+    A[nm:2 * nm] = -np.linalg.solve(M[a, a], F)
+    A[2 * nm:] = -G
+    return A
+
+
+def free_free_shape(k, x, length):
+    """The k-th bending shape of a free–free uniform beam (closed form: cosh + cos − σ(sinh + sin) with
+    cos β cosh β = 1), normalised to a mean square of 1 over the length, +2 at the rear end x = −L/2."""
+    import math
+
+    import scipy.optimize
+
+    beta = scipy.optimize.brentq(lambda b: math.cos(b) * math.cosh(b) - 1.0, (k + 0.5) * math.pi - 0.5,
+                                 (k + 0.5) * math.pi + 0.5)
+    sigma = (math.cosh(beta) - math.cos(beta)) / (math.sinh(beta) - math.sin(beta))
+    u = beta * (x / length + 0.5)
+    return math.cosh(u) + math.cos(u) - sigma * (math.sinh(u) + math.sin(u))
 
 
 def config_variant(name, drop=("design",), **options):

@@ -102,7 +102,7 @@ def test_loss_angle_peaks_at_the_orifice_corner():
 def _ice_air():
     from conftest import config_variant
 
-    raw = config_variant("ice.yaml", secondary="air")
+    raw = config_variant("ice_source.yaml", secondary="air")
     raw["vehicle"]["parameters"].pop("k_s")
     return raw
 
@@ -119,7 +119,7 @@ def test_levelled_air_springs_keep_the_body_bounce_within_3_percent_tare_to_lade
     from conftest import config_path
 
     air = from_dict(_ice_air())
-    steel = trackopt.load(config_path("ice.yaml"))
+    steel = trackopt.load(config_path("ice_source.yaml"))
     tare, laden = {"m_c": 47.8e3, "I_c": 1957888.0}, {"m_c": 54.2e3, "I_c": 2220033.0}
     f_air = [_bounce_hz(air, air.parameters(c)) for c in (tare, laden)]
     f_steel = [_bounce_hz(steel, steel.parameters(c)) for c in (tare, laden)]

@@ -142,7 +142,7 @@ from trackopt.design import problem
 from trackopt.outputs import outputs
 jax.config.update("jax_enable_x64", True)
 out = {}
-for name in ("paper_wagon.yaml", "ice.yaml"):
+for name in ("paper_wagon.yaml", "ice_source.yaml"):
     model = trackopt.load("configs/" + name)
     mats = model.matrices(model.params)
     lam = jax.jit(lambda M, C, K: modal.complex_eigenvalues(M, C, K, model.n_massless))(mats.M, mats.C, mats.K)

@@ -37,7 +37,7 @@ def ice_with(extra: str, drop: str = "") -> str:
     return f"vehicle:\n  template: pitch_plane\n  parameters:\n{textwrap.indent(textwrap.dedent(params), '    ')}\n{extra}"
 
 
-def write(tmp_path, text, name="ice.yaml"):
+def write(tmp_path, text, name="ice_source.yaml"):
     path = tmp_path / name
     path.write_text(text)
     return path
@@ -47,47 +47,47 @@ def write(tmp_path, text, name="ice.yaml"):
     "text, message",
     [
         # wrong dimension (the issue's own example)
-        (ice_with("    k_s: 40 t\n"), "ice.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got '40 t'"),
+        (ice_with("    k_s: 40 t\n"), "ice_source.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got '40 t'"),
         # misspelt key, nearest suggested
-        (ice_with("    k_ss: 0.7 MN/m\n"), "ice.yaml: vehicle.parameters.k_ss: unknown key 'k_ss' (did you mean 'k_s'?)"),
+        (ice_with("    k_ss: 0.7 MN/m\n"), "ice_source.yaml: vehicle.parameters.k_ss: unknown key 'k_ss' (did you mean 'k_s'?)"),
         # missing required key
-        (ice_with("    k_s: 0.7 MN/m\n", drop="m_c"), "ice.yaml: vehicle.parameters.m_c: missing required key"),
+        (ice_with("    k_s: 0.7 MN/m\n", drop="m_c"), "ice_source.yaml: vehicle.parameters.m_c: missing required key"),
         # non-numeric value
-        (ice_with("    k_s: soft\n"), "ice.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got 'soft'"),
-        (ice_with("    k_s: [1, 2]\n"), "ice.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got [1, 2]"),
+        (ice_with("    k_s: soft\n"), "ice_source.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got 'soft'"),
+        (ice_with("    k_s: [1, 2]\n"), "ice_source.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got [1, 2]"),
         # non-positive mass, negative stiffness
         (ice_with("    k_s: 0.7 MN/m\n").replace("m_c: 47800 kg", "m_c: 0 kg"),
-         "ice.yaml: vehicle.parameters.m_c: expected a positive mass, got 0"),
-        (ice_with("    k_s: -0.7 MN/m\n"), "ice.yaml: vehicle.parameters.k_s: expected a non-negative stiffness, got -700000"),
+         "ice_source.yaml: vehicle.parameters.m_c: expected a positive mass, got 0"),
+        (ice_with("    k_s: -0.7 MN/m\n"), "ice_source.yaml: vehicle.parameters.k_s: expected a non-negative stiffness, got -700000"),
         # misspelt top-level and template names
-        ("vehicel: {template: one_dof}\n", "ice.yaml: vehicel: unknown key 'vehicel' (did you mean 'vehicle'?)"),
-        ("vehicle: {template: pitch_plain}\n", "ice.yaml: vehicle.template: unknown template 'pitch_plain' (did you mean 'pitch_plane'?)"),
-        ("vehicle: {templat: one_dof}\n", "ice.yaml: vehicle.templat: unknown key 'templat' (did you mean 'template'?)"),
+        ("vehicel: {template: one_dof}\n", "ice_source.yaml: vehicel: unknown key 'vehicel' (did you mean 'vehicle'?)"),
+        ("vehicle: {template: pitch_plain}\n", "ice_source.yaml: vehicle.template: unknown template 'pitch_plain' (did you mean 'pitch_plane'?)"),
+        ("vehicle: {templat: one_dof}\n", "ice_source.yaml: vehicle.templat: unknown key 'templat' (did you mean 'template'?)"),
         ("vehicle: {template: one_dof, parameters: {M: 1 kg, K: 1 N/m}}\nscenario: {speed: {nominal: 120 km/h, mx: 1}}\n",
-         "ice.yaml: scenario.speed.mx: unknown key 'mx' (did you mean 'max'?)"),
+         "ice_source.yaml: scenario.speed.mx: unknown key 'mx' (did you mean 'max'?)"),
         ("vehicle: {template: one_dof, parameters: {M: 1 kg, K: 1 N/m}}\nscenario: {speed: 30 kg}\n",
-         "ice.yaml: scenario.speed.nominal: expected a speed (m/s), got '30 kg'"),
+         "ice_source.yaml: scenario.speed.nominal: expected a speed (m/s), got '30 kg'"),
         # an element naming an unknown body
         ("""vehicle:
   bodies: {car: {dofs: [z], mass: 40 t}}
   inputs: {track: {}}
   elements: {s: {from: cars, to: track, k: 1 MN/m}}
-""", "ice.yaml: vehicle.elements.s.from: unknown body, point or input 'cars' (did you mean 'car'?)"),
+""", "ice_source.yaml: vehicle.elements.s.from: unknown body, point or input 'cars' (did you mean 'car'?)"),
         # an unknown parameter in an element
         ("""vehicle:
   parameters: {k_sec: 1 MN/m}
   bodies: {car: {dofs: [z], mass: 40 t}}
   inputs: {track: {}}
   elements: {s: {from: car, to: track, k: k_sek}}
-""", "ice.yaml: vehicle.elements.s.k: unknown parameter 'k_sek' (did you mean 'k_sec'?)"),
+""", "ice_source.yaml: vehicle.elements.s.k: unknown parameter 'k_sek' (did you mean 'k_sec'?)"),
         # a body left unsupported (K singular)
         ("""vehicle:
   bodies: {car: {dofs: [z], mass: 40 t}, loose: {dofs: [z], mass: 1 t}}
   inputs: {track: {}}
   elements: {s: {from: car, to: track, k: 1 MN/m}, d: {from: loose, to: ground, type: damper, c: 1 kN*s/m}}
-""", "ice.yaml: vehicle: body 'loose' is not supported: K is singular (free motion in loose.z)"),
+""", "ice_source.yaml: vehicle: body 'loose' is not supported: K is singular (free motion in loose.z)"),
         # invalid YAML
-        ("vehicle: [unclosed\n", "ice.yaml: line"),
+        ("vehicle: [unclosed\n", "ice_source.yaml: line"),
     ],
 )
 def test_bad_input_gives_one_line_error_and_exit_code_2(tmp_path, capsys, text, message):
@@ -108,7 +108,7 @@ def test_cli_bad_input_exits_2_without_traceback(tmp_path):
     path = write(tmp_path, ice_with("    k_s: 40 t\n"))
     proc = subprocess.run([sys.executable, "-m", "trackopt.analyze", str(path)], capture_output=True, text=True)
     assert proc.returncode == 2
-    assert proc.stderr.strip() == "error: ice.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got '40 t'"
+    assert proc.stderr.strip() == "error: ice_source.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got '40 t'"
     assert "Traceback" not in proc.stderr
 
 
@@ -256,7 +256,7 @@ def test_a_fifo_as_config_or_modal_data_is_refused_without_blocking(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(ConfigError, match="fifo.yaml: cannot read config: not a regular file"):
         load(fifo)
-    data = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    data = yaml.safe_load(open(config_path("ice_source.yaml"), encoding="utf-8"))
     data.pop("design")
     data["vehicle"]["options"] = {"track": "elastic", "body": "flexible"}
     data["vehicle"]["modal_data"] = "fifo.yaml"

@@ -21,7 +21,11 @@ SHIPPED_ICE = "studies/results/ice/result.json"
 
 
 def _numpy_car_response(model, p, V, f, x):
-    """Car-body displacement and acceleration FRF at ``x`` per m of profile, by numpy (wheel delays)."""
+    """Car-body displacement and acceleration FRF at ``x`` per m of profile, by numpy (wheel delays): the
+    rigid body's u_z = z_cm − x·pitch (trackopt.network's sign convention) plus, on a flexible body, its
+    bending coordinates times the free–free beam's shapes at x (closed form)."""
+    from conftest import free_free_shape
+
     mats = model.matrices(p)
     M, C, K, C_u, K_u = (np.asarray(a) for a in (mats.M, mats.C, mats.K, mats.C_u, mats.K_u))
     xw = np.asarray(model.wheel_positions(p))
@@ -29,21 +33,49 @@ def _numpy_car_response(model, p, V, f, x):
     Z = K[None] - w[:, None, None] ** 2 * M[None] + 1j * w[:, None, None] * C[None]
     U = (K_u[None] + 1j * w[:, None, None] * C_u[None]) @ np.exp(1j * w[:, None] * xw[None, :] / V)[..., None]
     q = np.linalg.solve(Z, U)[..., 0]
-    z = q[:, 0] - x * q[:, 1]  # u_z = z_cm − x·pitch (trackopt.network's sign convention)
+    names = list(model.dof_names)
+    z = q[:, names.index("car.z")] - x * q[:, names.index("car.pitch")]
+    for k in (1, 2, 3):
+        if f"car.bend{k}" in names:
+            z = z + free_free_shape(k, x, p["L_c"]) * q[:, names.index(f"car.bend{k}")]
     return z, -(w**2) * z
 
 
+def _car_modes_hz(model, p):
+    """Damped frequencies (Hz) of the car body's bounce and pitch: the oscillating roots of numpy's state
+    matrix (massless nodes first order) with the largest kinetic-energy share in car.z and car.pitch."""
+    from conftest import state_matrix
+
+    mats = model.matrices(p)
+    M = np.asarray(mats.M)
+    lam, vec = np.linalg.eig(state_matrix(mats.M, mats.C, mats.K, model.n_massless))
+    nm = M.shape[0] - model.n_massless
+    share = np.abs(vec[:nm]) ** 2 * np.diag(M)[:nm, None]
+    share = share / share.sum(axis=0)
+    osc = lam.imag > 1e-9
+    names = list(model.dof_names)
+    return [lam[np.argmax(np.where(osc, share[names.index(d)], -1.0))].imag / (2 * np.pi)
+            for d in ("car.z", "car.pitch")]
+
+
 @pytest.mark.slow
-def test_shipped_ice_optimum_passes_the_design_review(ice):
+def test_shipped_ice_optimum_passes_the_design_review(shipped_ice):
     """Recomputes, with numpy and closed forms (not the objective's code path), the acceptance figures of
-    the optimum that ``python -m trackopt.optimize configs/ice.yaml`` ships in studies/results/ice."""
+    the optimum that ``python -m trackopt.optimize configs/ice.yaml`` ships in studies/results/ice, on the
+    model it was made on (air springs, damper end bushes, flexible body): body bounce and pitch 0.7–1.2 Hz
+    (damped) in every load case, Wb at the centre and over both bogies each <= 0.9 x the baseline, peak
+    transmissibility and Wf <= 1.1 x, primary static deflection <= 70 mm; and Wb on the soft-body variant
+    (first bending 8 Hz) no worse than its baseline."""
     import hashlib
     import json
 
-    from conftest import ROOT, config_path, energy_mode_hz
+    from conftest import ROOT, config_path
     from trackopt.track import psd_temporal
     from trackopt.units import parse_quantity
 
+    ice = shipped_ice
+    assert ice.config["vehicle"]["options"] == {"track": "elastic", "body": "flexible", "secondary": "air",
+                                                "dampers": "series"}
     res = json.loads((ROOT / SHIPPED_ICE).read_text())
     digest = hashlib.sha256(open(config_path("ice.yaml"), "rb").read()).hexdigest()
     assert res["config_sha256"] == digest, "configs/ice.yaml changed: rerun the main job and copy out/ice"
@@ -53,33 +85,44 @@ def test_shipped_ice_optimum_passes_the_design_review(ice):
     spec = sc.spectrum()
     f = np.geomspace(V / spec.wavelength_max_m, min(V / spec.wavelength_min_m, 80.0), 20000)
     band = f >= 0.1
-    for case in ice.design["load_cases"]:
-        over = {k: parse_quantity(v, "mass" if k == "m_c" else "inertia", k) for k, v in case["parameters"].items()}
+    S = np.asarray(psd_temporal(spec, f, V, unit="Hz", sided="one"))
+    w_b = np.abs(np.asarray(comfort.iso_weighting(f, "Wb")))
+    w_f = np.abs(np.asarray(comfort.iso_weighting(f, "Wf")))
+    cases = [(c["name"], {k: parse_quantity(v, "mass" if k == "m_c" else "inertia", k)
+                          for k, v in c["parameters"].items()}) for c in ice.design["load_cases"]]
+    cases.append(("soft body: tare", dict(cases[0][1], f_bend=8.0)))
+    ff = np.geomspace(0.05, 200.0, 40000)
+    for name, over in cases:
         figures = {}
         for which in ("baseline", "optimized"):
             p = ice.parameters(dict(res[which]["params"], **over))
-            mats = ice.matrices(p)
-            f_body = energy_mode_hz(mats.M, mats.C, mats.K, (0, 1))
-            # primary static deflection of a symmetric coach: each plane primary carries (m_c/4 + m_b/2)·g
+            # primary static deflection of a symmetric coach: each plane primary spring carries
+            # (m_c/4 + m_b/2)·g (the dampers on their bushes carry no static load)
             delta_p = (p["m_c"] / 4 + p["m_b"] / 2) * 9.80665 / p["primary_1.k"]
-            z0, a0 = _numpy_car_response(ice, p, V, f, 0.0)
-            _, a1 = _numpy_car_response(ice, p, V, f, p["l_c"])
-            S = np.asarray(psd_temporal(spec, f, V, unit="Hz", sided="one"))
-            wb = [np.sqrt(np.trapezoid((np.abs(np.asarray(comfort.iso_weighting(f, "Wb"))) * np.abs(a)) ** 2 * S * band, f))
-                  for a in (a0, a1)]
-            wf = np.sqrt(np.trapezoid((np.abs(np.asarray(comfort.iso_weighting(f, "Wf"))) * np.abs(a0)) ** 2 * S * band, f))
-            ff = np.geomspace(0.05, 200.0, 40000)
+            wb = []
+            for x in (0.0, p["l_c"], -p["l_c"]):
+                _, a = _numpy_car_response(ice, p, V, f, x)
+                wb.append(np.sqrt(np.trapezoid((w_b * np.abs(a)) ** 2 * S * band, f)))
+            _, a0 = _numpy_car_response(ice, p, V, f, 0.0)
+            wf = np.sqrt(np.trapezoid((w_f * np.abs(a0)) ** 2 * S * band, f))
             zt, _ = _numpy_car_response(ice, p, V, ff, 0.0)
-            figures[which] = dict(f_body=f_body, delta_p=delta_p, wb=wb, wf=wf, peak=np.max(np.abs(zt)))
+            figures[which] = dict(f_body=_car_modes_hz(ice, p), delta_p=delta_p, wb=np.asarray(wb), wf=wf,
+                                  peak=np.max(np.abs(zt)))
         b, o = figures["baseline"], figures["optimized"]
-        name = case["name"]
-        assert min(o["f_body"]) >= 0.7 * (1 - 1e-6), (name, o["f_body"])
+        if name.startswith("soft body"):  # the variant: comfort no worse than on its own baseline
+            assert np.all(o["wb"] <= b["wb"] * (1 + 1e-3)), (name, o["wb"], b["wb"])
+            continue
+        assert 0.7 * (1 - 1e-6) <= min(o["f_body"]) and max(o["f_body"]) <= 1.2, (name, o["f_body"])
         assert o["delta_p"] <= 0.070, (name, o["delta_p"])
         assert o["peak"] <= 1.1 * b["peak"] * (1 + 1e-3), (name, o["peak"], b["peak"])
         assert o["wf"] <= 1.1 * b["wf"] * (1 + 1e-3), (name, o["wf"], b["wf"])
-        assert max(o["wb"][0] / b["wb"][0], o["wb"][1] / b["wb"][1]) <= 0.9, (name, o["wb"], b["wb"])
+        assert np.all(o["wb"] / b["wb"] <= 0.9), (name, o["wb"], b["wb"])
+        # and the shipped figures are these (the problem's 256-point grid against 20 000 points here)
+        shipped = [t["values"][name] for t in res["optimized"]["objective_terms"]]
+        np.testing.assert_allclose(o["wb"], shipped, rtol=0.02)
 
 
+# ----- the shipped wagon optimum, checked from its result.json -----------------------------------------------
 SHIPPED_WAGON = "studies/results/paper_wagon/result.json"
 
 

@@ -55,19 +55,19 @@ def test_a_parameter_variant_is_evaluated_on_its_own_vehicle_in_every_load_case(
 
 
 def test_a_structural_variant_gives_the_figures_of_the_config_with_that_option():
-    data = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    data = yaml.safe_load(open(config_path("ice_source.yaml"), encoding="utf-8"))
     data["design"]["constraints"] = [{"type": "min_damping_ratio", "min": 0.01, "max_frequency": "20 Hz",
                                       "modes": "all"},
                                      {"type": "static_deflection", "element": "primary_1", "max": "65 mm"}]
     data["design"]["variants"] = [{"name": "flexible", "options": {"body": "flexible"},
                                    "parameters": {"L_c": "24.8 m", "f_bend": "9 Hz"}, "load_cases": ["tare"]}]
-    pr = problem(from_dict(data, source="ice.yaml"))
+    pr = problem(from_dict(data, source="ice_source.yaml"))
     rows = _rows(pr)
     alone = copy.deepcopy(data)
     del alone["design"]["variants"]
     alone["vehicle"]["options"]["body"] = "flexible"
     alone["vehicle"]["parameters"].update({"L_c": "24.8 m", "f_bend": "9 Hz"})
-    ref = _rows(problem(from_dict(alone, source="ice.yaml")))
+    ref = _rows(problem(from_dict(alone, source="ice_source.yaml")))
     assert [k for k in rows if k.endswith("[flexible: tare]")] == [
         f"{ZETA} [flexible: tare]", "static deflection primary_1 [flexible: tare]"]
     assert not any("flexible: laden" in k for k in rows)  # the variant's own load cases only
@@ -95,14 +95,14 @@ def _energy_share_reference(model, p, dofs):
 def test_the_damping_floor_applies_to_the_suspension_modes_of_a_flexible_body():
     # The default (modes: suspension) leaves out the roots with most of their kinetic energy in the
     # bending coordinates: the least ζ of the others, from scipy's eigenvectors.
-    data = yaml.safe_load(open(config_path("ice.yaml"), encoding="utf-8"))
+    data = yaml.safe_load(open(config_path("ice_source.yaml"), encoding="utf-8"))
     data["vehicle"]["options"]["body"] = "flexible"
     data["vehicle"]["parameters"].update({"L_c": "24.8 m", "f_bend": "9 Hz"})
     data["design"]["constraints"] = [{"type": "min_damping_ratio", "min": 0.1, "max_frequency": "20 Hz"},
                                      {"type": "min_damping_ratio", "min": 0.01, "max_frequency": "20 Hz",
                                       "modes": ["car.bend1"]}]
     data["design"]["load_cases"] = data["design"]["load_cases"][:1]
-    model = from_dict(data, source="ice.yaml")
+    model = from_dict(data, source="ice_source.yaml")
     pr = problem(model)
     rows = _rows(pr)
     bend = [model.dof_names.index(n) for n in model.dof_names if ".bend" in n]

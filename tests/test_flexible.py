@@ -80,7 +80,7 @@ from conftest import CONFIGS, assemble_beam  # noqa: E402
 
 
 def _flexible_ice(tmp_path, f_bend=None):
-    text = (CONFIGS / "ice.yaml").read_text()
+    text = (CONFIGS / "ice_source.yaml").read_text()
     text = text.replace("options: {track: elastic}", "options: {track: elastic, body: flexible}")
     text = text.replace("    l_b: 1.25 m            # half wheelbase", "    l_b: 1.25 m\n    L_c: 26.4 m"
                         + (f"\n    f_bend: {f_bend} Hz" if f_bend else ""))
@@ -189,7 +189,7 @@ def test_a_frequency_window_holds_the_bending_mode(tmp_path):
 def _ice_flexible(**vehicle):
     from conftest import config_variant
 
-    raw = config_variant("ice.yaml", body="flexible")
+    raw = config_variant("ice_source.yaml", body="flexible")
     raw["vehicle"].update(vehicle)
     return raw
 

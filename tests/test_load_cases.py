@@ -41,7 +41,7 @@ def test_a_load_case_cannot_fix_a_design_variable():
 
 
 def test_a_load_case_cannot_fix_a_member_of_a_designed_group():
-    data = _config("ice.yaml")
+    data = _config("ice_source.yaml")
     data["design"]["load_cases"].append({"name": "one spring", "parameters": {"secondary_1.k": "1 MN/m"}})
     with pytest.raises(ConfigError, match="'secondary_1.k' is set by the design variable 'k_s'"):
         _problem(data)
@@ -62,9 +62,9 @@ def test_a_load_case_factor_scales_the_designed_value_in_that_case_only():
 
 
 def test_a_factor_on_a_group_parameter_scales_every_member():
-    # configs/ice.yaml's c_s ties both secondary dampers: a failed damper case halves both (the docstring's
+    # configs/ice_source.yaml's c_s ties both secondary dampers: a failed damper case halves both (the docstring's
     # own example of design/spec.py).
-    data = _config("ice.yaml")
+    data = _config("ice_source.yaml")
     data["design"]["load_cases"].append({"name": "one damper failed", "parameters": {"m_c": "54.2 t"},
                                          "factors": {"c_s": 0.5}})
     pr = _problem(data)
@@ -83,7 +83,7 @@ def test_a_factor_on_a_group_parameter_scales_every_member():
     ({"factors": {"k_p": 1e7}}, "factors.k_p: expected a factor >= 0 and <= 1e+06"),
 ])
 def test_load_case_values_obey_the_configs_rules(case, message):
-    data = _config("ice.yaml")
+    data = _config("ice_source.yaml")
     data["design"]["load_cases"].append({"name": "bad", **case})
     with pytest.raises(ConfigError, match=message.replace("+", r"\+")):
         _problem(data)

@@ -305,8 +305,8 @@ def test_pitch_plane_series_dampers_tend_to_the_viscous_ones_on_stiff_bushes():
     from trackopt.config import from_dict
     from trackopt.outputs import outputs
 
-    viscous = from_dict(config_variant("ice.yaml"))
-    raw = config_variant("ice.yaml", dampers="series")
+    viscous = from_dict(config_variant("ice_source.yaml"))
+    raw = config_variant("ice_source.yaml", dampers="series")
     series = from_dict(raw)
     assert series.params["primary_damper_1.k"] == 5e6 and series.params["secondary_damper_2.k"] == 10e6
     assert series.n_massless == 6 and series.params["primary_damper_3.c"] == viscous.params["primary_3.c"]

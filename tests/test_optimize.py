@@ -280,7 +280,7 @@ def test_check_gradients_passes_on_the_wagon_and_fails_on_a_wrong_derivative(tmp
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["ice.yaml", "track_pads.yaml", "bogie.yaml"])
+@pytest.mark.parametrize("name", ["ice_source.yaml", "track_pads.yaml", "bogie.yaml"])
 def test_check_gradients_passes_on_the_shipped_design_problems(name, capsys):
     # Reference: finite differences; rows within the round-off of the difference quotient are not compared
     assert main_wrapper(optimize_main, [config_path(name), "--check-gradients"]) == 0

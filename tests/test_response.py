@@ -48,7 +48,7 @@ def _three_ways(model):
     return rep, travel, an, row, terms
 
 
-@pytest.mark.parametrize("config", ["paper_wagon.yaml", "ice.yaml"])
+@pytest.mark.parametrize("config", ["paper_wagon.yaml", "ice_source.yaml"])
 @pytest.mark.slow
 def test_analysis_study_and_design_agree_to_1e_12(config):
     model = trackopt.load(config_path(config))
@@ -71,7 +71,7 @@ def test_analysis_study_and_design_agree_to_1e_12(config):
 def test_rms_integrates_the_input_band_of_the_configured_wavelength_range():
     """ICE at 300 km/h on german_low extended to 150 m: the travel RMS is ∫|H|² S over V/150 m … the grid top,
     written out with numpy; the car-body modes (0.75–1.1 Hz) lie inside that band."""
-    model = trackopt.load(config_path("ice.yaml"))
+    model = trackopt.load(config_path("ice_source.yaml"))
     spec = model.scenario.spectrum()
     assert (spec.wavelength_min_m, spec.wavelength_max_m) == (0.5, 150.0)
     v = model.scenario.speed_nominal_m_s
@@ -87,7 +87,7 @@ def test_rms_integrates_the_input_band_of_the_configured_wavelength_range():
     np.testing.assert_allclose(np.asarray(s.band_hz), [lo, 80.0], rtol=1e-14)
 
 
-@pytest.mark.parametrize("config", ["paper_wagon.yaml", "ice.yaml", "bogie_comfort.yaml"])
+@pytest.mark.parametrize("config", ["paper_wagon.yaml", "ice_source.yaml", "bogie_comfort.yaml"])
 @pytest.mark.slow
 def test_unweighted_rms_is_never_below_the_weighted_over_one_band(config):
     model = trackopt.load(config_path(config))
@@ -100,7 +100,7 @@ def test_unweighted_rms_is_never_below_the_weighted_over_one_band(config):
 
 @pytest.mark.slow
 def test_reports_state_the_band_and_the_extrapolation():
-    model = trackopt.load(config_path("ice.yaml"))
+    model = trackopt.load(config_path("ice_source.yaml"))
     text = analyze(model, f_hz=F_HZ).table()
     assert "wavelengths 0.5–150 m (extrapolated beyond its stated 80 m)" in text
     assert "input band 0.556–166.7 Hz at 300 km/h" in text

@@ -369,7 +369,7 @@ def test_kvaerno5_is_suggested_only_for_a_stiff_model_and_an_explicit_solver(sol
     ("random:spectrum=german_low,wavelength_max=80 m,length=3 km,dx=0.2 m", (0.5, 80.0), "this input's range"),
 ])
 def test_a_random_profile_named_on_the_command_line_keeps_the_configs_wavelength_range(ice, spec, band_m, rule):
-    # configs/ice.yaml extends german_low to 150 m (scenario.track_spectrum.wavelength_max), as the frequency
+    # configs/ice_source.yaml extends german_low to 150 m (scenario.track_spectrum.wavelength_max), as the frequency
     # domain uses it. Reference: the closed-form variance of the spectrum over that band, which the
     # synthesised profile's mean square equals (Parseval).
     from trackopt.track import band_from_wavelengths, track_spectrum, variance

@@ -22,7 +22,7 @@ from trackopt.simulation import dissipated_power, energy, simulate, simulator
 from conftest import config_path
 
 WAGON = config_path("paper_wagon.yaml")
-ICE = config_path("ice.yaml")
+ICE = config_path("ice_source.yaml")
 
 
 @pytest.fixture(scope="module")

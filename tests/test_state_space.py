@@ -21,7 +21,7 @@ from trackopt.state_space import StateSpace, state_space_input
 from conftest import config_path
 
 WAGON = trackopt.load(config_path("paper_wagon.yaml"))
-ICE = trackopt.load(config_path("ice.yaml"))
+ICE = trackopt.load(config_path("ice_source.yaml"))
 
 # The seed wagon with its secondary damper on rubber mounts (a spring k_m in series with D_w): one
 # massless internal node (as in tests/test_frequency.py, here from a config).

@@ -298,7 +298,7 @@ def test_two_cpu_devices_finish_an_ice_study_with_one_devices_rows(tmp_path):
     ``trackopt.cpu_devices_one_at_a_time`` this study parked every thread at its second chunk in every
     run tried (2 of 2, and a 128-design one 2 of 2; 4 s with it). Each device runs one program on its share of a chunk, so the table
     is a one-device run's whose chunks are that share (8 rows): the reference, bit for bit."""
-    body = {"config": config_path("ice.yaml"),
+    body = {"config": config_path("ice_source.yaml"),
             "design": {"type": "sobol", "n": 32, "seed": 0, "parameters": {
                 "k_p": {"min": "0.6 MN/m", "max": "6 MN/m"}, "c_s": {"min": "8 kN*s/m", "max": "160 kN*s/m"}}},
             "outputs": ["frequencies", "damping_ratios"], "chunk_size": 16, "format": "npy"}
@@ -400,7 +400,7 @@ def test_a_study_whose_modal_data_file_changed_is_not_resumed_with_mixed_rows(tm
     modes = tmp_path / "modes.yaml"
     modes.write_text(yaml.safe_dump(modal_data_to_dict(beam_modal_data(24.8, 10.0, 47800.0, 2,
                                                                        list(np.linspace(-12.4, 12.4, 9))))))
-    cfg = config_variant("ice.yaml", body="flexible")
+    cfg = config_variant("ice_source.yaml", body="flexible")
     cfg["vehicle"]["modal_data"] = "modes.yaml"
     (tmp_path / "cfg.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
     path = write_study(tmp_path, "st.yaml", {
@@ -419,7 +419,7 @@ def test_the_study_fingerprint_holds_the_model_and_the_trackopt_version(monkeypa
     from trackopt.study import store
 
     model = trackopt.load(config_path("paper_wagon.yaml"))
-    other = trackopt.load(config_path("ice.yaml"))
+    other = trackopt.load(config_path("ice_source.yaml"))
     base = store.fingerprint({"a": 1}, "text", model)
     assert base == store.fingerprint({"a": 1}, "text", model)
     assert base != store.fingerprint({"a": 1}, "text", other)

@@ -194,7 +194,7 @@ def test_a_chunk_too_large_for_the_memory_is_refused_before_anything_is_written(
 @pytest.mark.slow
 @pytest.mark.parametrize("config, names, outputs, nf", [
     ("paper_wagon.yaml", ["K_w", "D_w"], ["frequencies", "damping_ratios", "peak_transmissibility", "rms"], 2048),
-    ("ice.yaml", ["k_p", "c_s"], ["frequencies", "damping_ratios"], 64),
+    ("ice_source.yaml", ["k_p", "c_s"], ["frequencies", "damping_ratios"], 64),
 ])
 def test_the_memory_estimate_bounds_xla_accounting_of_the_compiled_chunk(tmp_path, config, names, outputs, nf):
     import jax

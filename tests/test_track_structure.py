@@ -55,7 +55,7 @@ def _load_text(tmp_path, text, name="model.yaml"):
 
 
 def _ballasted_ice(tmp_path):
-    text = (CONFIGS / "ice.yaml").read_text().replace("options: {track: elastic}", "options: {track: ballasted}")
+    text = (CONFIGS / "ice_source.yaml").read_text().replace("options: {track: elastic}", "options: {track: ballasted}")
     return _load_text(tmp_path, text, "ice_ballasted.yaml")
 
 
@@ -260,7 +260,7 @@ def test_coupled_ice_wheel_loads_match_the_hand_assembled_system_and_stiff_track
     from trackopt.superstructure.continuous import receptance
     from trackopt.superstructure.coupling import coupled_track_frf, wheel_load_outputs
 
-    model = trackopt.load(CONFIGS / "ice.yaml")
+    model = trackopt.load(CONFIGS / "ice_source.yaml")
     p, V = model.params, 300 / 3.6
     track = track_parameters("60E1", "ballasted")
     w = jnp.asarray(2 * np.pi * np.array([1.0, 8.0, 60.0, 150.0]))

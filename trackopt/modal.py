@@ -58,6 +58,7 @@ __all__ = [
     "energy_shares",
     "mode_root",
     "OSCILLATION_SHARE",
+    "MASSIVE_FRACTION",
 ]
 
 
@@ -558,6 +559,11 @@ def rigid_roots(lam):
 OSCILLATION_SHARE = 1.0
 
 
+#: A real root counts as an overdamped mode of the bodies (:func:`mode_root`) when their DOFs hold at least
+#: this fraction of its shape's squared norm; below it the root is a relaxation of the massless nodes.
+MASSIVE_FRACTION = 0.5
+
+
 def energy_shares(modes, M, n_massive: int):
     """Kinetic-energy share of each massive DOF in each root: ``(n_massive, N)``, columns summing to 1.
 
@@ -577,10 +583,16 @@ def mode_root(modes, M, dof: int, n_massive: int):
     Each root's kinetic-energy share in the DOF is ``|φ_d|² M_dd / Σ_j |φ_j|² M_jj`` (massive DOFs,
     :func:`energy_shares`). The mode is the oscillating root (``Im λ > 0``, not rigid) with the largest
     share; it ``oscillates`` unless a real, overdamped root holds a larger share of the DOF (then the DOF's
-    motion no longer has a frequency: a window is violated, and band avoidance would be meaningless).
+    motion no longer has a frequency: a window is violated, and band avoidance would be meaningless). A
+    real root whose shape lies mostly in the massless nodes (:data:`MASSIVE_FRACTION`: a damper relaxing on
+    its end bushes) is not counted.
     """
     share = energy_shares(modes, M, n_massive)[dof]
     osc = (modes.damped_frequencies > 0) & ~modes.is_rigid
     best = jnp.argmax(jnp.where(osc, share, -1.0))
-    real_best = jnp.max(jnp.where(modes.is_overdamped, share, 0.0))
+    # a real root that moves mostly the massless nodes (a damper relaxing on its end bushes) is no mode of
+    # a body, whatever share of the bodies' little motion a DOF holds in it
+    phi = jax.lax.stop_gradient(jnp.abs(modes.shapes) ** 2)
+    massive = jnp.sum(phi[:n_massive], axis=0) / jnp.maximum(jnp.sum(phi, axis=0), 1e-300)
+    real_best = jnp.max(jnp.where(modes.is_overdamped & (massive >= MASSIVE_FRACTION), share, 0.0))
     return best, share[best] >= OSCILLATION_SHARE * real_best

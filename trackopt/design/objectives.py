@@ -30,11 +30,15 @@ import numpy as np
 from ..aggregates import soft_max
 from ..comfort import WB_STANDARDS
 from ..errors import ConfigError, suggest
-from ..frequency import fourier_coefficients, periodic_response as response, periodic_series
+from ..expr import parse_expr
+from ..frequency import fourier_coefficients
+from ..frequency import periodic_response as response
+from ..frequency import periodic_series
 from ..model import default_body
 from ..outputs import QUANTITIES, Output, OutputSet, outputs
 from ..profiles import JointDips
-from ..schema import MAX_SPEED_POINTS, check_keys, join, number, speeds as parse_speeds
+from ..schema import MAX_SPEED_POINTS, check_keys, join, number
+from ..schema import speeds as parse_speeds
 from ..units import parse_quantity, si_unit
 from .quantity import FrfRequest
 
@@ -177,7 +181,11 @@ def parse_output(model, raw, path, allowed=QUANTITIES) -> OutputSet:
     for axis in ("x", "y", "z"):
         if axis in raw:
             v = raw[axis]
-            coords[axis] = v if (isinstance(v, str) and v in model.params) else parse_quantity(v, "length", join(path, axis))
+            expr = parse_expr(v) if isinstance(v, str) else None  # a parameter or a sum of them: "l_c", "-l_c"
+            if expr is not None and expr.terms and all(name in model.params for name, _ in expr.terms):
+                coords[axis] = v if v in model.params else expr
+            else:
+                coords[axis] = parse_quantity(v, "length", join(path, axis))
     try:
         if q in ("displacement", "velocity", "acceleration"):
             spec = Output(q, target, coords.get("x", 0.0), coords.get("y", 0.0), coords.get("z", 0.0),
