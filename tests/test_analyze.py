@@ -151,3 +151,20 @@ def test_wagon_peak_transmissibility_matches_the_hand_derived_frf(wagon_analysis
     unweighted = np.sqrt(np.trapezoid(psd[inside], f[inside]))
     assert r["rms_body_acceleration_m_s2"] == pytest.approx(unweighted, rel=2e-3)  # grid points vs exact band edges
     assert r["rms_body_acceleration_m_s2"] >= r["wb_rms_m_s2"] / 1.06
+
+
+@pytest.mark.slow
+def test_wheel_forces_without_a_track_carry_the_rigid_rail_caveat(ice, track_pads_model):
+    """The ICE on contact springs to a rigid rail: its wheel forces come from an undamped wheelset
+    resonance (168 Hz, ζ < 0.001), which the text and the JSON say; on a modelled track they do not."""
+    rigid = analyze(ice)
+    assert rigid.response["wheel_forces_on_rigid_rail"] is True
+    assert "no track model: the wheels stand on contact springs on a rigid rail" in str(rigid)
+    tracked = analyze(track_pads_model)
+    assert tracked.response["wheel_forces_on_rigid_rail"] is False
+    assert "no track model" not in str(tracked)
+
+
+@pytest.fixture(scope="module")
+def track_pads_model():
+    return trackopt.load(config_path("track_pads.yaml"))

@@ -199,6 +199,10 @@ class Analysis:
                 for name, v in r["rms_travel_m"].items():
                     lines.append(f"    RMS travel {name:<20} {_value(v * 1e3, 'mm')}")
                 ratios = r.get("rms_wheel_force_ratio", {})
+                if r["rms_wheel_force_n"] and not r.get("rms_ground_force_n"):
+                    lines.append("    (no track model: the wheels stand on contact springs on a rigid rail, whose "
+                                 "undamped wheelset resonance sets the wheel forces below; model the track "
+                                 "(options: {track: ballasted}) before using them)")
                 for name, v in r["rms_wheel_force_n"].items():
                     ratio = ratios.get(name)
                     lines.append(f"    RMS dynamic wheel force {name:<8} {_value(v / 1e3, 'kN')}"
@@ -393,6 +397,8 @@ def _response(model: Model, params: dict, f_hz=None) -> tuple[dict, ResponseCurv
                                             for k, n in enumerate(wheels)}
         out["rms_ground_force_n"] = {e: float(rms[2 + len(travel) + len(wheels) + k])
                                      for k, e in enumerate(rep.ground)}
+        if wheels:  # without a track the wheel forces come from contact springs on a rigid rail
+            out["wheel_forces_on_rigid_rail"] = not rep.ground
         out["sperling_wz"] = float(s.sperling)
         out["weighting"] = rep.weighting
         out[f"{rep.weighting.lower()}_rms_m_s2"] = float(s.comfort_rms)
