@@ -31,9 +31,9 @@ design:
   #   (the Fourier series of the joints through the FRF: the forced response of the periodic input);
   # * no ride index worse than the baseline in any load case (Sperling and Wb capped at 1 x);
   # * every mode at least 10 % damped (a coach-like floor; the seed's body has 5 %);
-  # * static deflections no larger than the seed's (262 mm secondary, 196 mm primary laden), so ride
-  #   is not bought with a still softer suspension.
-  # The optimum keeps the springs (static deflection active) and doubles the body damping to the
+  # * static deflections at most 3 % above the seed's (262 mm secondary, 196 mm primary laden: limits of
+  #   270 and 200 mm), so ride is not bought with a still softer suspension.
+  # The optimum keeps the springs within 3 % (K_w -3 %, K_b -2 %: static deflection active) and doubles the body damping to the
   # 0.1 floor (D_w 50 -> 92 kN*s/m) with a firmer primary damper (D_b 10 -> 35 kN*s/m): Wb -27 %,
   # Sperling -9 %, body transmissibility peak halved; the joint peak is -1 % laden and +4 % tare (the
   # higher damping passes more of the short dip), the price of the damping floor.

@@ -3,8 +3,10 @@
 # rail, pads, sleepers and ballast; the track irregularity between wheel and rail).
 #
 # Track: 60E1 rail on concrete monobloc sleepers at 0.6 m (trackopt.superstructure.rail, preset
-# "ballasted": pads 200 MN/m, half sleeper 150 kg, ballast 100 MN/m and 160 kN*s/m per rail seat). The
-# template's track values are the equivalent lumped track under one wheelset, both rails
+# "ballasted": pads 200 MN/m, half sleeper 150 kg, ballast 100 MN/m per rail seat), here with viscous
+# dampers of 30 kN*s/m per pad and 160 kN*s/m per half sleeper of ballast (the preset itself damps with
+# loss factors, 0.25 and 1, whose dampers at 100 Hz give the template's default lumped c_pad of 275 kN*s/m).
+# The values below are the equivalent lumped track under one wheelset, both rails
 # (trackopt.superstructure.lumped): stiffness and damping of the 2/(beta*d) ~ 2.3 rail seats per rail that
 # carry a wheel's static load, and the rail and sleeper mass weighted by the static deflection line. They
 # are therefore effective values: a lumped pad stiffness of 920 MN/m is 200 MN/m per rail seat; halving it
@@ -31,7 +33,7 @@ vehicle:
     k_s: 0.7 MN/m
     c_s: 40 kN*s/m
     k_H: 2.0 GN/m           # linearised Hertzian contact, 2 x 1.0 GN/m per wheel
-    # the lumped 60E1 ballasted track under one wheelset (the template's defaults, stated here)
+    # the lumped 60E1 ballasted track under one wheelset, with the viscous dampers above
     m_rail: 125 kg
     m_sleeper: 519 kg
     k_pad: 923 MN/m
@@ -49,21 +51,20 @@ design:
   # Minimise the dynamic force the leading wheelset puts into the ballast in the ground-vibration band
   # (4-80 Hz, ISO 14837-1 feelable vibration; it contains the P2 resonance, ~60 Hz) at 300 km/h, subject to
   # what a track engineer imposes:
-  # * static rail settlement under the coach <= 1.2 mm (rail bending stress, fastening uplift, geometry);
+  # * static rail deflection under the coach <= 1.2 mm (rail bending stress, fastening uplift, geometry;
+  #   the elastic deflection under the static load, not a settlement);
   # * dynamic/static wheel load sigma_Q/Q0 <= 0.2 at the top speed (a P2-type limit on track damage);
-  # * the P2 resonance (modes 7-10: each wheelset with the track mass on the track stiffness, lightly damped
-  #   enough to respond) 10 % clear of the sleeper-passing band at 200-320 km/h. The sleeper and rail
-  #   modes above it are damped 25-50 % (or overdamped), so band avoidance says nothing about them;
-  #   their forced response is in the objective's and the wheel-load figures;
   # * stable, and the car body's ride (Wb at the centre) no more than 2 % worse than the baseline.
-  # The optimum (studies/results/track_pads): pads to their upper bound, the ballast layer softened to
-  # about a third (under-sleeper pads) until the settlement limit is active; the force into the ballast
-  # falls by about a quarter in 4-80 Hz and sigma_Q/Q0 by about a third, but the P2 resonance moves from
-  # 58 to 37 Hz (more force there) and the wheel load above ~150 Hz rises with the stiffer pads.
+  # There is no constraint on the sleeper-passing band (92.6-148 Hz at 200-320 km/h): this model has no
+  # parametric excitation from the discrete supports (the lumped track is uniform), so it cannot show one.
+  # The report lists the per-seat values behind the lumped springs (60E1 at 0.6 m), the track stiffness
+  # per rail and the rail's static bending moment and most loaded seat force under a wheel (Winkler).
   # Damping is not bought separately: a softer pad (or a ballast layer softened by under-sleeper pads)
-  # keeps its material's loss factor, so each damping scales with its stiffness ("scales").
+  # keeps its material's loss factor, so each damping scales with its stiffness ("scales"). The lumped
+  # masses are not re-lumped as the stiffnesses change (the mass of rail and sleepers that moves with a
+  # wheel grows as the support softens: about +33 % at the optimum, which lowers the P2 frequency by ~5 %).
   variables:
-    # studded rubber to stiff HDPE pads: 2 GN/m lumped is about 430 MN/m per rail seat; stiffer pads pass
+    # studded rubber to stiff HDPE pads (lumped values; the report gives them per rail seat); stiffer pads pass
     # the impact (P1) and high-frequency wheel loads to the sleepers, which this lumped track does not resolve
     k_pad: {min: 150 MN/m, max: 2 GN/m, scales: c_pad}
     k_ballast: {min: 120 MN/m, max: 600 MN/m, scales: c_ballast}    # ballast with or without USPs
@@ -72,7 +73,6 @@ design:
   constraints:
     - {type: static_deflection, body: rail_1, max: 1.2 mm}
     - {type: wheel_load_ratio, inputs: [wheel_1], max: 0.2, speed: max}
-    - {type: resonance_avoidance, modes: [7, 8, 9, 10], frequency: undamped, margin: 0.1, harmonics: [1]}
     - {type: stability}
     - {type: max_ratio, term: {type: wb_rms, output: {acceleration: car, x: 0 m}, speed: nominal}, max: 1.02}
   frequencies: {min: 0.3 Hz, max: 200 Hz, points: 256}   # the input band ends at 178 Hz at 320 km/h

@@ -69,6 +69,18 @@ def two_dof_cut_on(p):
     return math.sqrt((b - disc) / (2 * a)) / TWO_PI, math.sqrt((b + disc) / (2 * a)) / TWO_PI
 
 
+#: This study's supports: the presets with the viscous dampers it was written for (per rail seat: pad
+#: 30 kN·s/m, ballast 160 kN·s/m, the slab's fastening 20 kN·s/m). The library's presets damp with constant
+#: loss factors instead (η_pad 0.25, η_b 1; `trackopt.superstructure.rail`), which moves the full-track
+#: resonance's maximum to ≈ 105 Hz and lowers the rail's decay at 1–2 kHz (tests/test_superstructure_continuous.py).
+VISCOUS = {"ballasted": {"c_pad": 30e3, "c_b": 160e3, "eta_pad": 0.0, "eta_b": 0.0},
+           "slab": {"c_pad": 20e3, "c_b": 0.0, "eta_pad": 0.0, "eta_b": 0.0}}
+
+
+def viscous_track(section, support):
+    return track_parameters(section, support, **VISCOUS[support])
+
+
 def fmt(x, d=1):
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{d}f}"
 
@@ -76,7 +88,7 @@ def fmt(x, d=1):
 # ------------------------------------------------------------------------------------------ a. receptance
 def receptances():
     plt = plots.pyplot()
-    p = track_parameters("60E1", "ballasted")
+    p = viscous_track("60E1", "ballasted")
     f = np.geomspace(20.0, 3000.0, 3000)
     w = jnp.asarray(TWO_PI * f)
     n_sl, epb = 60, 8
@@ -244,7 +256,7 @@ def critical_speeds(p):
     print("|---|---|---|---|---|---|---|")
     for name, q in (("ballasted (preset)", p), ("ballasted, k_pad 100 MN/m", dict(p, k_pad=100e6)),
                     ("ballasted, k_b 50 MN/m", dict(p, k_b=50e6)),
-                    ("slab (preset)", track_parameters("60E1", "slab"))):
+                    ("slab (preset)", viscous_track("60E1", "slab"))):
         v0 = float(critical_speed(q))
         v1 = float(critical_speed(q, include_sleepers=True))
         r300, r320 = (1 / math.sqrt(1 - (v / v1) ** 2) for v in (300 / KMH, 320 / KMH))
@@ -397,6 +409,10 @@ def ice_variant(track):
         data = yaml.safe_load(fh)
     data.pop("design", None)
     data["vehicle"]["options"]["track"] = track
+    if track == "ballasted":  # the lumped track of this study's viscous support (not the template's default)
+        lumped = lumped_track(viscous_track("60E1", "ballasted"), rails=2)
+        data["vehicle"]["parameters"].update({k: float(lumped[k]) for k in ("m_rail", "m_sleeper", "k_pad", "c_pad",
+                                                                             "k_ballast", "c_ballast")})
     return from_dict(data, source=f"configs/ice_source.yaml with track: {track}")
 
 
@@ -404,7 +420,7 @@ def ice_on_track():
     plt = plots.pyplot()
     rigid = ice_variant("elastic")      # configs/ice_source.yaml as is
     ball = ice_variant("ballasted")
-    tp = track_parameters("60E1", "ballasted")
+    tp = viscous_track("60E1", "ballasted")
     spec = rigid.scenario.spectrum()
     V = rigid.scenario.speed_nominal_m_s
     band = input_band_hz(V, spec)

@@ -25,6 +25,7 @@ import jax.numpy as jnp
 from trackopt.superstructure.continuous import (critical_speed, decay_rate, equivalent_track, mobility,
                                                 receptance, static_support_stiffness, support_stiffness,
                                                 winkler_static)
+from trackopt.superstructure.continuous import viscous_equivalent
 from trackopt.superstructure.rail import RAIL_SECTIONS, rail_section, support_preset, track_parameters
 
 TWO_PI = 2.0 * math.pi
@@ -39,11 +40,12 @@ XS = (0.0, 0.3, 1.5)
 
 
 def hand_support(p, w, layers=2):
-    """s(ω) per length: pad (k + iωc) in series with [ballast (k + iωc) − m_s ω²], per seat, over d."""
-    kp = p["k_pad"] + 1j * w * p["c_pad"]
+    """s(ω) per length: pad (k(1 + iη sign ω) + iωc) in series with [ballast (the same) − m_s ω²], per
+    seat, over d."""
+    kp = p["k_pad"] * (1 + 1j * p.get("eta_pad", 0.0) * np.sign(w)) + 1j * w * p["c_pad"]
     if layers == 1:
         return kp / p["d"]
-    zb = p["k_b"] + 1j * w * p["c_b"] - p["m_s"] * w**2
+    zb = p["k_b"] * (1 + 1j * p.get("eta_b", 0.0) * np.sign(w)) + 1j * w * p["c_b"] - p["m_s"] * w**2
     return 1.0 / (1.0 / kp + 1.0 / zb) / p["d"]
 
 
@@ -122,7 +124,7 @@ def test_unknown_rail_support_or_override_is_a_one_line_value_error():
 
 def test_track_parameters_merge_rail_support_and_overrides():
     p = track_parameters("54E1", "slab", k_pad=80e6)
-    assert list(p) == ["EI", "m_r", "kGA", "rhoI", "d", "k_pad", "c_pad", "m_s", "k_b", "c_b"]
+    assert list(p) == ["EI", "m_r", "kGA", "rhoI", "d", "k_pad", "c_pad", "m_s", "k_b", "c_b", "eta_pad", "eta_b"]
     assert p["EI"] == rail_section("54E1")["EI"] and p["d"] == 0.65 and p["k_pad"] == 80e6 and p["m_s"] == 0.0
 
 
@@ -133,8 +135,8 @@ def test_track_parameters_merge_rail_support_and_overrides():
 def test_two_layer_support_is_the_series_combination_by_hand():
     w = TWO_PI * np.array([0.0, 50.0, 100.0, 300.0, 1000.0])
     assert rel(support_stiffness(P, w), hand_support(P, w)) < 1e-14
-    assert rel(support_stiffness(P, w, layers=1), (P["k_pad"] + 1j * w * P["c_pad"]) / P["d"]) < 1e-15
-    massless = dict(P, m_s=0.0, c_pad=0.0, c_b=0.0)  # two springs in series: k_p k_b/(k_p + k_b)/d
+    assert rel(support_stiffness(P, w, layers=1), hand_support(P, w, layers=1)) < 1e-15
+    massless = dict(P, m_s=0.0, c_pad=0.0, c_b=0.0, eta_pad=0.0, eta_b=0.0)  # two springs in series: k_p k_b/(k_p + k_b)/d
     assert rel(support_stiffness(massless, w), np.full(w.shape, 200e6 * 100e6 / 300e6 / 0.6)) < 1e-15
     assert float(static_support_stiffness(P)) == pytest.approx(200e6 * 100e6 / 300e6 / 0.6, rel=1e-15)
 
@@ -157,8 +159,10 @@ def test_winkler_statics_match_hetenyi_and_the_zero_frequency_receptance(x):
     assert rel(out["bending_moment"], m_ref) < 1e-14
     # ω → 0 of the dynamic receptance (exactly 0 and 1e-3 rad/s)
     assert rel(load * receptance(P, 0.0, x), w_ref) < 1e-13
-    # at ω = 1e-3 rad/s the support's damping adds a term of order ω c_b/k_b (1.6e-6 for the preset)
-    assert rel(load * receptance(P, 1e-3, x), w_ref) < 2e-3 * P["c_b"] / P["k_b"]
+    # at ω = 1e-3 rad/s a viscous support's damping adds a term of order ω c_b/k_b (the preset's loss
+    # factors as their dampers at 100 Hz: 1.6e-6)
+    PV = viscous_equivalent(P)
+    assert rel(load * receptance(PV, 1e-3, x), w_ref) < 2e-3 * PV["c_b"] / PV["k_b"]
     # and the moment −EI w'' from the receptance differentiated twice in x (away from the load)
     if x > 0.0:
         d2 = jax.grad(jax.grad(lambda xx: jnp.real(receptance(P, 0.0, xx))))(x)
@@ -223,8 +227,8 @@ def test_point_receptance_is_dissipative_and_conjugate_symmetric():
 def test_undamped_track_above_cut_on_is_the_limit_of_light_damping():
     """With no damping above cut-on the wave is taken outgoing: the limit of c → 0."""
     w = TWO_PI * np.array([500.0, 800.0, 1200.0, 2000.0, 3000.0])  # cut-on √(k_pad/d/m_r)/2π = 375 Hz
-    undamped = dict(P, c_pad=0.0, c_b=0.0)
-    light = dict(P, c_pad=1e-3, c_b=1e-3)
+    undamped = dict(P, c_pad=0.0, c_b=0.0, eta_pad=0.0, eta_b=0.0)
+    light = dict(P, c_pad=1e-3, c_b=1e-3, eta_pad=0.0, eta_b=0.0)
     for beam in ("euler", "timoshenko"):
         for x in (0.0, 1.5):
             assert rel(receptance(undamped, w, x, beam=beam, layers=1),
@@ -253,14 +257,16 @@ def test_equivalent_track_matches_the_low_frequency_expansion_of_the_point_stiff
     """Z = 1/α(0, ω) ≈ K_t + iωC_t − ω²M_t: K_t = Z(0) = 8EIβ³; C_t = Im Z'(0) and, on the undamped track,
     M_t = −½Z''(0), both by central differences with h = 0.5 rad/s (error ~(h/ω_t)² ≈ 3e-7)."""
     h = 0.5
+    PV = viscous_equivalent(P)  # a loss factor has no low-frequency viscous limit: its damper at 100 Hz
     for layers in (1, 2):
-        eq = equivalent_track(P, layers)
-        beta = (float(static_support_stiffness(P, layers)) / (4 * P["EI"])) ** 0.25
-        assert float(eq["K_t"]) == pytest.approx(8 * P["EI"] * beta**3, rel=1e-14)
-        Z = 1.0 / np.asarray(receptance(P, np.array([-h, 0.0, h]), layers=layers))
+        eq = equivalent_track(PV, layers)
+        beta = (float(static_support_stiffness(PV, layers)) / (4 * PV["EI"])) ** 0.25
+        assert float(eq["K_t"]) == pytest.approx(8 * PV["EI"] * beta**3, rel=1e-14)
+        Z = 1.0 / np.asarray(receptance(PV, np.array([-h, 0.0, h]), layers=layers))
         assert float(eq["K_t"]) == pytest.approx(Z[1].real, rel=1e-13)
         assert float(eq["C_t"]) == pytest.approx((Z[2] - Z[0]).imag / (2 * h), rel=1e-5)
-        undamped = dict(P, c_pad=0.0, c_b=0.0)
+        assert float(equivalent_track(P, layers)["C_t"]) == pytest.approx(float(eq["C_t"]), rel=1e-14)
+        undamped = dict(P, c_pad=0.0, c_b=0.0, eta_pad=0.0, eta_b=0.0)
         Z = 1.0 / np.asarray(receptance(undamped, np.array([-h, 0.0, h]), layers=layers))
         M_fd = -(Z[2] - 2 * Z[1] + Z[0]).real / (2 * h**2)
         assert float(equivalent_track(undamped, layers)["M_t"]) == pytest.approx(M_fd, rel=1e-5)
@@ -271,7 +277,9 @@ def test_equivalent_track_matches_the_low_frequency_expansion_of_the_point_stiff
 # --------------------------------------------------------------------------------------------------------
 # differentiability, batching
 
-GRAD_KEYS = ("k_pad", "c_pad", "k_b", "c_b", "m_s")
+GRAD_KEYS = ("k_pad", "c_pad", "k_b", "c_b", "m_s", "eta_pad", "eta_b")
+#: The preset with viscous dampers beside its loss factors, so that every key has a derivative to check.
+PG = dict(P, c_pad=30e3, c_b=80e3)
 
 
 @pytest.mark.parametrize("beam,x,quantity", [("euler", 0.0, "abs"), ("timoshenko", 0.3, "real")])
@@ -287,13 +295,13 @@ def test_gradients_match_central_finite_differences(beam, x, quantity):
 
     h = 1e-5
     for w in TWO_PI * np.array([60.0, 300.0, 1200.0]):
-        g_p, g_w = jax.grad(f, argnums=(0, 1))(P, w)
+        g_p, g_w = jax.grad(f, argnums=(0, 1))(PG, w)
         for key in GRAD_KEYS:
-            step = h * P[key]
-            fd = (float(f(dict(P, **{key: P[key] + step}), w)) - float(f(dict(P, **{key: P[key] - step}), w)))
+            step = h * PG[key]
+            fd = (float(f(dict(PG, **{key: PG[key] + step}), w)) - float(f(dict(PG, **{key: PG[key] - step}), w)))
             assert float(g_p[key]) == pytest.approx(fd / (2 * step), rel=1e-6), (key, w)
         step = h * w
-        fd = (float(f(P, w + step)) - float(f(P, w - step))) / (2 * step)
+        fd = (float(f(PG, w + step)) - float(f(PG, w - step))) / (2 * step)
         assert float(g_w) == pytest.approx(fd, rel=1e-6)
 
 
@@ -310,3 +318,38 @@ def test_jit_and_vmap_over_a_batch_of_tracks():
     grid = receptance(P, omegas[:, None], jnp.array([0.0, 0.3, 1.5, 3.0]))
     assert grid.shape == (3, 4)
     assert rel(grid[:, 2], receptance(P, omegas, 1.5)) < 1e-15
+
+
+# --------------------------------------------------------------------------------------------------------
+# constant loss factors (the presets' damping)
+
+
+def test_the_full_track_resonance_of_the_ballasted_preset_peaks_near_105_hz():
+    """The Euler point receptance 1/(8 EI λ³), λ⁴ = (s(ω) − m ω²)/(4EI) with |arg λ| < π/4 (numpy, on
+    hand_support's k(1 + iη) support): with the preset's loss factors η_pad 0.25 and η_b 1 its magnitude
+    peaks at ≈ 105 Hz, ≈ 1.15–1.2 × its value just above 0 Hz, where the loss factors already act
+    (Thompson 2009, ch. 3). The same support
+    with viscous dampers set for those loss factors at 100 Hz puts a flatter maximum ~40 Hz lower."""
+    f = np.linspace(30.0, 300.0, 2701)
+    w = TWO_PI * f
+    lam4 = (hand_support(P, w) - P["m_r"] * w**2) / (4 * P["EI"])
+    roots = np.stack([lam4 ** 0.25 * 1j**k for k in range(4)])
+    lam = np.take_along_axis(roots, np.argmin(np.abs(np.angle(roots)), axis=0)[None], axis=0)[0]
+    ref = np.abs(1.0 / (8 * P["EI"] * lam**3))
+    got = np.abs(np.asarray(receptance(P, w)))
+    np.testing.assert_allclose(got, ref, rtol=1e-10)
+    static = abs(complex(receptance(P, TWO_PI * 0.01)))
+    i = int(np.argmax(ref))
+    assert 100.0 <= f[i] <= 112.0 and 1.1 < ref[i] / static < 1.25, (f[i], ref[i] / static)
+    viscous = np.abs(np.asarray(receptance(viscous_equivalent(P), w)))
+    assert f[int(np.argmax(viscous))] < 80.0
+
+
+def test_rail_waves_at_2_khz_decay_by_less_than_1_db_per_metre_on_the_hysteretic_pads():
+    """Timoshenko rail on the preset (η_pad 0.25): the propagating wave's decay rate at 2 kHz is a few
+    tenths of a dB/m (measured ballasted tracks: ~0.5–2 dB/m around 1 kHz, falling above); the viscous
+    pad set for η at 100 Hz damps it several times more (its loss factor there is 20 × 0.25)."""
+    w = TWO_PI * 2000.0
+    hyst = float(decay_rate(P, w, beam="timoshenko"))
+    visc = float(decay_rate(viscous_equivalent(P), w, beam="timoshenko"))
+    assert 0.05 < hyst < 1.0 and visc > 4 * hyst, (hyst, visc)

@@ -426,3 +426,32 @@ def test_shipped_track_pads_optimum_is_feasible_and_lowers_the_ground_force(tmp_
     assert opt["ratio"] <= 0.2 * (1 + 1e-3)
     assert opt["ballast"] < 0.8 * base["ballast"]
     assert res["optimized"]["objective_terms"][0]["values"]["nominal"] == pytest.approx(opt["ballast"], rel=2e-2)
+
+
+def test_per_seat_values_invert_the_lumping_and_give_the_winkler_statics():
+    """lumped_track then per_seat returns the per-seat pad and ballast stiffnesses (round trip), and the
+    report's rail rows are Hetényi's statics: bending moment P/(4β) = winkler_static's at x = 0, most
+    loaded seat force k d w₀ = Pβd/2 (w₀ = Pβ/(2k) the rail deflection), β = (k_ser/(4 EI d))^¼."""
+    from trackopt.design.report import lumped_track_rows
+    from trackopt.superstructure import lumped_track, per_seat, track_parameters, winkler_static
+
+    tp = track_parameters("60E1", "ballasted")
+    for k_pad, k_b in ((200e6, 100e6), (327e6, 23e6), (1000e6, 60e6)):
+        q = dict(tp, k_pad=k_pad, k_b=k_b)
+        lt = lumped_track(q, rails=2)
+        ps = per_seat(lt["k_pad"], lt["k_ballast"], tp, rails=2)
+        assert float(ps["k_pad"]) == pytest.approx(k_pad, rel=1e-12)
+        assert float(ps["k_b"]) == pytest.approx(k_b, rel=1e-12)
+        k = k_pad * k_b / (k_pad + k_b) / tp["d"]
+        beta = (k / (4 * tp["EI"])) ** 0.25
+        assert float(ps["beta"]) == pytest.approx(beta, rel=1e-12)
+        wheelset = 120e3  # N on both rails
+        rows = {r[0]: r[3] for r in lumped_track_rows({"pad_1.k": lt["k_pad"], "ballast_1.k": lt["k_ballast"]},
+                                                      wheelset, "60E1", "ballasted", 2)}
+        statics = winkler_static(q, wheelset / 2, 0.0)
+        assert rows["static rail bending moment under a wheel"] * 1e3 == pytest.approx(
+            float(statics["bending_moment"]), rel=1e-10)
+        seat = k * tp["d"] * float(statics["deflection"])  # the seat under the wheel carries k d w0
+        assert rows["most loaded rail seat force / wheel load"] == pytest.approx(seat / (wheelset / 2), rel=1e-10)
+        assert rows["track stiffness per rail"] == pytest.approx(
+            2 * k / beta / 1e6, rel=1e-10)

@@ -208,7 +208,8 @@ class Analysis:
                     lines.append(f"    RMS dynamic wheel force {name:<8} {_value(v / 1e3, 'kN')}"
                                  + (f"  (σ_Q/Q0 = {ratio:.3f})" if ratio is not None and math.isfinite(ratio) else ""))
                 for name, v in r.get("rms_ground_force_n", {}).items():
-                    lines.append(f"    RMS dynamic force {name:<14} {_value(v / 1e3, 'kN')}  (into the subgrade)")
+                    lines.append(f"    RMS dynamic force {name:<14} {_value(v / 1e3, 'kN')}  (under the sleepers, through "
+                                 "the ballast spring to the ground: the lumped track has no ballast mass or subgrade)")
                 w = r["weighting"]
                 lines.append(f"    ride comfort: Sperling Wz = {_value(r['sperling_wz'], fmt='.3f')}, "
                              f"{w}-weighted RMS = {_value(r[w.lower() + '_rms_m_s2'], 'm/s^2')} (EN 12299 / ISO 2631)")

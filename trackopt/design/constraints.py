@@ -416,7 +416,8 @@ class MinDampingRatio(Constraint):
                 raise ConfigError(join(path, "speed"), "roots picked by their DOFs are taken at the top speed; "
                                                        "give modes: all at another speed")
             where = f" at {v * 3.6:.0f} km/h"
-        return cls((f"damping ratio >= {zmin:g} ({words} below {fmax:g} Hz){where}",), zmin, 2 * math.pi * fmax,
+        below = f" below {fmax:g} Hz" if "max_frequency" in raw else ""  # no sentinel frequency in the label
+        return cls((f"damping ratio >= {zmin:g} ({words}{below}){where}",), zmin, 2 * math.pi * fmax,
                    speed_m_s=speed, dofs=tuple(dofs), exclude=exclude, n_massive=n_mass)
 
     bound: ClassVar[str] = LOWER
@@ -484,9 +485,9 @@ class Stability(Constraint):
 @register_constraint
 @dataclasses.dataclass(frozen=True)
 class StaticDeflection(Constraint):
-    """Static deflection under gravity of each element (``element``) or the static settlement of each body
-    from its unloaded position (``body``: a rail's deflection under the vehicle) <= ``max``:
-    g = |δ|/δ_max − 1."""
+    """Static deflection under gravity of each element (``element``) or the static (elastic) displacement of
+    each body from its unloaded position (``body``: a rail's deflection under the vehicle, not a
+    settlement, which is permanent) <= ``max``: g = |δ|/δ_max − 1."""
 
     type: ClassVar[str] = "static_deflection"
     keys: ClassVar[tuple] = ("type", "element", "body", "max")
@@ -502,14 +503,15 @@ class StaticDeflection(Constraint):
     def from_config(cls, model, raw, path):
         limit = _positive_length(raw, "max", path)
         if ("element" in raw) == ("body" in raw):
-            raise ConfigError(path, "give one of element (suspension deflections) or body (settlements)")
+            raise ConfigError(path, "give one of element (suspension deflections) or body (static displacements)")
         if "body" in raw:
             bodies = raw["body"] if isinstance(raw["body"], list) else [raw["body"]]
             names = model.network.body_names
             for b in bodies:
                 if b not in names:
                     raise ConfigError(join(path, "body"), f"unknown body '{b}'{suggest(str(b), names)}")
-            return cls(tuple(f"static settlement {b}" for b in bodies),
+            return cls(tuple(f"static rail deflection {b}" if b.startswith("rail") else f"static displacement {b}"
+                             for b in bodies),
                        outputs(model, [Output("displacement", b) for b in bodies]), limit, (), tuple(bodies))
         targets = _elements(model, raw, path)
         return cls(tuple(f"static deflection {e}" for e in targets),

@@ -119,6 +119,10 @@ class TradeOffTable:
         self.settled = settled = list(dict.fromkeys(b for c in pr.constraint_specs for b in c.limited_bodies))
         self.settlements = make_outputs(model, [Output("displacement", b) for b in settled]) if settled else None
         self.other_below_hz = DEFAULT_F_HZ[1] if rep.ground else 20.0
+        # a pitch-plane vehicle on the template's lumped track: its values per rail seat and the rail's
+        # statics (the lumped defaults are those of 60E1 rail on the ballasted preset, both rails)
+        self.lumped_track = (("60E1", "ballasted", 2) if model.template == "pitch_plane" and "pad_1.k" in model.params
+                             and "ballast_1.k" in model.params else None)
         self.v = v = sc.speed_nominal_m_s if sc is not None else None
         # Each per-case computation as one compiled program, reused for every case and both designs (run op
         # by op, the modes and response summaries of two designs × two load cases took ~30 s of the ICE run),
@@ -198,13 +202,17 @@ class TradeOffTable:
                 delta = np.abs(np.asarray(c_travel) @ q)
                 for e, x in zip(self.suspension, delta):
                     put(f"static deflection {e}", "mm", None, which, case, 1e3 * x)
-                if self.settlements is not None:
+                if self.settlements is not None:  # the elastic displacement under the static load
                     for b, x in zip(self.settled, np.abs(np.asarray(c_settle) @ q)):
-                        put(f"static settlement {b}", "mm", None, which, case, 1e3 * x)
+                        name = f"static rail deflection {b}" if b.startswith("rail") else f"static displacement {b}"
+                        put(name, "mm", None, which, case, 1e3 * x)
                 n_w = len(rep.wheels)
                 if n_w:  # the static wheel loads Q0 (the wheel-force rows of the reported outputs)
                     first = 2 + len(rep.travel)
                     q0 = np.abs(np.asarray(c_out)[first:first + n_w] @ q)
+                    if self.lumped_track is not None:
+                        for row in lumped_track_rows(p, q0[0], *self.lumped_track):
+                            put(*row[:3], which, case, row[3])
             if not net.inputs or v is None:
                 continue
             s = self.summary_of(p)
@@ -249,21 +257,41 @@ def frf_grid(pr: Problem) -> tuple[np.ndarray, float]:
 
 
 def frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list]:
-    """The before/after figure's curves of one design, per load case (:meth:`OptimizationResult.before_after`):
+    """The before/after figure's curves of one design, per load case of every variant
+    (:meth:`OptimizationResult.before_after`):
     |H| of the reported body's displacement, and with a modelled track of the leading wheel's load and its
     force into the ground (else an empty list)."""
 
-    model = pr.model
-    rep = reported_response(model)
-    outs = outputs(model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
     f, v = frf_grid(pr)
     w = 2 * np.pi * jnp.asarray(f)
-    forces = (outputs(model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
-              if rep.ground and rep.wheels else None)
     curves, track_curves = [], []
-    for case, p in zip(pr.case_names, case_params(pr, d)):
-        label = name + pr.where(case)
-        curves.append((label, style, np.abs(np.asarray(frequency.track_frf(model, outs, p, v, w)[:, 0]))))
-        if forces is not None:
-            track_curves.append((label, style, np.abs(np.asarray(frequency.track_frf(model, forces, p, v, w)))))
+    for part in pr.parts:  # every load case of the config's vehicle, then of each variant (named)
+        rep = reported_response(part.model)  # the outputs of the part's own model (a variant may add DOFs)
+        outs = outputs(part.model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
+        forces = (outputs(part.model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
+                  if rep.ground and rep.wheels else None)
+        for case, p in zip(part.case_names, case_params(part, d)):
+            label = name + part.where(case)
+            curves.append((label, style, np.abs(np.asarray(frequency.track_frf(part.model, outs, p, v, w)[:, 0]))))
+            if forces is not None:
+                track_curves.append((label, style,
+                                     np.abs(np.asarray(frequency.track_frf(part.model, forces, p, v, w)))))
     return curves, track_curves
+
+
+def lumped_track_rows(p, wheelset_load, section: str, support: str, rails: int) -> list[tuple]:
+    """Trade-off rows of a lumped track under the leading wheelset (``p``: its ``pad_1.k``, ``ballast_1.k``):
+    the per-seat stiffnesses behind them (:func:`trackopt.superstructure.lumped.per_seat`, the rail
+    ``section`` at the ``support`` preset's spacing), the track stiffness per rail, and the Winkler statics
+    under one wheel (the wheelset's static load over the rails): the rail's bending moment P/(4β) and the
+    most loaded seat's force Pβd/2 (Hetényi). Rows ``(name, unit, better, value)``."""
+    from ..superstructure import per_seat, track_parameters
+
+    tp = track_parameters(section, support)
+    ps = {k: float(v) for k, v in per_seat(p["pad_1.k"], p["ballast_1.k"], tp, rails).items()}
+    wheel = float(wheelset_load) / rails
+    return [("pad stiffness per rail seat", "MN/m", None, ps["k_pad"] / 1e6),
+            ("ballast stiffness per half sleeper", "MN/m", None, ps["k_b"] / 1e6),
+            ("track stiffness per rail", "kN/mm", None, ps["K_t"] / 1e6),
+            ("static rail bending moment under a wheel", "kN*m", "lower", wheel / (4.0 * ps["beta"]) / 1e3),
+            ("most loaded rail seat force / wheel load", "-", "lower", ps["beta"] * tp["d"] / 2.0)]

@@ -267,6 +267,16 @@ def response_psd(analysis):
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax.loglog(f, psd, label="acceleration PSD")
     ax.loglog(f, psd * weight, label=f"{w}-weighted")
+    band = r.get("band_hz")
+    if band is not None and len(band) == 2:  # the spectrum's wavelengths at this speed: no input outside
+        lo, hi = float(band[0]), float(band[1])
+        f_lo, f_hi = float(np.min(f)), float(np.max(f))
+        shade = dict(color="0.85", lw=0)
+        if lo > f_lo:
+            ax.axvspan(f_lo, lo, **shade, label="outside the input band (no track input)")
+        if hi < f_hi:
+            ax.axvspan(hi, f_hi, **shade, label=None if lo > f_lo else "outside the input band (no track input)")
+        ax.set_xlim(f_lo, f_hi)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("PSD [(m/s²)²/Hz]")
     ax.set_title(f"{r['body']} {r.get('motion', 'bounce')} acceleration on '{r['track_spectrum']}' at "

@@ -15,18 +15,19 @@
 Every function is a pure JAX function of a parameter dict (SI), jit-, vmap- and grad-able.
 """
 
-from .continuous import (BEAMS, critical_speed, decay_rate, equivalent_track, mobility, receptance,
-                         seat_stiffness, static_support_stiffness, support_stiffness, winkler_beta, winkler_static)
+from .continuous import (BEAMS, REFERENCE_HZ, complex_stiffness, critical_speed, decay_rate, equivalent_track,
+                         mobility, receptance, seat_stiffness, static_support_stiffness, support_stiffness,
+                         viscous_equivalent, winkler_beta, winkler_static)
 from .coupling import CoupledResponse, coupled_track_frf, wheel_load_outputs
 from .discrete import DiscreteTrack, SupportForces, discrete_track, element_matrices, pinned_pinned_frequency
-from .lumped import lumped_track, p2_force, seats_per_wheel
+from .lumped import lumped_track, p2_force, per_seat, seats_per_wheel
 from .rail import RAIL_SECTIONS, STEEL_DENSITY, SUPPORTS, TRACK_KEYS, rail_section, support_preset, track_parameters
 
 __all__ = [
     "RAIL_SECTIONS", "SUPPORTS", "TRACK_KEYS", "STEEL_DENSITY", "rail_section", "support_preset", "track_parameters",
     "BEAMS", "support_stiffness", "seat_stiffness", "static_support_stiffness", "receptance", "mobility", "decay_rate",
-    "winkler_static", "critical_speed", "equivalent_track",
-    "lumped_track", "seats_per_wheel", "winkler_beta", "p2_force",
+    "winkler_static", "critical_speed", "equivalent_track", "complex_stiffness", "viscous_equivalent", "REFERENCE_HZ",
+    "lumped_track", "per_seat", "seats_per_wheel", "winkler_beta", "p2_force",
     "DiscreteTrack", "SupportForces", "discrete_track", "element_matrices", "pinned_pinned_frequency",
     "CoupledResponse", "coupled_track_frf", "wheel_load_outputs",
 ]

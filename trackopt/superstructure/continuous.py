@@ -60,6 +60,9 @@ __all__ = [
     "BEAMS",
     "support_stiffness",
     "seat_stiffness",
+    "complex_stiffness",
+    "viscous_equivalent",
+    "REFERENCE_HZ",
     "static_support_stiffness",
     "receptance",
     "mobility",
@@ -103,10 +106,40 @@ def support_stiffness(params: dict, omega, layers: int = 2):
     return seat_stiffness(params, omega, layers) / params["d"]
 
 
+#: The frequency (Hz) at which a loss factor is replaced by its viscous equivalent c = η k / (2π f) where
+#: a model needs a viscous damper (a lumped track in the time domain, the equivalent track's C_t): the
+#: wheel–track (P2) and full-track resonances of a ballasted track lie near it.
+REFERENCE_HZ = 100.0
+
+
+def viscous_equivalent(params: dict, f_hz: float = REFERENCE_HZ) -> dict:
+    """``params`` with each support's loss factor folded into its viscous damping at ``f_hz``:
+    ``c_pad + η_pad k_pad / ω``, ``c_b + η_b k_b / ω`` (the same dissipation per cycle at that frequency,
+    ω = 2π f), and the loss factors 0. A hysteretic support dissipates the same energy per cycle at every
+    frequency, the equivalent damper ∝ ω: below ``f_hz`` it overstates the damping, above it understates it."""
+    w = 2.0 * math.pi * f_hz
+    out = dict(params)
+    out["c_pad"] = params["c_pad"] + params.get("eta_pad", 0.0) * params["k_pad"] / w
+    if "k_b" in params:
+        out["c_b"] = params["c_b"] + params.get("eta_b", 0.0) * params["k_b"] / w
+    out["eta_pad"] = 0.0
+    out["eta_b"] = 0.0
+    return out
+
+
+def complex_stiffness(k, c, eta, omega):
+    """``k (1 + iη sign ω) + iωc``: a spring with a constant loss factor η (hysteretic: the same
+    dissipation per cycle at every frequency, as measured for rail pads and ballast) and a viscous damper
+    c, at ω rad/s (any shape; sign ω keeps the response of a real input real)."""
+    w = jnp.asarray(omega, dtype=jnp.float64)
+    return k * (1.0 + 1j * eta * jnp.sign(w)) + 1j * w * c
+
+
 def seat_stiffness(params: dict, omega, layers: int = 2):
     """Complex dynamic stiffness of one rail seat's support seen from the rail, N/m (``d`` times
-    :func:`support_stiffness`): ``k̃_p (k̃_b − m_s ω²) / (k̃_p + k̃_b − m_s ω²)``, k̃ = k + iωc, for two
-    layers; ``k̃_p`` for one. Uses ``k_pad, c_pad`` (and ``m_s, k_b, c_b``); ω in rad/s, any shape.
+    :func:`support_stiffness`): ``k̃_p (k̃_b − m_s ω²) / (k̃_p + k̃_b − m_s ω²)``, k̃ = k(1 + iη sign ω) + iωc
+    (:func:`complex_stiffness`), for two layers; ``k̃_p`` for one. Uses ``k_pad, c_pad`` (and ``m_s, k_b,
+    c_b``) and the loss factors ``eta_pad``, ``eta_b`` where given (0 otherwise); ω in rad/s, any shape.
 
     Examples
     --------
@@ -116,10 +149,10 @@ def seat_stiffness(params: dict, omega, layers: int = 2):
     """
     _check(layers)
     w = jnp.asarray(omega, dtype=jnp.float64)
-    kp = params["k_pad"] + 1j * w * params["c_pad"]
+    kp = complex_stiffness(params["k_pad"], params["c_pad"], params.get("eta_pad", 0.0), w)
     if layers == 1:
         return kp
-    zb = params["k_b"] + 1j * w * params["c_b"] - params["m_s"] * w * w
+    zb = complex_stiffness(params["k_b"], params["c_b"], params.get("eta_b", 0.0), w) - params["m_s"] * w * w
     return kp * zb / (kp + zb)
 
 
@@ -325,6 +358,8 @@ def equivalent_track(params: dict, layers: int = 2) -> dict:
     * ``K_t = 8 EI β³ = 2k/β`` (N/m), exact: the static point stiffness, β = (k/(4EI))^¼;
     * ``C_t = 3 c_eq/(2β)`` (N·s/m), exact first-order term, with the support damping per length
       c_eq = k_ser²(c_pad/k_pad² + c_b/k_b²)/d (two layers; c_pad/d for one), k_ser the series stiffness;
+      each c here includes the loss factor's viscous equivalent η k / ω_ref at :data:`REFERENCE_HZ`
+      (:func:`viscous_equivalent`: a hysteretic support has no low-frequency viscous limit);
     * ``M_t = 3 m_eq/(2β)`` (kg), the ω² term of the undamped track (terms in c² are dropped), with
       m_eq = m_r + (m_s/d)·(k_pad/(k_pad + k_b))² the rail plus the sleeper mass as seen through the
       pad–ballast divider (m_r alone for one layer).
@@ -349,6 +384,7 @@ def equivalent_track(params: dict, layers: int = 2) -> dict:
     """
     beta = winkler_beta(params, layers)
     d = params["d"]
+    params = viscous_equivalent(params)
     if layers == 1:
         c_eq = params["c_pad"] / d
         m_eq = params["m_r"]

@@ -65,7 +65,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..schema import check_choice
-from .continuous import seat_stiffness
+from .continuous import complex_stiffness, seat_stiffness
 
 __all__ = [
     "DiscreteTrack",
@@ -88,6 +88,7 @@ _GAUSS_XI = 0.5 * (_GAUSS_X + 1.0)
 _GAUSS_WI = 0.5 * _GAUSS_W
 
 _SUPPORT_KEYS = ("d", "k_pad", "c_pad", "m_s", "k_b", "c_b")
+_LOSS_KEYS = ("eta_pad", "eta_b")
 _BEAM_KEYS = {"euler": ("EI", "m_r"), "timoshenko": ("EI", "m_r", "kGA", "rhoI")}
 
 
@@ -371,7 +372,10 @@ class DiscreteTrack:
         missing = [k for k in keys if k not in params]
         if missing:
             raise KeyError(f"track parameters lack {', '.join(missing)}")
-        return {k: jnp.asarray(params[k], dtype=float) for k in keys}
+        out = {k: jnp.asarray(params[k], dtype=float) for k in keys}
+        for k in _LOSS_KEYS:  # the supports' loss factors, 0 where not given (viscous supports)
+            out[k] = jnp.asarray(params.get(k, 0.0), dtype=float)
+        return out
 
     def _element_blocks(self, p, w):
         """Element dynamic stiffness K − ω²M as 2×2 node blocks (E11, E12, E22), each (nw, 2, 2)."""
@@ -491,8 +495,8 @@ def _support_forces(track, p, omega, x_load):
     w = _flat(omega)
     u, s = track._solve(p, w, x_load)
     w_rail = u[track.sleeper_nodes, :, 0].T  # (nw, n_sleepers)
-    kp = p["k_pad"] + 1j * w * p["c_pad"]
-    kb = p["k_b"] + 1j * w * p["c_b"]
+    kp = complex_stiffness(p["k_pad"], p["c_pad"], p.get("eta_pad", 0.0), w)
+    kb = complex_stiffness(p["k_b"], p["c_b"], p.get("eta_b", 0.0), w)
     pad = s[:, None] * w_rail
     ballast = (kb * kp / (kp + kb - p["m_s"] * w**2))[:, None] * w_rail
     shape = omega.shape + (track.n_sleepers,)

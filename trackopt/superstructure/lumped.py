@@ -13,7 +13,10 @@ track under one wheel:
   w(x) = w₀ e^{−β|x|}(cos βx + sin β|x|), whose ``∫ w²/w₀² dx = 3/(2β)``: the rail's effective mass is
   ``3 m_r/(2β)``, the sleepers' ``3 m_s/(2βd)`` and the dampers' ``3 c/(2βd)`` (Rayleigh's equivalence;
   the support's damping is dissipated in the support alone, with no bending share). The damping is then
-  the continuous rail's exact low-frequency value (:func:`.continuous.equivalent_track`, C_t).
+  the continuous rail's exact low-frequency value (:func:`.continuous.equivalent_track`, C_t). A
+  support's loss factor η enters as its viscous equivalent η k/ω at 100 Hz
+  (:func:`.continuous.viscous_equivalent`), where the P2 and full-track resonances lie: the lumped
+  track's dampers are viscous, as a time-domain simulation needs them.
 
 For 60E1 rail on 200 MN/m pads, 150 kg half sleepers at 0.6 m on 100 MN/m ballast this gives
 K_t ≈ 154 MN/m per wheel and about 62 kg of rail and 260 kg of sleeper, close to the equivalent
@@ -31,9 +34,9 @@ from typing import Mapping
 
 import jax.numpy as jnp
 
-from .continuous import winkler_beta
+from .continuous import viscous_equivalent, winkler_beta
 
-__all__ = ["seats_per_wheel", "lumped_track", "p2_force"]
+__all__ = ["per_seat", "seats_per_wheel", "lumped_track", "p2_force"]
 
 
 def _series(a, b):
@@ -52,7 +55,8 @@ def lumped_track(params: Mapping, rails: int = 1) -> dict:
     ----------
     params : mapping
         Per rail and per rail seat, SI: ``EI`` (N·m²), ``m_r`` (kg/m), ``d`` (m), ``k_pad``, ``k_b`` (N/m),
-        ``c_pad``, ``c_b`` (N·s/m), ``m_s`` (kg, half sleeper).
+        ``c_pad``, ``c_b`` (N·s/m), ``m_s`` (kg, half sleeper); ``eta_pad``, ``eta_b`` (loss factors,
+        0 if absent), folded into the dampers at 100 Hz.
     rails : int
         1: the values under one wheel; 2: both rails, for a plane model whose elements stand for both
         sides of the vehicle.
@@ -75,6 +79,7 @@ def lumped_track(params: Mapping, rails: int = 1) -> dict:
     154
     """
     beta = winkler_beta(params)
+    params = viscous_equivalent(params)  # a loss factor as its viscous damper at REFERENCE_HZ
     n_seats = 2.0 / (beta * params["d"])
     mass_length = 1.5 / beta  # ∫ w²/w₀² dx of the static deflection line
     out = {
@@ -87,6 +92,40 @@ def lumped_track(params: Mapping, rails: int = 1) -> dict:
     }
     out["K_t"] = _series(out["k_pad"], out["k_ballast"])
     return {k: rails * jnp.asarray(v) for k, v in out.items()}
+
+
+def per_seat(k_pad_lumped, k_ballast_lumped, params: Mapping, rails: int = 1) -> dict:
+    """The per-rail-seat stiffnesses behind a lumped track's pad and ballast springs: the inverse of
+    :func:`lumped_track`'s stiffness mapping, for a rail ``EI`` at sleeper spacing ``d`` (``params``).
+
+    The lumped springs keep the per-seat ratio r = k_pad/k_b; their series value is the Winkler rail's
+    point stiffness K_t = 2k/β = 2 k^¾ (4EI)^¼ per rail (k = k_ser/d per length), so
+    ``k = (K_t / (2 (4EI)^¼))^(4/3)``, ``k_ser = k d``, ``k_pad = k_ser (1 + r)``, ``k_b = k_pad / r``.
+
+    Returns
+    -------
+    dict
+        ``k_pad``, ``k_b`` (N/m per seat), ``beta`` (1/m), ``K_t`` (N/m per rail), ``n_seats`` (the seats
+        that carry a wheel's static load, 2/(βd)).
+
+    Examples
+    --------
+    >>> import trackopt  # float64
+    >>> from trackopt.superstructure import lumped_track, track_parameters
+    >>> tp = track_parameters()
+    >>> lt = lumped_track(tp, rails=2)
+    >>> round(float(per_seat(lt["k_pad"], lt["k_ballast"], tp, rails=2)["k_pad"]) / 1e6, 6)
+    200.0
+    """
+    kp_l = jnp.asarray(k_pad_lumped, dtype=float) / rails
+    kb_l = jnp.asarray(k_ballast_lumped, dtype=float) / rails
+    r = kp_l / kb_l
+    K_t = _series(kp_l, kb_l)
+    k = (K_t / (2.0 * (4.0 * params["EI"]) ** 0.25)) ** (4.0 / 3.0)
+    k_ser = k * params["d"]
+    k_pad = k_ser * (1.0 + r)
+    beta = (k / (4.0 * params["EI"])) ** 0.25
+    return {"k_pad": k_pad, "k_b": k_pad / r, "beta": beta, "K_t": K_t, "n_seats": 2.0 / (beta * params["d"])}
 
 
 def p2_force(two_alpha_rad, speed_m_s, m_unsprung, m_track, k_track, c_track, static_load=0.0):

@@ -31,33 +31,35 @@ common to all sections. The dict of :func:`rail_section` holds
 
 Support presets (per rail seat)
 -------------------------------
-``"ballasted"`` — concrete monobloc sleepers on ballast (REFERENCES §8; Thompson 2009 ch. 3;
-Knothe & Grassie, VSD 22, 1993):
+``"ballasted"`` — concrete monobloc sleepers on ballast (Thompson, *Railway Noise and Vibration*, 2009,
+ch. 3; Knothe & Grassie, VSD 22, 1993):
 
 * d = 0.6 m sleeper spacing;
-* rail pad k_pad = 200 MN/m (a medium-stiff studded pad, range 100–1000 MN/m), c_pad = 30 kN·s/m;
+* rail pad k_pad = 200 MN/m (a medium-stiff studded pad, range 100–1000 MN/m), loss factor η_pad = 0.25
+  (measured pads: 0.2–0.3);
 * half-sleeper mass m_s = 150 kg (a monobloc sleeper of about 300 kg; range 120–160 kg);
-* ballast k_b = 100 MN/m per half sleeper (top of the 50–100 MN/m range), c_b = 160 kN·s/m.
+* ballast k_b = 100 MN/m per half sleeper (top of the 50–100 MN/m range), loss factor η_b = 1.0.
 
-The damping is **viscous** (force = c·velocity), so its loss factor η = ωc/k grows with frequency. At
-100 Hz: η_pad = 2π·100·30e3/200e6 = 0.094 and η_ballast = 2π·100·160e3/100e6 = 1.0. The pad reaches the
-usual η ≈ 0.25 at about 265 Hz and 0.35 at the rail-on-pad resonance (≈ 370 Hz for 60E1). The ballast's
-c_b is chosen for the loss factor of about 1 that REFERENCES §8 quotes (Thompson 2009), at 100 Hz, where
-the wheel/track (P2) and full-track resonances lie; it is at the top of the published viscous values
-(60–165 kN·s/m), and it makes the P2 resonance of a coach on this track about 20 % damped.
+The damping is **hysteretic** (a constant loss factor: the complex stiffness k(1 + iη sign ω), the same
+dissipation per cycle at every frequency, as pads and ballast are measured), and ``c_pad = c_b = 0``.
+A viscous damper's loss factor ωc/k would grow with frequency instead: one set for η at 100 Hz damps the
+full-track resonance too little below it and the rail's waves at 1–2 kHz 4–7 times too much. Where a
+model needs a viscous damper (a lumped track, which a time-domain simulation integrates), the loss factor
+becomes its equivalent at 100 Hz, c = η k/(2π·100 Hz) (:func:`.continuous.viscous_equivalent`): 80 kN·s/m
+per pad and 159 kN·s/m per half sleeper of ballast, where the P2 and full-track resonances lie.
 
 ``"slab"`` — slab track with a resilient baseplate fastening (Rheda-type spacing):
 
 * d = 0.65 m fastening spacing;
-* k_pad = 60 MN/m for the whole fastening (rail pad + baseplate pad, dynamic), c_pad = 20 kN·s/m
-  (η = 0.21 at 100 Hz);
+* k_pad = 60 MN/m for the whole fastening (rail pad + baseplate pad, dynamic), η_pad = 0.2, c_pad = 0;
 * m_s = 0 — no sleeper mass: the fastening sits on the slab;
-* k_b = 1e11 N/m, c_b = 0 — a numerical stand-in for the rigid slab (1700 × the fastening stiffness, so
-  the two-layer series stiffness is 0.06 % below k_pad). Evaluate with ``layers=1`` for an exactly rigid
-  slab (pad only).
+* k_b = 1e11 N/m, c_b = 0, η_b = 0 — a numerical stand-in for the rigid slab (1700 × the fastening
+  stiffness, so the two-layer series stiffness is 0.06 % below k_pad). Evaluate with ``layers=1`` for an
+  exactly rigid slab (pad only).
 
 :func:`track_parameters` merges a rail and a support into the dict that every function of
-:mod:`.continuous` takes: ``EI, m_r, kGA, rhoI, d, k_pad, c_pad, m_s, k_b, c_b``.
+:mod:`.continuous` takes: ``EI, m_r, kGA, rhoI, d, k_pad, c_pad, m_s, k_b, c_b, eta_pad, eta_b`` (a dict
+without the loss factors is a viscous support: they default to 0).
 """
 
 from __future__ import annotations
@@ -92,15 +94,17 @@ _ALIASES = {"UIC60": "60E1", "60E1": "60E1", "54E1": "54E1"}
 RAIL_SECTIONS: tuple[str, ...] = ("60E1", "UIC60", "54E1")
 
 _SUPPORTS = {
-    "ballasted": {"d": 0.6, "k_pad": 200e6, "c_pad": 30e3, "m_s": 150.0, "k_b": 100e6, "c_b": 160e3},
-    "slab": {"d": 0.65, "k_pad": 60e6, "c_pad": 20e3, "m_s": 0.0, "k_b": 1e11, "c_b": 0.0},
+    "ballasted": {"d": 0.6, "k_pad": 200e6, "c_pad": 0.0, "m_s": 150.0, "k_b": 100e6, "c_b": 0.0,
+                  "eta_pad": 0.25, "eta_b": 1.0},
+    "slab": {"d": 0.65, "k_pad": 60e6, "c_pad": 0.0, "m_s": 0.0, "k_b": 1e11, "c_b": 0.0, "eta_pad": 0.2, "eta_b": 0.0},
 }
 
 #: Support preset names accepted by :func:`support_preset` and :func:`track_parameters`.
 SUPPORTS: tuple[str, ...] = tuple(_SUPPORTS)
 
 #: The keys of a track parameter dict (:func:`track_parameters`), in order.
-TRACK_KEYS: tuple[str, ...] = ("EI", "m_r", "kGA", "rhoI", "d", "k_pad", "c_pad", "m_s", "k_b", "c_b")
+TRACK_KEYS: tuple[str, ...] = ("EI", "m_r", "kGA", "rhoI", "d", "k_pad", "c_pad", "m_s", "k_b", "c_b", "eta_pad",
+                                "eta_b")
 
 
 def rail_section(name: str) -> dict:
