@@ -110,10 +110,10 @@ _ISO_PARAMS = {
     "Wb": _IsoParams(0.4, 100.0, 16.0, 16.0, 0.55, 2.5, 0.9, 4.0, 0.95, 1.024),
     # motion sickness, vertical (ISO 2631-1 Annex D): band 0.08–0.63 Hz, no a–v transition numerator
     "Wf": _IsoParams(0.08, 0.63, _INF, 0.25, 0.86, 0.0625, 0.80, 0.10, 0.80, 1.0),
-    # Wb of EN 12299:2009 (railway ride comfort), as recalled by REFERENCES §9 and the domain review: the
-    # ISO 2631-4 structure with Q4 = 0.63, Q5 = Q6 = 0.80 (K as ISO). Not checked against the standard's
-    # text here (it is not in the references); the review's own evaluation of the two sets, −8 % at 4 Hz
-    # and +8 % at 10 Hz relative to ISO 2631-4, is what tests/test_comfort.py pins.
+    # Wb of EN 12299:2009 (railway ride comfort), as recalled in the literature: the ISO 2631-4 structure
+    # with Q4 = 0.63, Q5 = Q6 = 0.80 (K as ISO). Not checked against the standard's text (which is not
+    # public); the two sets differ by −8 % at 4 Hz and +8 % at 10 Hz relative to ISO 2631-4, which
+    # tests/test_comfort.py pins.
     "Wb_EN12299": _IsoParams(0.4, 100.0, 16.0, 16.0, 0.63, 2.5, 0.80, 4.0, 0.80, 1.024),
 }
 #: The vertical railway weighting by standard: ``{standard: weighting name}`` (``wb_rms`` takes ``standard:``).

@@ -16,8 +16,12 @@ from .._compile.cache import identified_program, program_identity
 from .._compile.flags import once_program_options
 from ..assembly import gravity_load, with_speed
 from ..hunting import critical_speed_bounded
-from ..outputs import Output, outputs, outputs as make_outputs
-from ..response import DEFAULT_F_HZ, reported_response, response_notes, response_outputs, response_summary
+from ..outputs import Output
+from ..outputs import outputs
+from ..outputs import outputs as make_outputs
+from ..response import (DEFAULT_F_HZ, reported_response, response_notes,
+                        response_outputs, response_summary)
+from ..superstructure import per_seat, track_parameters
 from .case import GRAVITY
 from .constraints import MODE_SHARE, structural_dofs
 from .problem import Problem
@@ -26,7 +30,7 @@ from .problem import Problem
 #: that bound: stable on the whole bracket).
 CRITICAL_SPEED_REPORT_FACTOR = 4.0
 
-__all__ = ["TradeOffTable", "PreparedReport", "case_params", "frf_grid", "frf_curves"]
+__all__ = ["TradeOffTable", "PreparedReport", "case_params", "frf_grid", "frf_curves", "lumped_track_rows"]
 
 
 class PreparedReport:
@@ -285,8 +289,6 @@ def lumped_track_rows(p, wheelset_load, section: str, support: str, rails: int) 
     ``section`` at the ``support`` preset's spacing), the track stiffness per rail, and the Winkler statics
     under one wheel (the wheelset's static load over the rails): the rail's bending moment P/(4β) and the
     most loaded seat's force Pβd/2 (Hetényi). Rows ``(name, unit, better, value)``."""
-    from ..superstructure import per_seat, track_parameters
-
     tp = track_parameters(section, support)
     ps = {k: float(v) for k, v in per_seat(p["pad_1.k"], p["ballast_1.k"], tp, rails).items()}
     wheel = float(wheelset_load) / rails
