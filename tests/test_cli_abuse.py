@@ -127,3 +127,19 @@ def test_optimize_refuses_a_job_that_cannot_fit_before_compiling(tmp_path):
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert "design.optimizer.starts" in lines[0] and "--starts" in lines[0] and "GB" in lines[0]
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_heartbeat_speaks_while_a_silent_stage_runs_and_stops_after():
+    """trackopt.cli.Heartbeat: a line every interval until stopped (the optimiser's cold compilation),
+    none after."""
+    import time as _time
+
+    from trackopt.cli import Heartbeat
+
+    lines = []
+    with Heartbeat(lambda t: f"working {t:.1f}", every_s=0.05, out=lines.append):
+        _time.sleep(0.3)
+    n = len(lines)
+    _time.sleep(0.2)
+    assert n >= 3 and len(lines) == n
+    assert lines[0].startswith("working 0.")

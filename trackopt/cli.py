@@ -19,7 +19,7 @@ from ._compile.flags import configure_xla_cpu
 from .errors import ConfigError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_WRITE_FAILED", "WRITE_ERRNOS", "main_wrapper", "run", "say",
-           "ProgressBar", "enable_compilation_cache"]
+           "Heartbeat", "ProgressBar", "enable_compilation_cache"]
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
@@ -33,6 +33,37 @@ WRITE_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPER
 def say(msg: str) -> None:
     """A progress or status line on stderr (stdout carries the tables)."""
     print(msg, file=sys.stderr, flush=True)
+
+
+class Heartbeat:
+    """A line every ``every_s`` seconds while a silent stage runs (a compilation), until :meth:`stop`:
+    ``message(elapsed_s)`` gives the line. A daemon thread; ``with Heartbeat(...):`` stops it on leaving.
+
+    >>> with Heartbeat(lambda t: f"still working ({t:.0f} s)", every_s=60.0):
+    ...     pass
+    """
+
+    def __init__(self, message: Callable[[float], str], every_s: float = 20.0, out: Callable[[str], None] = say):
+        import threading
+
+        self._message, self._every, self._out = message, float(every_s), out
+        self._stop = threading.Event()
+        self._t0 = time.perf_counter()
+        self._thread = threading.Thread(target=self._run, name="trackopt-heartbeat", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._every):
+            self._out(self._message(time.perf_counter() - self._t0))
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def __enter__(self) -> "Heartbeat":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
 
 
 def main_wrapper(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:

@@ -12,7 +12,7 @@ import os
 import re
 
 from . import interrupts
-from .cli import enable_compilation_cache, run, say
+from .cli import Heartbeat, enable_compilation_cache, run, say
 from .config import load
 from .design import check_gradients, gradient_summary, optimize, problem
 from .design.driver import check_memory
@@ -76,9 +76,14 @@ def main(argv: list[str] | None = None) -> int:
     with locked(out, "optimize run"):  # before the work: a second run into this folder is refused at once
         variants = f" on {len(pr.parts)} variants of the vehicle" if pr.variants else ""
         say(f"optimising {len(pr.variables)} variables, {len(pr.constraint_labels)} constraint entries, "
-            f"{pr.n_cases} load case(s){variants}, {n_starts} starts (compiling on first use) ...")
+            f"{pr.n_cases} load case(s){variants}, {n_starts} starts (compiling on first use; the compilation "
+            f"cache keeps the programs for the next run) ...")
+        # until the first outer iteration reports, a line every 20 s: a cold compilation is silent for minutes
+        beat = Heartbeat(lambda t: f"  still preparing the first iteration ({t:.0f} s): compiling the "
+                                   "objective's and constraints' value and gradient, or running it the first time")
 
         def progress(entry):
+            beat.stop()
             say(f"  outer {entry['outer']:>2}/{pr.driver.outer_iterations}: objective {entry['objective']:.6g}, "
                 f"max violation {entry['max_violation']:.2e}, feasible starts {entry['feasible_starts']}/{n_starts}")
 
@@ -86,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             # until the first outer iteration an interrupt loses nothing: it acts at once, even in a compilation;
             # once a design exists (interrupts.note_result) the optimiser stops and returns it
-            with interrupts.abandonable(NOTHING):
+            with interrupts.abandonable(NOTHING), beat:
                 result = optimize(model, seed=args.seed, starts=args.starts, progress=progress, problem=pr)
             with interrupts.deferred():  # the report and the save of a computed result are not interrupted
                 print(result.table())
