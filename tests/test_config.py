@@ -362,3 +362,19 @@ def test_every_frequency_input_reads_hz_and_rad_s_alike(where, in_hz, in_rad_s, 
             "objective band": _objective_band}.get(where, _harmonic_wavelength)
     np.testing.assert_allclose(read(in_hz), expected, rtol=1e-12)
     np.testing.assert_allclose(read(in_rad_s), expected, rtol=1e-12)
+
+
+def test_a_nominal_speed_outside_the_operating_band_is_refused():
+    with pytest.raises(ConfigError, match=r"scenario.speed.nominal: expected a speed inside the operating band "
+                                          r"100-300 km/h, got 400 km/h"):
+        from_dict({"vehicle": {"template": "one_dof", "parameters": {"M": 1.0, "K": 1.0}},
+                   "scenario": {"speed": {"nominal": "400 km/h", "min": "100 km/h", "max": "300 km/h"}}})
+
+
+def test_the_repr_of_a_model_and_of_an_analysis_is_one_line(ice):
+    from trackopt.analysis import analyze
+
+    text = repr(ice)
+    assert "\n" not in text and len(text) < 200 and "10 DOF" in text
+    text = repr(analyze(ice))
+    assert "\n" not in text and len(text) < 200 and "response at 300 km/h" in text

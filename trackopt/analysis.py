@@ -87,6 +87,14 @@ class Analysis:
     curves: ResponseCurves | None = None  # what the response figures draw
     hunting_curves: HuntingCurves | None = None  # the roots against speed (models with creep)
 
+    def __repr__(self) -> str:  # a line; str() is the report table
+        parts = [f"{len(self.undamped_modes)} undamped modes", f"{len(self.complex_modes)} complex modes"]
+        if self.response is not None and "speed_m_s" in self.response:
+            parts.append(f"response at {self.response['speed_m_s'] * 3.6:.0f} km/h")
+        if self.hunting is not None:
+            parts.append("critical speed")
+        return f"Analysis({self.model.name!r}: {', '.join(parts)}; print() it for the report)"
+
     # ----- machine-readable -----------------------------------------------------------------------
     def to_json(self) -> dict:
         """The JSON object of ``analyze --json``."""

@@ -636,6 +636,9 @@ def _scenario(raw, path) -> Scenario:
             raise ConfigError(f"{path}.speed.{key}", f"expected a positive speed, got {v:g} m/s")
     if vmin > vmax:
         raise ConfigError(f"{path}.speed.min", f"expected min <= max, got {vmin:g} > {vmax:g} m/s")
+    if not vmin <= nominal <= vmax:
+        raise ConfigError(f"{path}.speed.nominal", f"expected a speed inside the operating band "
+                                                   f"{vmin * 3.6:.4g}-{vmax * 3.6:.4g} km/h, got {nominal * 3.6:.4g} km/h")
     excitations = []
     raw_exc = raw.get("excitations") or []
     if not isinstance(raw_exc, list):

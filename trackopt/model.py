@@ -147,6 +147,12 @@ class Model:
     def __post_init__(self):
         object.__setattr__(self, "_matrices", compiled_assembly(self.network))
 
+    def __repr__(self) -> str:  # a line, not the network and every parameter (a notebook cell would flood)
+        where = f", template={self.template!r}" if self.template else ""
+        source = f", source={self.source!r}" if self.source else ""
+        return (f"Model({self.name!r}{where}, {self.n_dof} DOF ({self.n_massless} massless), "
+                f"{len(self.params)} parameters{source})")
+
     # ----- structure ---------------------------------------------------------------------------
     @property
     def dof_names(self) -> tuple[str, ...]:
