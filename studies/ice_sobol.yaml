@@ -4,7 +4,7 @@
 # Sensitivities at the config's values: python -m trackopt.study studies/ice_sobol.yaml --sensitivity
 study:
   name: ICE3 coach suspension, Sobol DOE
-  config: ../configs/ice.yaml
+  config: ../configs/ice_source.yaml
   design:
     type: sobol
     n: 1024

@@ -425,3 +425,15 @@ def test_the_study_fingerprint_holds_the_model_and_the_trackopt_version(monkeypa
     assert base != store.fingerprint({"a": 1}, "text", other)
     monkeypatch.setattr(store, "__version__", "999")  # another trackopt version
     assert base != store.fingerprint({"a": 1}, "text", model)
+
+
+@pytest.mark.parametrize("name", ["ice_sobol.yaml", "paper_wagon_kd.yaml", "paper_wagon_kk.yaml"])
+def test_the_shipped_study_files_load_against_their_configs(name):
+    """Every study the README tells a user to run reads (its config, its parameters and outputs) without
+    running it: a study file naming a parameter its config no longer has fails here, not in a user's hands."""
+    from trackopt.study.definition import load_study
+
+    from conftest import ROOT
+
+    study = load_study(ROOT / "studies" / name)
+    assert study.design is not None
