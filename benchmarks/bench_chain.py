@@ -1,4 +1,4 @@
-"""How a design run's cost grows with model size: the reliability review's N-body chain.
+"""How a design run's cost grows with model size: an N-body chain.
 
 N bodies of 5 t in a vertical chain (body 0 on the track through a 4 MN/m, 30 kN·s/m primary; each next
 body on the one before through k_link, c_link), the link spring and damper as the design variables, the
@@ -6,8 +6,8 @@ RMS acceleration of the last body on FRA class 4 at 120 km/h as the objective, r
 the first mode, ζ ≥ 0.02 and stability as constraints, 128 frequencies, 2 starts, 3 × 30 iterations.
 Each size runs ``python -m trackopt.optimize`` in a fresh process with an empty compilation cache (what a
 user's first run costs), and the table prints wall time, peak memory and the ratios between sizes side
-by side. The review measured 128 s / 4.1 GB for 25 bodies and 599 s / 21 GB for 50 (issue 17's target:
-50 bodies within 2 GB and a few minutes).
+by side. The target: 50 bodies within 2 GB and a few minutes on a 2-core machine (a model of that size
+must fit a laptop); the current figures are in benchmarks/README.md.
 
     python benchmarks/bench_chain.py [N ...]        # default 10 25 50
 """
@@ -82,8 +82,7 @@ def main(sizes=(10, 25, 50)):
               f"{r['n'] / first['n']:10.2f}")
     big = [r for r in rows if r["n"] >= 50]
     for r in big:
-        print(f"{r['n']} bodies: {'within' if r['rss_gb'] <= 2.0 else 'ABOVE'} the 2 GB target "
-              f"(review: 50 bodies 599 s / 21 GB)")
+        print(f"{r['n']} bodies: {'within' if r['rss_gb'] <= 2.0 else 'ABOVE'} the 2 GB target")
     return 0 if all(r["rc"] == 0 for r in rows) else 1
 
 

@@ -1,4 +1,5 @@
-"""Gradient cost against forward cost of the design objective and constraints (issue target: ≤ 4×).
+"""Gradient cost against forward cost of the design objective and constraints (target: ≤ 4×, the
+cost of a reverse-mode gradient over the forward pass that makes gradient-based design pay off).
 
 For each config's design problem, on the optimiser's starts (``design.optimizer.starts``, the baseline
 and a Latin hypercube), times side by side in one process, warm (compile excluded, reported apart):

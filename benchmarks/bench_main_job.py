@@ -74,7 +74,7 @@ def main(argv=None):
         print(f"{kind:>6} {b['wall'] / a['wall']:19.2f}× {b['optimiser'] / a['optimiser']:11.2f}× "
               f"{b['first'] / a['first']:11.2f}× {b['evaluations']:>6} / {a['evaluations']:<6} {b['calls']:>6} / {a['calls']:<6}")
     rel = abs(rows[(this, 'cold')]['objective'] - rows[(ref, 'cold')]['objective']) / abs(rows[(ref, 'cold')]['objective'])
-    print(f"objective: relative difference {rel:.1e} (the issue's bar: 1e-6)")
+    print(f"objective: relative difference {rel:.1e} (the bar: 1e-6, the optimiser's own tolerance)")
 
 
 if __name__ == "__main__":

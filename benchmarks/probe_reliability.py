@@ -246,7 +246,7 @@ def flexible_ice(c: Ctx, modes, name="flex.yaml", **params):
 
 
 def kd_study(c: Ctx, k_points=60, d_points=50, chunk=200, fmt="csv") -> str:
-    """The wagon's K_w × D_w grid study (the review's reference study), written into the probe's folder."""
+    """The wagon's K_w × D_w grid study (a reference study), written into the probe's folder."""
     return c.write("kd.yaml", {"study": {"config": WAGON, "design": {"type": "grid", "parameters": {
         "K_w": {"min": "750 kN/m", "max": "3000 kN/m", "points": k_points},
         "D_w": {"min": "10 kN*s/m", "max": "150 kN*s/m", "points": d_points}}},
@@ -668,7 +668,7 @@ def _(c):
     return bad or ("a folder was created under HOME" if os.path.exists(c.path("nonexistent")) else None)
 
 
-# --- the earlier reviews' defects, still held ---
+# --- bad input files, kills and resumes ---
 @probe("R1", "an alias bomb, /dev/zero, non-UTF-8, a duplicate key are refused in one line")
 def _(c):
     bomb = ['a: &a ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']

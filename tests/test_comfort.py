@@ -46,7 +46,7 @@ ISO_TABLE = {
     "Wd": (0.4, 100, 2, 2, 0.63, None, None, None, None, 1.0),
     "Wb": (0.4, 100, 16, 16, 0.55, 2.5, 0.9, 4, 0.95, 1.024),
     "Wf": (0.08, 0.63, None, 0.25, 0.86, 0.0625, 0.80, 0.10, 0.80, 1.0),  # REFERENCES §9 (ISO 2631-1)
-    # EN 12299 Wb as REFERENCES §9 and the domain review recall it: ISO 2631-4's with Q4 0.63, Q5 = Q6 0.80
+    # EN 12299 Wb as the literature recalls it: ISO 2631-4's with Q4 0.63, Q5 = Q6 0.80
     "Wb_EN12299": (0.4, 100, 16, 16, 0.63, 2.5, 0.80, 4, 0.80, 1.024),
 }
 
@@ -300,8 +300,8 @@ def test_categories_reject_nan():
 # --- EN 12299 Wb, N_MV from time histories and its frequency-domain approximation -----------------------
 
 
-def test_en12299_wb_differs_from_iso_2631_4_as_the_review_evaluates():
-    # Reference: the domain review's own evaluation of the two recalled filter sets (EN 12299:2009
+def test_en12299_wb_differs_from_iso_2631_4_by_the_recalled_parameters():
+    # Reference: an evaluation of the two recalled filter sets by hand (EN 12299:2009
     # Q4 0.63, Q5 = Q6 0.80 against ISO 2631-4 Q4 0.55, Q5 0.90, Q6 0.95): −8 % at 4 Hz, +8 % at 10 Hz
     # (rounded to whole per cent); the ISO set itself is pinned by the REFERENCES check values above.
     from trackopt.comfort import WB_STANDARDS

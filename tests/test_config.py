@@ -46,7 +46,7 @@ def write(tmp_path, text, name="ice_source.yaml"):
 @pytest.mark.parametrize(
     "text, message",
     [
-        # wrong dimension (the issue's own example)
+        # wrong dimension (a mass given for a stiffness)
         (ice_with("    k_s: 40 t\n"), "ice_source.yaml: vehicle.parameters.k_s: expected a stiffness (N/m), got '40 t'"),
         # misspelt key, nearest suggested
         (ice_with("    k_ss: 0.7 MN/m\n"), "ice_source.yaml: vehicle.parameters.k_ss: unknown key 'k_ss' (did you mean 'k_s'?)"),

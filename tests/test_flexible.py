@@ -45,7 +45,7 @@ def test_frequencies_and_shapes_match_a_finite_element_beam():
     w_fe, shapes, x = _fe_free_free()
     # the FE model's own error: discretisation (h⁴) and the eigen-solver's round-off, ~1e-7 here
     np.testing.assert_allclose(np.asarray(free_free_frequencies_rad_s(EI, MU, L, 3)), w_fe, rtol=1e-6)
-    # f1 = 4.730²/(2πL²)·√(EI/μ) (the closed form)
+    # f1 = 4.730²/(2πL²)·√(EI/μ) (the free–free beam's closed form)
     assert float(free_free_frequencies_rad_s(EI, MU, L, 1)[0]) / (2 * np.pi) == pytest.approx(
         4.730040744862704**2 / (2 * np.pi * L**2) * math.sqrt(EI / MU), rel=1e-14)
     for k in range(3):
