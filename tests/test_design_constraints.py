@@ -24,6 +24,13 @@ from trackopt.errors import ConfigError
 
 from conftest import wagon_design
 
+def _assert_first_variable_gradient(fun, theta, rtol):
+    """jax.jacfwd of ``fun`` in the first design variable against central differences, relative step 1e-6."""
+    h = 1e-6 * float(theta[0])
+    fd = (np.asarray(fun(theta + h)) - np.asarray(fun(theta - h))) / (2 * h)
+    np.testing.assert_allclose(np.asarray(jax.jacfwd(fun)(theta))[:, 0], fd, rtol=rtol)
+
+
 # ----- frequency_window on a single-DOF oscillator ------------------------------------------------------
 M, K = 2.0, 800.0  # ω_n = 20 rad/s
 
@@ -142,10 +149,7 @@ def test_travel_envelope_is_sag_from_the_reference_case_plus_k_sigma(wagon):
         {"type": "travel_envelope", "element": "secondary", "clearance": "0.2 m", "levelled": True}]))
     np.testing.assert_allclose(np.asarray(levelled.evaluate(theta)["value"])[:, 0], 3 * sigma, rtol=1e-12)
     # gradient in K_w against central differences
-    fun = lambda t: pr.evaluate(t)["g"][:, 0]  # noqa: E731
-    h = 1e-6 * float(theta[0])
-    fd = (np.asarray(fun(theta + h)) - np.asarray(fun(theta - h))) / (2 * h)
-    np.testing.assert_allclose(np.asarray(jax.jacfwd(fun)(theta))[:, 0], fd, rtol=1e-6)
+    _assert_first_variable_gradient(lambda t: pr.evaluate(t)["g"][:, 0], theta, rtol=1e-6)
 
 
 @pytest.mark.slow
@@ -189,10 +193,7 @@ def test_max_ratio_is_relative_to_the_baseline_of_each_case(wagon):
     t2 = theta * 1.5
     np.testing.assert_allclose(np.asarray(pr.evaluate(t2)["g"])[:, 0],
                                np.asarray(ref.evaluate(t2)["terms"])[:, 0] / (1.05 * base) - 1, rtol=1e-12)
-    fun = lambda t: pr.evaluate(t)["g"][:, 0]  # noqa: E731
-    h = 1e-6 * float(theta[0])
-    fd = (np.asarray(fun(theta + h)) - np.asarray(fun(theta - h))) / (2 * h)
-    np.testing.assert_allclose(np.asarray(jax.jacfwd(fun)(theta))[:, 0], fd, rtol=1e-5)
+    _assert_first_variable_gradient(lambda t: pr.evaluate(t)["g"][:, 0], theta, rtol=1e-5)
 
 
 @pytest.mark.slow
@@ -239,10 +240,7 @@ def test_periodic_response_term_gradient_matches_finite_differences(wagon):
     pr = problem(wagon, design)
     assert pr.terms[0].label == "periodic peak acceleration car z (rail joints, cosine dips 5 mm x 1 m)"
     theta = jnp.asarray(pr.baseline_theta)
-    fun = lambda t: pr.evaluate(t)["terms"][:, 0]  # noqa: E731
-    h = 1e-6 * float(theta[0])
-    fd = (np.asarray(fun(theta + h)) - np.asarray(fun(theta - h))) / (2 * h)
-    np.testing.assert_allclose(np.asarray(jax.jacfwd(fun)(theta))[:, 0], fd, rtol=1e-5)
+    _assert_first_variable_gradient(lambda t: pr.evaluate(t)["terms"][:, 0], theta, rtol=1e-5)
 
 
 @pytest.mark.slow
