@@ -109,7 +109,7 @@ class TradeOffTable:
         self.f = f = np.geomspace(*DEFAULT_F_HZ)
         self.n_massive = n_massive = model.n_dof - model.n_massless
         # the reported body's modes, and every other body's below 20 Hz or overdamped (a bogie mode that no
-        # longer oscillates must show: band avoidance on its undamped frequency would say nothing)
+        # longer oscillates must show: it has no frequency for band avoidance to judge)
         self.body_dofs = body_dofs = list(range(n_massive))
         # static deflections: of the elements the design limits (static_deflection), else of every element
         # but the wheel–rail contacts (an air spring's m·g/k is no deflection: its pressure carries the load)

@@ -361,8 +361,8 @@ class OptimizationResult:
         dead = sorted({r["name"][:-4] for r in rows if r["name"].endswith(" f_d")
                        and any(not math.isfinite(x) for x in r["optimized"].values())})
         if dead:
-            lines.append("  OVERDAMPED in the optimum (no oscillation; band avoidance on their undamped frequency "
-                         "says nothing): " + ", ".join(dead))
+            lines.append("  OVERDAMPED in the optimum (no oscillation, so no frequency to keep out of a band: "
+                         "judge them by the forced response): " + ", ".join(dead))
         lines.extend(f"  {w}" for w in self.response_warnings)
         return lines
 
