@@ -28,7 +28,7 @@ import numpy as np
 
 import trackopt
 from trackopt import design
-from trackopt._compile.flags import hot_program_options
+from trackopt._compile.flags import program_options
 from trackopt.design import Box, sample_starts
 
 
@@ -63,9 +63,8 @@ def measure(path, repeat):
         shifted = jnp.maximum(0.0, lam + rho * g)
         return f + jnp.sum(shifted**2 - lam**2) / (2.0 * rho), (f, g)
 
-    # compiled as the optimiser compiles its evaluation (hot_program_options: XLA's faster-running
-    # emitters for a program that runs hundreds of times), the forward program alike
-    options = hot_program_options()
+    # compiled as the optimiser compiles its evaluation (program_options), the forward program alike
+    options = program_options()
     forward = jax.jit(jax.vmap(fg), compiler_options=options)
     vg = jax.jit(jax.vmap(jax.value_and_grad(lagrangian, has_aux=True)), compiler_options=options)
     n_con = int(jnp.atleast_1d(fg(z[0])[1]).shape[0])

@@ -45,11 +45,10 @@ out["user_flags"] = os.environ["XLA_FLAGS"]
 os.environ["XLA_FLAGS"] = ""
 os.environ["TRACKOPT_XLA_WORKAROUND"] = "0"
 out["opt_out"] = trackopt.configure_xla_cpu(fast_compile=True)
-out["opt_out_options"] = [flags.program_options(), flags.hot_program_options(), flags.once_program_options()]
+out["opt_out_options"] = [flags.program_options(), flags.once_program_options()]
 os.environ.pop("TRACKOPT_XLA_WORKAROUND")
 out["again"] = trackopt.configure_xla_cpu()
 out["program"] = flags.program_options()
-out["hot"] = flags.hot_program_options()
 out["once"] = flags.once_program_options()
 flags_now = os.environ["XLA_FLAGS"]
 os.environ["XLA_FLAGS"] = flags_now + " --xla_backend_optimization_level=2"
@@ -59,7 +58,7 @@ import jax, jax.numpy as jnp, numpy as np
 a = np.linspace(0.5, 2.0, 7)
 f = lambda x: jnp.sin(x) * jnp.exp(-x) / x
 ref = np.sin(a) * np.exp(-a) / a
-for key in ("program", "hot", "once"):
+for key in ("program", "once"):
     out[key + "_value_error"] = float(np.max(np.abs(np.asarray(jax.jit(f, compiler_options=out[key])(a)) - ref)))
 out["value_error"] = float(np.max(np.abs(np.asarray(jax.jit(f)(a)) - ref)))
 print(json.dumps(out))
@@ -97,19 +96,18 @@ def test_import_sets_only_the_hang_workaround_and_each_flag_in_its_jaxlib_range(
     assert out["user_flags"].count("xla_cpu_use_fusion_emitters") == 1
     assert "--xla_cpu_use_fusion_emitters=true" in out["user_flags"] and fusion not in out["user_added"]
     # TRACKOPT_XLA_WORKAROUND=0 turns every flag and option off; without it the workaround comes back
-    assert out["opt_out"] == [] and out["opt_out_options"] == [None, None, None]
+    assert out["opt_out"] == [] and out["opt_out_options"] == [None, None]
     assert out["again"] == [f for f in out["at_import"].split() if f]
-    # trackopt's own programs choose their emitters per program: the LLVM ones (faster to compile) for the
-    # ordinary programs, XLA's fusion emitters for the optimiser's value and gradient (run hundreds of times)
+    # trackopt's own programs, the optimiser's value and gradient included, use the LLVM emitters (faster to
+    # compile)
     assert out["program"] == ({"xla_cpu_use_fusion_emitters": False} if out["fast_range"] else None)
-    assert out["hot"] == ({"xla_cpu_use_fusion_emitters": True} if out["fast_range"] else None)
     # a large program compiled to run once (a baseline evaluation, a report) is also compiled with LLVM's
     # optimisation off, unless the user's XLA_FLAGS chose an optimisation level
     assert out["once"] == ({"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
                            if out["fast_range"] else None)
     assert out["once_user_level"] == out["program"]
     # programs compiled any of these ways compute what numpy does
-    for key in ("value_error", "program_value_error", "hot_value_error", "once_value_error"):
+    for key in ("value_error", "program_value_error", "once_value_error"):
         assert out[key] < 1e-15, key
 
 

@@ -6,6 +6,7 @@ equations (eqs 15–16) solved by Cramer's rule by hand; numpy solves of hand-bu
 second law for the whole vehicle; scipy.integrate.quad; central finite differences.
 """
 
+import contextlib
 import math
 
 import control
@@ -397,17 +398,20 @@ def test_track_frf_is_differentiable_in_speed(rigid):
 
 
 @pytest.mark.slow
-def test_track_frf_matches_a_dense_solve_with_its_forward_and_reverse_derivatives(ice):
+@pytest.mark.parametrize("dense", [False, True], ids=["sparse", "dense"])
+def test_track_frf_matches_a_dense_solve_with_its_forward_and_reverse_derivatives(ice, dense):
     """The FRF's fused solve (``linsolve.sparse_solve_rows``: elimination, substitution and output rows in
-    one loop) against numpy: Y = W Z⁻¹ F per frequency by ``np.linalg.solve``, two outputs at once; its
-    JVP in k_s and the gradient of Σ|Y|² against central differences of that numpy value."""
+    one loop), and the dense pivoted LU that programs traced inside ``frequency.dense_solves`` use, against
+    numpy: Y = W Z⁻¹ F per frequency by ``np.linalg.solve``, two outputs at once; its JVP in k_s and the
+    gradient of Σ|Y|² against central differences of that numpy value."""
     outs = outputs(ice, [("acceleration", "car", 0.0), ("displacement", "car", 8.0)])
     w = jnp.linspace(0.5, 2 * np.pi * 40, 24)
     speed = 50.0
     x = np.asarray(ice.wheel_positions())
 
     def frf(k_s):
-        return fr.track_frf(ice, outs, ice.parameters(k_s=k_s), speed, w)
+        with fr.dense_solves() if dense else contextlib.nullcontext():
+            return fr.track_frf(ice, outs, ice.parameters(k_s=k_s), speed, w)
 
     def dense(k_s):
         p = ice.parameters(k_s=k_s)

@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import frequency, hunting, modal
+from ._numerics.linsolve import dense_solves
 from .airspring import dynamic_stiffness, stiffness_limits
 from .io import write_set
 from .model import Model
@@ -361,8 +362,6 @@ def _resonance_speeds(model: Model, undamped: list[dict]) -> list[dict]:
     return rows
 
 
-
-
 def _response(model: Model, params: dict, f_hz=None) -> tuple[dict, ResponseCurves] | tuple[None, None]:
     """Transmissibility, RMS responses and ride comfort at the nominal speed (needs a scenario); and the
     curves of the response figures."""
@@ -373,7 +372,8 @@ def _response(model: Model, params: dict, f_hz=None) -> tuple[dict, ResponseCurv
     outs = response_outputs(model, rep)
     v = sc.speed_nominal_m_s
     f = np.geomspace(*DEFAULT_F_HZ) if f_hz is None else np.asarray(f_hz, float)
-    s = response_summary(model, params, v, f, rep=rep, outs=outs)
+    with dense_solves():  # computed once: the FRF solve that compiles fastest
+        s = response_summary(model, params, v, f, rep=rep, outs=outs)
     h = np.asarray(s.h)
     out = {
         "speed_m_s": v,
@@ -388,10 +388,11 @@ def _response(model: Model, params: dict, f_hz=None) -> tuple[dict, ResponseCurv
     # speed sweeps for the first harmonic of every excitation (paper fig. 4 generalised)
     speeds = np.linspace(max(0.3 * sc.speed_min_m_s, 1.0), 1.5 * sc.speed_max_m_s, 600)
     disp = outputs_of(model, [outs.outputs[0]])  # the body displacement alone, built once
-    sweeps = tuple(
-        SpeedSweep(e.name, e.wavelength_m, speeds,
-                   np.asarray(frequency.speed_sweep(model, disp, params, jnp.asarray(speeds), e.wavelength_m, 1))[:, 0])
-        for e in sc.excitations)
+    with dense_solves():
+        sweeps = tuple(
+            SpeedSweep(e.name, e.wavelength_m, speeds,
+                       np.asarray(frequency.speed_sweep(model, disp, params, jnp.asarray(speeds), e.wavelength_m, 1))[:, 0])
+            for e in sc.excitations)
     psd = None
     if s.psd is not None:
         rms = np.asarray(s.rms)

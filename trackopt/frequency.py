@@ -23,7 +23,10 @@ Numerics
 Matrix-level solves use a hand-unrolled, vectorised LU with partial pivoting over the frequency axis;
 model FRFs use elimination over the network's structural non-zeros (both in
 :mod:`trackopt._numerics.linsolve`), which beat batched LAPACK calls by a wide margin for the 2–20 DOF
-models here (``benchmarks/bench_frequency.py``). Derivatives reuse the factors (``dH = −H dZ H``). All
+models here (``benchmarks/bench_frequency.py``). Its program is unrolled over the non-zeros, so it compiles
+in time that grows with the model (seconds for the 20-DOF ICE). A program traced inside
+:func:`dense_solves` (a report's, an analysis's: compiled to run once) uses the dense pivoted LU instead,
+which compiles in about a second. Derivatives reuse the factors (``dH = −H dZ H``). All
 functions are pure JAX, jit-, vmap- and grad-able in the parameters and (where named) the speed; batch
 designs with :func:`batch_map`.
 """
@@ -39,7 +42,8 @@ import numpy as np
 
 from ._compile.staging import evaluate_now
 from ._numerics.batching import batch_map, chunked_under_vmap
-from ._numerics.linsolve import contract, dynamic_stiffness_nnw, input_matrix_nmw, solve, sparse_plan, sparse_solve_rows
+from ._numerics.linsolve import (DensePlan, contract, dense_active, dense_solve_rows, dense_solves, dynamic_stiffness_nnw,
+                                 input_matrix_nmw, solve, sparse_plan, sparse_solve_rows)
 from .aggregates import band_distance, soft_max
 from .assembly import assemble, matrices_of, network_of, wheel_positions, with_speed
 from .outputs import OutputSet, output_coefficients
@@ -61,11 +65,18 @@ __all__ = [
     "track_frf_points",
     "batch_map",
     "FRF_CHUNK",
+    "dense_solves",
 ]
 
 
-@functools.lru_cache(maxsize=128)
 def _plan(net):
+    """The solve's plan for ``net``: the sparse elimination's, or inside :func:`dense_solves` the dense one."""
+    plan = _sparse_plan(net)
+    return DensePlan(plan.n, plan.rhs_rows) if dense_active() else plan
+
+
+@functools.lru_cache(maxsize=128)
+def _sparse_plan(net):
     """The sparse elimination plan of a network, from its matrices at generic parameter values: an entry
     that is zero there is zero for every value (a lever arm that is the constant 0 stays 0; one that is a
     parameter does not)."""
@@ -249,7 +260,8 @@ def _peak_kernel(plan, mats, om, w, phase):
 def _outputs(plan, mats, om, w, F, U):
     """Y (p, nw, r) of the outputs ``om``, ``(Cq + iωCv − ω²Ca) Q + (Dq + iωDv − ω²Da) U``, for the solution
     of Z Q = F and the inputs U (m, nw, r); the solve and the Q rows in one fused loop."""
-    return (sparse_solve_rows(plan, mats.M, mats.C, mats.K, w, F, output_coefficients(om.Cq, om.Cv, om.Ca, w))
+    rows = dense_solve_rows if isinstance(plan, DensePlan) else sparse_solve_rows
+    return (rows(plan, mats.M, mats.C, mats.K, w, F, output_coefficients(om.Cq, om.Cv, om.Ca, w))
             + contract(output_coefficients(om.Dq, om.Dv, om.Da, w), U))
 
 

@@ -22,10 +22,11 @@ for a version that might not have it). The CLIs and the test suite, whose proces
 programs alone, set the same choice process-wide (``configure_xla_cpu(fast_compile=True)``), which also
 covers the operations they run outside ``jit``.
 
-The exception is a program compiled once and run hundreds of times: the optimiser's value and gradient,
-which the LLVM emitters run 30–70 % slower (``benchmarks/bench_gradient.py``). It is compiled with the
-fusion emitters (:func:`hot_program_options`). At the other end, a large program compiled to run once (a
-report's modes and responses) is compiled with LLVM's optimisation off as well (:func:`once_program_options`):
+The optimiser's value and gradient, compiled once and run hundreds of times, is one of them: on the ICE
+design problem (air springs, damper end bushes, flexible body) the LLVM emitters compile it in 14 s instead
+of 39 s and run it as fast (61 against 69 ms for 4 starts); on the small problems they run it up to 40 %
+slower, 1–2 ms a call: under a second over a design run (``benchmarks/bench_gradient.py``). At the other
+end, a large program compiled to run once (a report's modes and responses) is compiled with LLVM's optimisation off as well (:func:`once_program_options`):
 it compiles in less than half the time and runs in a few more milliseconds.
 
 Several CPU devices (``--xla_force_host_platform_device_count``): on jaxlib 0.10.2 two devices that run
@@ -41,7 +42,7 @@ import os
 import sys
 import warnings
 
-__all__ = ["configure_xla_cpu", "program_options", "hot_program_options", "once_program_options",
+__all__ = ["configure_xla_cpu", "program_options", "once_program_options",
            "cpu_devices_one_at_a_time", "AFFECTED_JAXLIB", "FAST_COMPILE_JAXLIB", "OPT_OUT_ENV"]
 
 #: jaxlib versions with the hang: [first, first unaffected).
@@ -103,14 +104,6 @@ def program_options() -> dict | None:
     times: a model's matrices, an eigen-solve, a response): the LLVM emitters, which compile faster. None
     (XLA's defaults) outside :data:`FAST_COMPILE_JAXLIB` or when the flags are opted out of."""
     return {"xla_cpu_use_fusion_emitters": False} if _compile_options_apply() else None
-
-
-def hot_program_options() -> dict | None:
-    """``compiler_options`` for ``jax.jit`` of a program that runs many times after one compilation (the
-    optimiser's value and gradient): XLA's fusion emitters, whose programs run faster, also in a process
-    that compiles with the LLVM emitters (:func:`configure_xla_cpu` with ``fast_compile``). None (XLA's
-    defaults) on other versions, where the option may not exist, or when the flags are opted out of."""
-    return {"xla_cpu_use_fusion_emitters": True} if _compile_options_apply() else None
 
 
 def once_program_options() -> dict | None:

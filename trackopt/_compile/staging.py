@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._numerics.linsolve import traced_dense
 from .cache import cached_program, shape_structs
 from .flags import once_program_options, program_options
 
@@ -76,10 +77,12 @@ def jit_entry(*static_argnames: str):
 def compile_now(fn, *args, identity: str | None = None):
     """``fn`` compiled ahead of time for arguments shaped like ``args`` (concrete or ShapeDtypeStructs):
     an executable that can be called with concrete arguments, also from inside a trace. It computes
-    constants and reports, so it is compiled to run once (:func:`~trackopt._compile.flags.once_program_options`).
-    With ``identity``, a string that determines ``fn``, the program is traced once per machine
+    constants and reports, so it is compiled to run once (:func:`~trackopt._compile.flags.once_program_options`),
+    its model FRFs traced with the dense solves that compile fastest (:func:`~trackopt.frequency.dense_solves`;
+    a jitted ``fn`` whose trace JAX already holds keeps that trace). With ``identity``, a string that determines ``fn``, the program is traced once per machine
     (:func:`~trackopt._compile.cache.cached_program`)."""
     options = once_program_options()
+    fn = traced_dense(fn)
     program = (jax.jit(fn, compiler_options=options) if identity is None
                else cached_program(fn, args, identity, compiler_options=options))
     return program.lower(*shape_structs(args)).compile()

@@ -6,10 +6,16 @@
 * :func:`sparse_plan` / :func:`sparse_solve` — Gaussian elimination over the structurally non-zero
   entries of a network's matrices, in a greedy minimum-degree order, without pivoting; differentiated
   as a ``lax.custom_linear_solve`` that reuses the factors.
+* :class:`DensePlan` / :func:`dense_solve_rows` — :func:`solve`'s pivoted LU for a network's FRF, for
+  programs compiled to run once: the sparse elimination compiles in time that grows with its fill-in
+  (the 20-DOF ICE's report programs 5–20 s), the dense LU in O(n) operations, and for one design it runs
+  in milliseconds.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import functools
 
@@ -17,8 +23,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["solve", "SparsePlan", "sparse_plan", "sparse_solve", "sparse_solve_rows", "contract", "dynamic_stiffness_nnw",
-           "input_matrix_nmw"]
+__all__ = ["solve", "SparsePlan", "sparse_plan", "sparse_solve", "sparse_solve_rows", "DensePlan", "dense_solve_rows",
+           "dense_solves", "dense_active", "traced_dense",
+           "contract", "dynamic_stiffness_nnw", "input_matrix_nmw"]
 
 
 def _abs1(z):
@@ -349,6 +356,59 @@ def sparse_solve_rows(plan: SparsePlan, M, C, K, w, F, W):
 def _sparse_solve_rows_jvp(plan, primals, tangents):
     y, dy = jax.jvp(lambda M, C, K, w, F, W: contract(W, sparse_solve(plan, M, C, K, w, F)), primals, tangents)
     return _batch_first(y), dy
+
+
+_DENSE = contextvars.ContextVar("trackopt_dense_solves", default=False)
+
+
+@contextlib.contextmanager
+def dense_solves():
+    """Model FRFs traced inside this context solve with a dense pivoted LU (:func:`dense_solve_rows`)
+    instead of the sparse elimination: for a program compiled to run once or a few times (a report, an
+    analysis), whose compilation the unrolled elimination would dominate. The same numbers to rounding.
+    The choice is made when a function is traced and is part of the traced program's static arguments (the
+    plan), so a program traced outside the context keeps the sparse solve."""
+    token = _DENSE.set(True)
+    try:
+        yield
+    finally:
+        _DENSE.reset(token)
+
+
+def dense_active() -> bool:
+    """Whether :func:`dense_solves` is active (at trace time)."""
+    return _DENSE.get()
+
+
+def traced_dense(fn):
+    """``fn`` run inside :func:`dense_solves`: jitted, its program is traced with the dense solves."""
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        with dense_solves():
+            return fn(*args, **kwargs)
+
+    return call
+
+
+@dataclasses.dataclass(frozen=True)
+class DensePlan:
+    """The size of a network's dynamic stiffness and the rows the track inputs load, for
+    :func:`dense_solve_rows` (the stand-in for a :class:`SparsePlan` where the solve is dense)."""
+
+    n: int
+    rhs_rows: frozenset
+
+
+def dense_solve_rows(plan: DensePlan, M, C, K, w, F, W):
+    """:func:`sparse_solve_rows` by the pivoted, vectorised LU of :func:`solve` (one array operation per
+    elimination step, over every entry of the trailing block: a program of O(n) operations, where the
+    sparse elimination's grows with the fill-in): ``F`` dict row -> (nw, r), ``W`` (p, n, nw); returns
+    (p, nw, r). Not a LAPACK call: LAPACK's LU in a report's thread beside the optimiser's program (which
+    runs LAPACK's eigen-solver) hangs jaxlib 0.10.2, every thread parked."""
+    shape = next(iter(F.values())).shape  # (nw, r)
+    rhs = jnp.stack([F[i] + 0j if i in F else jnp.zeros(shape, complex) for i in range(plan.n)])
+    return _batch_first(contract(W, solve(dynamic_stiffness_nnw(M, C, K, w), rhs)))
 
 
 def _factored_tangent_solve(plan: SparsePlan, factors, M, C, K, w, b):

@@ -43,7 +43,7 @@ import numpy as np
 import optax
 
 from .. import interrupts
-from .._compile.flags import hot_program_options, once_program_options
+from .._compile.flags import once_program_options, program_options
 from .._compile.cache import cached_program, program_identity
 
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
@@ -391,9 +391,8 @@ def minimize(
     if settings.method == "lbfgs":
         # One compiled program: L, ∇L, f and g of every start, with (λ, ρ) as arguments, so that every
         # outer iteration reuses it.
-        # It runs hundreds of times, so XLA compiles it with its faster-running emitters (hot_program_options).
         evaluation = jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg), has_aux=True))
-        options = hot_program_options()
+        options = program_options()
         if program_cache:
             value_and_grad = cached_program(evaluation, (z, lam, rho), forward, compiler_options=options)
         else:
@@ -424,7 +423,7 @@ def minimize(
             fz, gi = fg(z)
             return z, jnp.maximum(0.0, lam + rho * gi), fz, gi, it, evals
 
-        jitted_step = jax.jit(jax.vmap(outer_step), compiler_options=hot_program_options())
+        jitted_step = jax.jit(jax.vmap(outer_step), compiler_options=program_options())
 
         def step(z, lam, rho):
             calls[0] += 1

@@ -346,7 +346,9 @@ class Problem:
         """:meth:`raw_evaluate` compiled ahead of time: it serves the baseline (also when that is first
         asked for inside a traced objective) and every report, as one program (traced once per machine
         where the problem has an :attr:`identity`)."""
-        return compile_now(self.raw_evaluate, self.baseline_theta,
+        # its own function, not the jitted raw_evaluate: JAX keeps one trace per jitted function, and the
+        # optimiser's program (which calls raw_evaluate) must keep the sparse solves (compile_now's are dense)
+        return compile_now(lambda theta: jax.vmap(self._case_values)(self.params(theta)), self.baseline_theta,
                            identity=program_identity(self.identity, "raw_evaluate"))
 
     def _raw_now(self, theta) -> dict:

@@ -14,6 +14,7 @@ import numpy as np
 from .. import frequency, modal
 from .._compile.cache import identified_program, program_identity
 from .._compile.flags import once_program_options
+from .._numerics.linsolve import dense_solves, traced_dense
 from ..assembly import gravity_load, with_speed
 from ..hunting import critical_speed_bounded
 from ..outputs import Output
@@ -141,7 +142,7 @@ class TradeOffTable:
                                            program_identity(ident, "roots_of"), compiler_options=once)
         self.statics_of = identified_program(self._statics, program_identity(ident, "statics_of"),
                                              compiler_options=once)
-        self.summary_of = identified_program(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs),
+        self.summary_of = identified_program(traced_dense(lambda p: response_summary(model, p, v, f, rep=rep, outs=outs)),
                                              program_identity(ident, "summary_of"), compiler_options=once)
 
     def _statics(self, p):
@@ -269,17 +270,19 @@ def frf_curves(pr: Problem, d: dict, style: str, name: str) -> tuple[list, list]
     f, v = frf_grid(pr)
     w = 2 * np.pi * jnp.asarray(f)
     curves, track_curves = [], []
-    for part in pr.parts:  # every load case of the config's vehicle, then of each variant (named)
-        rep = reported_response(part.model)  # the outputs of the part's own model (a variant may add DOFs)
-        outs = outputs(part.model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
-        forces = (outputs(part.model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
-                  if rep.ground and rep.wheels else None)
-        for case, p in zip(part.case_names, case_params(part, d)):
-            label = name + part.where(case)
-            curves.append((label, style, np.abs(np.asarray(frequency.track_frf(part.model, outs, p, v, w)[:, 0]))))
-            if forces is not None:
-                track_curves.append((label, style,
-                                     np.abs(np.asarray(frequency.track_frf(part.model, forces, p, v, w)))))
+    with dense_solves():  # a few curves of two designs: the solve that compiles fastest
+        for part in pr.parts:  # every load case of the config's vehicle, then of each variant (named)
+            rep = reported_response(part.model)  # the outputs of the part's own model (a variant may add DOFs)
+            outs = outputs(part.model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
+            forces = (outputs(part.model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
+                      if rep.ground and rep.wheels else None)
+            for case, p in zip(part.case_names, case_params(part, d)):
+                label = name + part.where(case)
+                h = frequency.track_frf(part.model, outs, p, v, w)
+                curves.append((label, style, np.abs(np.asarray(h[:, 0]))))
+                if forces is not None:
+                    track_curves.append((label, style,
+                                         np.abs(np.asarray(frequency.track_frf(part.model, forces, p, v, w)))))
     return curves, track_curves
 
 
