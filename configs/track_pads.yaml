@@ -61,8 +61,8 @@ design:
   # per rail and the rail's static bending moment and most loaded seat force under a wheel (Winkler).
   # Damping is not bought separately: a softer pad (or a ballast layer softened by under-sleeper pads)
   # keeps its material's loss factor, so each damping scales with its stiffness ("scales"). The lumped
-  # masses are not re-lumped as the stiffnesses change (the mass of rail and sleepers that moves with a
-  # wheel grows as the support softens: about +33 % at the optimum, which lowers the P2 frequency by ~5 %).
+  # rail and sleeper masses follow the designed stiffness as the lumping does (the rail that moves with a
+  # wheel grows as the support softens, as K_t^(-1/3)); the report lists them.
   variables:
     # studded rubber to stiff HDPE pads (lumped values; the report gives them per rail seat); stiffer pads pass
     # the impact (P1) and high-frequency wheel loads to the sleepers, which this lumped track does not resolve

@@ -328,6 +328,47 @@ def test_a_scaled_parameter_keeps_its_ratio_to_the_variable(tmp_path):
     assert pr.params_dict(jnp.asarray([924e6]))["ballast_2.c"] == pytest.approx(2 * 554e3, rel=1e-14)
 
 
+def test_designed_track_stiffness_relumps_the_rail_and_sleeper_masses(tmp_path):
+    """With the pad and ballast springs designed, the lumped masses follow them as the lumping itself does:
+    the per-seat stiffnesses behind the designed lumped springs (per_seat), lumped again (lumped_track)
+    give the same mass ratios (1/β, here 1.0567 for pads ×0.5 and ballast ×1.3), and the dampers scaled at
+    a constant loss factor the lumping's own damper ratios. The reference path never uses the exponent."""
+    from trackopt.design import problem
+    from trackopt.superstructure import lumped_track, per_seat, track_parameters
+
+    model = _track_design_model(tmp_path, """design:
+  variables:
+    k_pad: {min: 150 MN/m, max: 2 GN/m, scales: c_pad}
+    k_ballast: {min: 120 MN/m, max: 600 MN/m, scales: c_ballast}
+  objective:
+    - {type: rms, output: {force: ballast_1}, speed: nominal, band: [4 Hz, 80 Hz]}
+""")
+    pr = problem(model)
+    assert pr.relumped == ("m_rail", "m_sleeper")
+    tp = track_parameters("60E1", "ballasted")
+    theta0 = np.asarray(pr.baseline_theta)
+    p0, p1 = pr.params(jnp.asarray(theta0)), pr.params(jnp.asarray(theta0 * [0.5, 1.3]))
+
+    def lumped(p):
+        seat = per_seat(p["pad_1.k"][0], p["ballast_1.k"][0], tp, rails=2)
+        return lumped_track(dict(tp, k_pad=seat["k_pad"], k_b=seat["k_b"]), rails=2)
+
+    l0, l1 = lumped(p0), lumped(p1)
+    for name, lumped_name in (("m_rail", "m_rail"), ("m_sleeper", "m_sleeper"), ("pad_1.c", "c_pad"),
+                              ("ballast_1.c", "c_ballast")):
+        assert float(p1[name][0] / p0[name][0]) == pytest.approx(float(l1[lumped_name] / l0[lumped_name]), rel=1e-12)
+    assert float(p0["m_rail"][0]) == model.params["m_rail"]  # the baseline keeps the config's masses
+    assert float(p1["m_rail"][0] / p0["m_rail"][0]) == pytest.approx(1.0567, abs=1e-4)
+    assert pr.params_dict(theta0 * [0.5, 1.3])["m_sleeper"] == pytest.approx(float(p1["m_sleeper"][0]), rel=1e-15)
+    # a design that sets no track spring leaves the masses alone
+    assert problem(_track_design_model(tmp_path, """design:
+  variables:
+    m_w: {min: 1000 kg, max: 2000 kg}
+  objective:
+    - {type: rms, output: {force: ballast_1}, speed: nominal, band: [4 Hz, 80 Hz]}
+""")).relumped == ()
+
+
 @pytest.mark.parametrize("scales, message", [
     ("c_nowhere", "scales: unknown parameter 'c_nowhere'"),
     ("k_ballast", "parameter 'ballast_1.k' is already set by variable 'k_ballast'"),
@@ -446,8 +487,11 @@ def test_per_seat_values_invert_the_lumping_and_give_the_winkler_statics():
         beta = (k / (4 * tp["EI"])) ** 0.25
         assert float(ps["beta"]) == pytest.approx(beta, rel=1e-12)
         wheelset = 120e3  # N on both rails
-        rows = {r[0]: r[3] for r in lumped_track_rows({"pad_1.k": lt["k_pad"], "ballast_1.k": lt["k_ballast"]},
+        rows = {r[0]: r[3] for r in lumped_track_rows({"pad_1.k": lt["k_pad"], "ballast_1.k": lt["k_ballast"],
+                                                       "m_rail": lt["m_rail"], "m_sleeper": lt["m_sleeper"]},
                                                       wheelset, "60E1", "ballasted", 2)}
+        assert rows["lumped rail mass under a wheelset"] == float(lt["m_rail"])
+        assert rows["lumped sleeper mass under a wheelset"] == float(lt["m_sleeper"])
         statics = winkler_static(q, wheelset / 2, 0.0)
         assert rows["static rail bending moment under a wheel"] * 1e3 == pytest.approx(
             float(statics["bending_moment"]), rel=1e-10)

@@ -70,6 +70,11 @@ class Problem:
         The design's other variants (``design.variants``), each the same design on that vehicle, without
         objective terms: the optimiser sees the objective of this problem and the constraints of every
         variant (:meth:`objective_and_constraints`), reports show every variant.
+    relumped : tuple of str
+        Parameters that follow the design rather than being fixed by the config: the lumped track's rail
+        and sleeper masses (``m_rail``, ``m_sleeper``) where a design variable sets the pitch-plane
+        template's pad or ballast springs, in proportion to K_t^(−⅓) of the leading wheelset's track (the
+        lumping's 1/β); empty otherwise.
     """
 
     def __init__(self, model, spec: DesignSpec, variant: str = NOMINAL):
@@ -155,6 +160,7 @@ class Problem:
         self.start_theta = np.clip(self.baseline_theta, lo, hi)
         self.baseline_outside = tuple(v.name for v, x, a, b in zip(self.variables, self.baseline_theta, lo, hi)
                                       if not a <= x <= b)
+        self.relumped = _relumped_masses(model, members)
 
     # ----- parameters ------------------------------------------------------------------------------
     @property
@@ -186,6 +192,11 @@ class Problem:
             for m in v.scaled:  # kept in proportion: baseline × θ / the variable's baseline
                 p[m] = self._case_params[m] * (theta[j] * self._case_factors.get(v.members[0], 1.0)
                                                / self._case_params[v.members[0]])
+        if self.relumped:  # the lumped track's masses follow its designed stiffness (see _relumped_masses)
+            c = self._case_params
+            ratio = (_series(c[_PAD], c[_BALLAST]) / _series(p[_PAD], p[_BALLAST])) ** (1.0 / 3.0)
+            for m in self.relumped:
+                p[m] = c[m] * ratio
         return p
 
     def params_dict(self, theta) -> dict[str, float]:
@@ -194,6 +205,9 @@ class Problem:
         base = self.model.params
         out.update({m: float(base[m] * theta[j] / base[v.members[0]])
                     for j, v in enumerate(self.variables) for m in v.scaled})
+        if self.relumped:
+            p = self.params(jnp.asarray(theta, float))
+            out.update({m: float(p[m][0]) for m in self.relumped})
         return out
 
     # ----- one load case ---------------------------------------------------------------------------
@@ -591,6 +605,34 @@ class Problem:
             "natural_frequencies_hz_by_case": dict(zip(self.case_names, freqs)),
             "constraints": rows,
         }
+
+
+#: The template's lumped track under the leading wheelset: its pad and ballast springs, and its masses.
+_PAD, _BALLAST, _TRACK_MASSES = "pad_1.k", "ballast_1.k", ("m_rail", "m_sleeper")
+
+
+def _series(a, b):
+    return a * b / (a + b)
+
+
+def _relumped_masses(model, designed) -> tuple[str, ...]:
+    """The lumped track masses that follow a designed pad or ballast stiffness: those of the ``pitch_plane``
+    template's lumped track (``track: ballasted``) when a design variable sets a pad or ballast spring and
+    not the masses themselves; else none.
+
+    The lumped track (:func:`trackopt.superstructure.lumped.lumped_track`) weights the rail and sleeper
+    masses by the static deflection line, whose length scales as 1/β, and β = (k/4EI)^¼ with the support
+    stiffness per length k. Its static stiffness K_t = 2k/β goes as k^¾, so β ∝ K_t^⅓ and the masses as
+    K_t^(−⅓): a support half as stiff carries 26 % more rail and sleeper mass with each wheel. K_t is the
+    series value of the leading wheelset's pad and ballast springs, relative to the load case's own. The
+    lumped dampers need no such rule: at a constant loss factor they scale with their springs
+    (``scales``), as the lumped track's c/k = ¾ c_seat/k_seat does not depend on β."""
+    names = set(model.params)
+    track = model.template == "pitch_plane" and {_PAD, _BALLAST, *_TRACK_MASSES} <= names
+    springs = {n for n in names if n.startswith(("pad_", "ballast_")) and n.endswith(".k")}
+    if not track or not designed & springs or designed & set(_TRACK_MASSES):
+        return ()
+    return _TRACK_MASSES
 
 
 def _unbounded(item, roots) -> bool:

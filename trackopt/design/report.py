@@ -291,7 +291,9 @@ def lumped_track_rows(p, wheelset_load, section: str, support: str, rails: int) 
     the per-seat stiffnesses behind them (:func:`trackopt.superstructure.lumped.per_seat`, the rail
     ``section`` at the ``support`` preset's spacing), the track stiffness per rail, and the Winkler statics
     under one wheel (the wheelset's static load over the rails): the rail's bending moment P/(4β) and the
-    most loaded seat's force Pβd/2 (Hetényi). Rows ``(name, unit, better, value)``."""
+    most loaded seat's force Pβd/2 (Hetényi); and the lumped rail and sleeper masses that move with the
+    wheelset (which follow a designed support stiffness, :attr:`~trackopt.design.Problem.relumped`). Rows
+    ``(name, unit, better, value)``."""
     tp = track_parameters(section, support)
     ps = {k: float(v) for k, v in per_seat(p["pad_1.k"], p["ballast_1.k"], tp, rails).items()}
     wheel = float(wheelset_load) / rails
@@ -299,4 +301,6 @@ def lumped_track_rows(p, wheelset_load, section: str, support: str, rails: int) 
             ("ballast stiffness per half sleeper", "MN/m", None, ps["k_b"] / 1e6),
             ("track stiffness per rail", "kN/mm", None, ps["K_t"] / 1e6),
             ("static rail bending moment under a wheel", "kN*m", "lower", wheel / (4.0 * ps["beta"]) / 1e3),
-            ("most loaded rail seat force / wheel load", "-", "lower", ps["beta"] * tp["d"] / 2.0)]
+            ("most loaded rail seat force / wheel load", "-", "lower", ps["beta"] * tp["d"] / 2.0),
+            ("lumped rail mass under a wheelset", "kg", None, float(p["m_rail"])),
+            ("lumped sleeper mass under a wheelset", "kg", None, float(p["m_sleeper"]))]

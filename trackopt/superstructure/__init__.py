@@ -5,6 +5,8 @@
 * :mod:`.rail` — rail sections (60E1/UIC60, 54E1) and typical support values, as SI parameter dicts;
 * :mod:`.continuous` — an infinite rail (Euler–Bernoulli or Timoshenko) on a continuous one- or two-layer
   support: point and transfer receptances in closed form, Winkler statics, the moving-load critical speed;
+* :mod:`.hysteretic` — a constant loss factor in the time domain: a causal generalised-Maxwell fit and its
+  network elements;
 * :mod:`.lumped` — the equivalent lumped track under one wheel (rail, pad, sleeper, ballast masses and
   springs) for vehicle networks (``track: ballasted`` in the ``pitch_plane`` template);
 * :mod:`.discrete` — a rail on discrete supports (beam elements between sleepers on pads, sleepers on
@@ -20,6 +22,7 @@ from .continuous import (BEAMS, REFERENCE_HZ, complex_stiffness, critical_speed,
                          viscous_equivalent, winkler_beta, winkler_static)
 from .coupling import CoupledResponse, coupled_track_frf, wheel_load_outputs
 from .discrete import DiscreteTrack, SupportForces, discrete_track, element_matrices, pinned_pinned_frequency
+from .hysteretic import MaxwellChain, constant_q_stiffness, maxwell_elements, maxwell_fit, maxwell_stiffness
 from .lumped import lumped_track, p2_force, per_seat, seats_per_wheel
 from .rail import RAIL_SECTIONS, STEEL_DENSITY, SUPPORTS, TRACK_KEYS, rail_section, support_preset, track_parameters
 
@@ -30,4 +33,5 @@ __all__ = [
     "lumped_track", "per_seat", "seats_per_wheel", "winkler_beta", "p2_force",
     "DiscreteTrack", "SupportForces", "discrete_track", "element_matrices", "pinned_pinned_frequency",
     "CoupledResponse", "coupled_track_frf", "wheel_load_outputs",
+    "MaxwellChain", "constant_q_stiffness", "maxwell_fit", "maxwell_stiffness", "maxwell_elements",
 ]
