@@ -7,9 +7,9 @@ from .cache import (PROGRAM_CACHE_ENV, cached_program, clear_caches, enable_comp
                     program_cache_dir, program_identity, programs_kept, shape_structs, value_fingerprint)
 from .flags import (configure_xla_cpu, cpu_devices_one_at_a_time, once_program_options,
                     program_options)
-from .staging import compile_now, evaluate_now, exportable, fast_jit, jit_entry
+from .staging import EXECUTION_LOCK, compile_now, evaluate_now, exportable, fast_jit, jit_entry
 
 __all__ = ["configure_xla_cpu", "program_options", "once_program_options",
-           "cpu_devices_one_at_a_time", "fast_jit", "compile_now", "evaluate_now", "exportable", "jit_entry",
+           "cpu_devices_one_at_a_time", "EXECUTION_LOCK", "fast_jit", "compile_now", "evaluate_now", "exportable", "jit_entry",
            "enable_compilation_cache", "program_cache_dir", "programs_kept", "clear_caches", "value_fingerprint",
            "program_identity", "cached_program", "identified_program", "shape_structs", "PROGRAM_CACHE_ENV"]

@@ -13,6 +13,7 @@ runs the executable on the concrete arguments: it works the same inside and outs
 from __future__ import annotations
 
 import functools
+import threading
 
 import jax
 import jax.numpy as jnp
@@ -23,6 +24,13 @@ from .cache import cached_program, shape_structs
 from .flags import once_program_options, program_options
 
 __all__ = ["fast_jit", "jit_entry", "compile_now", "evaluate_now", "exportable"]
+
+
+#: Held while a design run's threads execute trackopt's programs (the optimiser's value and gradient, the
+#: report thread's steps), so that two never run at once: on jaxlib 0.10.2 two programs that run LAPACK's
+#: solvers at the same time (the optimiser's eigen-solve and a report's) can park every thread of the process
+#: for good. Compilation is not held by it, so compiling in one thread still overlaps running in the other.
+EXECUTION_LOCK = threading.Lock()
 
 
 def fast_jit(fn, **jit_kwargs):

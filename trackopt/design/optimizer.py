@@ -45,6 +45,7 @@ import optax
 from .. import interrupts
 from .._compile.flags import once_program_options, program_options
 from .._compile.cache import cached_program, program_identity
+from .._compile.staging import EXECUTION_LOCK
 
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
 
@@ -403,14 +404,19 @@ def minimize(
         # solve is a quasi-Newton step rather than a short steepest-descent one (ICE: 1547 -> 1346
         # evaluations, same optimum and active set)
         memory = [None]
+        compiled = []
 
         def step(z, lam, rho):
             lam_np, rho_np = np.asarray(lam), np.asarray(rho)
 
             def vg(zz):
                 calls[0] += 1
-                (value, (f, gi)), grad = value_and_grad(jnp.asarray(zz), lam_np, rho_np)
-                return np.asarray(value), np.asarray(grad), (np.asarray(f), np.asarray(gi))
+                args = (jnp.asarray(zz), lam_np, rho_np)
+                if not compiled:  # compiled outside the lock: a report thread's programs may run meanwhile
+                    compiled.append(value_and_grad.lower(*args).compile())
+                with EXECUTION_LOCK:  # run alone (see EXECUTION_LOCK)
+                    (value, (f, gi)), grad = compiled[0](*args)
+                    return np.asarray(value), np.asarray(grad), (np.asarray(f), np.asarray(gi))
 
             # f and g at the end point come with its evaluation: no extra one
             z, (fz, gi), it, evals, memory[0] = _inner_lbfgs(vg, np.asarray(z), settings, memory[0])
@@ -427,7 +433,8 @@ def minimize(
 
         def step(z, lam, rho):
             calls[0] += 1
-            return jitted_step(z, lam, rho)
+            with EXECUTION_LOCK:
+                return jax.block_until_ready(jitted_step(z, lam, rho))
 
     prev_violation = jnp.full((n_starts,), jnp.inf)
     total_it = np.zeros(n_starts, int)

@@ -14,6 +14,7 @@ import numpy as np
 from .. import frequency, modal
 from .._compile.cache import identified_program, program_identity
 from .._compile.flags import once_program_options
+from .._compile.staging import EXECUTION_LOCK
 from .._numerics.linsolve import dense_solves, traced_dense
 from ..assembly import gravity_load, with_speed
 from ..hunting import critical_speed_bounded
@@ -80,7 +81,8 @@ class PreparedReport:
             for name, compute in steps:
                 if self._cancelled:
                     return
-                setattr(self, name, compute())
+                with EXECUTION_LOCK:  # never beside the optimiser's running program (see EXECUTION_LOCK)
+                    setattr(self, name, compute())
             if not self._cancelled:  # most of matplotlib's import (~1 s), choosing no backend: pyplot's is the
                 # caller's (plots.pyplot(), when the figures are drawn)
                 import matplotlib.backends.backend_agg  # noqa: F401
