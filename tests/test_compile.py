@@ -412,3 +412,41 @@ def test_a_kept_problem_program_is_loaded_untraced_and_gives_the_traced_values(w
         assert got.keys() == expected.keys()
         for k in expected:
             np.testing.assert_array_equal(got[k], expected[k])
+
+
+def test_the_optimiser_and_the_report_thread_run_their_programs_under_one_lock(monkeypatch):
+    """jaxlib 0.10.2 can deadlock two programs that run LAPACK's solvers at once (seen: the optimiser's
+    value and gradient beside a report thread's baseline evaluation, every thread parked). Every run of the
+    optimiser's program, and every step of the report thread, holds trackopt._compile.EXECUTION_LOCK."""
+    import threading
+
+    import jax.numpy as jnp
+
+    from conftest import config_path
+    from trackopt import design
+    from trackopt._compile import EXECUTION_LOCK
+    from trackopt.design import Box, minimize, optimizer, report
+
+    held = []
+
+    class Recording:
+        def __enter__(self):
+            EXECUTION_LOCK.acquire()
+            held.append(threading.current_thread().name)
+
+        def __exit__(self, *exc):
+            EXECUTION_LOCK.release()
+
+    monkeypatch.setattr(optimizer, "EXECUTION_LOCK", Recording())
+    monkeypatch.setattr(report, "EXECUTION_LOCK", Recording())
+    box = Box(np.array([0.1]), np.array([10.0]), np.array([True]))
+    r = minimize(lambda t: ((t[0] - 2.0) ** 2, jnp.array([t[0] - 1.5])), box, np.array([[5.0]]))
+    assert r.theta[0] == pytest.approx(1.5, rel=1e-6)
+    assert held.count("MainThread") == r.program_calls > 0  # every run of the compiled program
+    held.clear()
+    pr = design.problem(trackopt.load(config_path("paper_wagon.yaml")))
+    pr.check_baseline()
+    prepared = report.PreparedReport(pr, 1e-6)
+    prepared.start()
+    prepared.join()
+    assert not prepared.failed and held == ["trackopt-report"] * 4  # tables, report, trade-offs, curves
