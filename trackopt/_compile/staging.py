@@ -29,7 +29,8 @@ __all__ = ["fast_jit", "jit_entry", "compile_now", "evaluate_now", "exportable"]
 #: Held while a design run's threads execute trackopt's programs (the optimiser's value and gradient, the
 #: report thread's steps), so that two never run at once: on jaxlib 0.10.2 two programs that run LAPACK's
 #: solvers at the same time (the optimiser's eigen-solve and a report's) can park every thread of the process
-#: for good. Compilation is not held by it, so compiling in one thread still overlaps running in the other.
+#: for good. The optimiser compiles its program before it takes the lock, so that compilation overlaps the
+#: report thread's steps (which hold it while they compile and run).
 EXECUTION_LOCK = threading.Lock()
 
 
@@ -87,7 +88,8 @@ def compile_now(fn, *args, identity: str | None = None):
     an executable that can be called with concrete arguments, also from inside a trace. It computes
     constants and reports, so it is compiled to run once (:func:`~trackopt._compile.flags.once_program_options`),
     its model FRFs traced with the dense solves that compile fastest (:func:`~trackopt.frequency.dense_solves`;
-    a jitted ``fn`` whose trace JAX already holds keeps that trace). With ``identity``, a string that determines ``fn``, the program is traced once per machine
+    a jitted ``fn`` whose trace JAX already holds keeps that trace). With ``identity``, a string that
+    determines ``fn``, the program is traced once per machine
     (:func:`~trackopt._compile.cache.cached_program`)."""
     options = once_program_options()
     fn = traced_dense(fn)

@@ -33,6 +33,7 @@ from ..response import UNDAMPED_ZETA
 from .case import GRAVITY, Case
 from .objectives import OBJECTIVES
 from ..schema import join
+from ..superstructure import per_seat, track_parameters
 from .spec import NOMINAL, DesignSpec, Variable, parse
 
 __all__ = ["Problem", "Variable", "problem"]
@@ -193,8 +194,8 @@ class Problem:
                 p[m] = self._case_params[m] * (theta[j] * self._case_factors.get(v.members[0], 1.0)
                                                / self._case_params[v.members[0]])
         if self.relumped:  # the lumped track's masses follow its designed stiffness (see _relumped_masses)
-            c = self._case_params
-            ratio = (_series(c[_PAD], c[_BALLAST]) / _series(p[_PAD], p[_BALLAST])) ** (1.0 / 3.0)
+            c, rail = self._case_params, track_parameters()  # β's ratio does not depend on the rail's EI
+            ratio = per_seat(c[_PAD], c[_BALLAST], rail)["beta"] / per_seat(p[_PAD], p[_BALLAST], rail)["beta"]
             for m in self.relumped:
                 p[m] = c[m] * ratio
         return p
@@ -611,10 +612,6 @@ class Problem:
 _PAD, _BALLAST, _TRACK_MASSES = "pad_1.k", "ballast_1.k", ("m_rail", "m_sleeper")
 
 
-def _series(a, b):
-    return a * b / (a + b)
-
-
 def _relumped_masses(model, designed) -> tuple[str, ...]:
     """The lumped track masses that follow a designed pad or ballast stiffness: those of the ``pitch_plane``
     template's lumped track (``track: ballasted``) when a design variable sets a pad or ballast spring and
@@ -623,8 +620,9 @@ def _relumped_masses(model, designed) -> tuple[str, ...]:
     The lumped track (:func:`trackopt.superstructure.lumped.lumped_track`) weights the rail and sleeper
     masses by the static deflection line, whose length scales as 1/β, and β = (k/4EI)^¼ with the support
     stiffness per length k. Its static stiffness K_t = 2k/β goes as k^¾, so β ∝ K_t^⅓ and the masses as
-    K_t^(−⅓): a support half as stiff carries 26 % more rail and sleeper mass with each wheel. K_t is the
-    series value of the leading wheelset's pad and ballast springs, relative to the load case's own. The
+    K_t^(−⅓): a support half as stiff carries 26 % more rail and sleeper mass with each wheel. β comes from
+    the leading wheelset's pad and ballast springs (:func:`~trackopt.superstructure.lumped.per_seat`),
+    relative to the load case's own. The
     lumped dampers need no such rule: at a constant loss factor they scale with their springs
     (``scales``), as the lumped track's c/k = ¾ c_seat/k_seat does not depend on β."""
     names = set(model.params)
