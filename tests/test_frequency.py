@@ -437,3 +437,46 @@ def test_track_frf_matches_a_dense_solve_with_its_forward_and_reverse_derivative
     grad = jax.grad(lambda k: jnp.sum(jnp.abs(frf(k)) ** 2))(k0)
     fd_grad = (np.sum(np.abs(dense(k0 + h)) ** 2) - np.sum(np.abs(dense(k0 - h)) ** 2)) / (2 * h)
     assert float(grad) == pytest.approx(fd_grad, rel=1e-6)
+
+
+@pytest.mark.slow
+def test_sparse_solve_derivatives_match_the_dense_lu_and_compile_without_duplication(shipped_ice):
+    """The derivative rule of the model FRF's sparse solve (one factorisation for X and dX, its
+    substitutions and their transposes) against the pivoted dense LU's (``frequency.dense_solves``,
+    differentiated through its own rule), on the 20-DOF main-job ICE (flexible body, air springs, damper
+    end bushes: massless nodes): forward tangents in every parameter and the speed together, and the
+    reverse gradient of Σ|Y|² in each, to 1e-10. And the compiled gradient holds about as many
+    multiplications as its source: XLA duplicates an elimination written as a chain of cheap products
+    into every fusion that reads it (the earlier form of this rule compiled to 11× its source's)."""
+    model = shipped_ice
+    outs = outputs(model, [("acceleration", "car", 0.0), ("travel", "air_spring_1")])
+    w = jnp.linspace(0.5, 2 * np.pi * 30.0, 40)
+    rng = np.random.default_rng(3)
+
+    def y(p, v, dense=False):
+        with fr.dense_solves() if dense else contextlib.nullcontext():
+            return fr.track_frf(model, outs, p, v, w)
+
+    p0 = {k: jnp.asarray(v, float) for k, v in model.params.items()}
+    tp = {k: jnp.asarray(rng.normal() * v, float) for k, v in p0.items()}  # relative tangents
+    args, tangents = (p0, 60.0), (tp, 3.0)
+    t_sparse = jax.jit(lambda a, t: jax.jvp(y, a, t)[1])(args, tangents)
+    t_dense = jax.jit(lambda a, t: jax.jvp(lambda p, v: y(p, v, dense=True), a, t)[1])(args, tangents)
+    scale = np.abs(np.asarray(t_dense)).max(axis=0)
+    np.testing.assert_allclose(np.asarray(t_sparse) / scale, np.asarray(t_dense) / scale, rtol=1e-10, atol=1e-10)
+
+    def energy(p, v, dense=False):
+        h = y(p, v, dense) / jnp.asarray([1.0, 1e-3])  # both outputs O(1)
+        return jnp.sum(jnp.abs(h) ** 2)
+
+    g_sparse = jax.jit(jax.grad(energy, argnums=(0, 1)))(*args)
+    g_dense = jax.jit(jax.grad(lambda p, v: energy(p, v, dense=True), argnums=(0, 1)))(*args)
+    a, b = (np.asarray(jax.tree.leaves(g), float) for g in (g_sparse, g_dense))
+    assert np.all(np.isfinite(b)) and np.abs(b).max() > 0
+    np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10 * np.abs(b).max())
+
+    lowered = jax.jit(jax.grad(energy)).lower(*args)
+    source = lowered.as_text().count("stablehlo.multiply ")
+    compiled = lowered.compile().as_text().count(" multiply(")
+    assert source > 100
+    assert compiled <= 2 * source, (compiled, source)

@@ -5,7 +5,8 @@
   reusing the factors.
 * :func:`sparse_plan` / :func:`sparse_solve` — Gaussian elimination over the structurally non-zero
   entries of a network's matrices, in a greedy minimum-degree order, without pivoting; differentiated
-  as a ``lax.custom_linear_solve`` that reuses the factors.
+  as a ``lax.custom_linear_solve`` that reuses the factors (written so that XLA does not duplicate the
+  elimination into every fusion that reads it: :func:`_sparse_factor_divided`).
 * :class:`DensePlan` / :func:`dense_solve_rows` — :func:`solve`'s pivoted LU for a network's FRF, for
   programs compiled to run once: the sparse elimination compiles in time that grows with its fill-in
   (the 20-DOF ICE's report programs 5–20 s), the dense LU in O(n) operations, and for one design it runs
@@ -188,13 +189,13 @@ def _sparse_entries(plan: SparsePlan, M, C, K, w, stacked: bool = False):
 
     k, m, c = values(K, plan.k_pattern), values(M, plan.m_pattern), values(C, plan.c_pattern)
     if stacked:
-        z = jnp.zeros((len(entries),) + w.shape, complex)
-        if k is not None:
-            z = z + k[:, None]
-        if m is not None:
-            z = z - m[:, None] * w**2
-        if c is not None:
-            z = z + 1j * (c[:, None] * w)
+        # one product (nnz, 3) @ (3, nw) of the entries' (k, m, c) and (1, −ω², iω): an array XLA keeps,
+        # where the same sum written elementwise is recomputed inside every fusion that reads an entry of it
+        zero = jnp.zeros((len(entries),))
+        coef = jnp.stack([zero if a is None else a for a in (k, m, c)], axis=1) + 0j
+        basis = jnp.stack([jnp.ones_like(w), -(w**2), jnp.zeros_like(w)]) + 1j * jnp.stack(
+            [jnp.zeros_like(w), jnp.zeros_like(w), w])
+        z = jnp.matmul(coef, basis, precision=jax.lax.Precision.HIGHEST)
         return {ij: z[q] for q, ij in enumerate(entries)}
     w2 = w**2
     out = {}
@@ -263,28 +264,83 @@ def _stack(plan: SparsePlan, x):
 
 
 
-def _sparse_substitute_transposed(plan: SparsePlan, factors, F):
-    """Solve ``Zᵀ x = F`` with the factors of ``Z = L U`` (:func:`_sparse_factor`): ``Uᵀ y = F`` forward,
-    then ``Lᵀ x = y`` backward, in the plan's order. F: dict row → (nw, r); returns dict DOF → array or None."""
-    inv_pivot, mults, u_rows = factors
-    b = dict(F)
-    y = {}
+def _sparse_factor_divided(plan: SparsePlan, A):
+    """:func:`_sparse_factor`'s elimination written so that XLA compiles it without duplicating it.
+
+    XLA fuses a cheap elementwise producer into every consumer that reads it, recomputing it there. In
+    an elimination unrolled entry by entry every value feeds later values, so each fused consumer
+    recomputes the chain of eliminations behind it: the derivative rule's program (its solves read every
+    DOF of the solution separately) held 26× the multiplications of its source and compiled in ~8 s for
+    the 20-DOF ICE. XLA does not duplicate a division, so here every value with more than one reader is
+    either a quotient or a short sum of quotients: step k's update is one array ``(col ⊗ row) / d_k``,
+    each entry after elimination its initial value minus slices of those arrays.
+
+    Returns (pivots d_k, unscaled column entries ``[(i, a_ik)]`` and row entries ``[(j, a_kj)]`` per DOF):
+    ``Z = L U`` with ``L_ik = a_ik / d_k`` (unit diagonal) and ``U_kj = a_kj``, ``U_kk = d_k``, for
+    :func:`_substitute_divided` and :func:`_substitute_transposed_divided`."""
+    A = dict(A)
+    done, pivots, cols_of, rows_of = set(), {}, {}, {}
     for k in plan.order:
-        s = b.get(k)
-        y[k] = None if s is None else s * inv_pivot[k][:, None]
-        if y[k] is None:
+        done.add(k)
+        d = A[(k, k)]
+        rows = [i for i in plan.order if i not in done and (i, k) in A]
+        cols = [j for j in plan.order if j not in done and (k, j) in A]
+        col = [(i, A.pop((i, k))) for i in rows]
+        row = [(j, A[(k, j)]) for j in cols]
+        if rows and cols:
+            P = (jnp.stack([a for _, a in col])[:, None] * jnp.stack([a for _, a in row])[None]) / d
+            for r, i in enumerate(rows):
+                for c, j in enumerate(cols):
+                    A[(i, j)] = A[(i, j)] - P[r, c] if (i, j) in A else -P[r, c]
+        pivots[k], cols_of[k], rows_of[k] = d, col, row
+    return pivots, cols_of, rows_of
+
+
+def _substitute_divided(plan: SparsePlan, factors, F):
+    """``Z x = F`` with :func:`_sparse_factor_divided`'s factors, each solution entry a quotient (see
+    there): forward ``t_k = b_k / d_k``, ``b_i −= a_ik t_k``; back ``x_k = (b_k − Σ_j a_kj x_j) / d_k``.
+    F: dict row → (nw, r); returns dict DOF → (nw, r) array, or None for a structurally zero DOF."""
+    pivots, cols_of, rows_of = factors
+    b = dict(F)
+    for k in plan.order:
+        if k not in b or not cols_of[k]:
             continue
-        for j, u in u_rows[k]:
-            upd = u[:, None] * y[k]
+        t = b[k] / pivots[k][:, None]
+        for i, a in cols_of[k]:
+            upd = a[:, None] * t
+            b[i] = b[i] - upd if i in b else -upd
+    x = {}
+    for k in reversed(plan.order):
+        s = b.get(k)
+        for j, a in rows_of[k]:
+            if x[j] is not None:
+                t = a[:, None] * x[j]
+                s = -t if s is None else s - t
+        x[k] = None if s is None else s / pivots[k][:, None]
+    return x
+
+
+def _substitute_transposed_divided(plan: SparsePlan, factors, F):
+    """``Zᵀ x = F`` with :func:`_sparse_factor_divided`'s factors of ``Z = L U``: ``Uᵀ y = F`` forward
+    (``y_k = b_k / d_k``, ``b_j −= a_kj y_k``), then ``Lᵀ x = y`` backward
+    (``x_k = (b_k − Σ_i a_ik x_i) / d_k``, with ``b_k = d_k y_k``)."""
+    pivots, cols_of, rows_of = factors
+    b = dict(F)
+    for k in plan.order:
+        if k not in b or not rows_of[k]:
+            continue
+        y = b[k] / pivots[k][:, None]
+        for j, a in rows_of[k]:
+            upd = a[:, None] * y
             b[j] = b[j] - upd if j in b else -upd
     x = {}
     for k in reversed(plan.order):
-        s = y[k]
-        for i, m in mults[k]:
+        s = b.get(k)
+        for i, a in cols_of[k]:
             if x[i] is not None:
-                t = m[:, None] * x[i]
+                t = a[:, None] * x[i]
                 s = -t if s is None else s - t
-        x[k] = s
+        x[k] = None if s is None else s / pivots[k][:, None]
     return x
 
 
@@ -296,10 +352,11 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
     entries only (each an array over frequency), so that XLA fuses it. F: dict row -> (nw, r) array for
     the structurally non-zero rows. Returns (n, nw, r).
 
-    Differentiated by ``dX = Z⁻¹ (dF − dZ X)`` with the same sparse factors (:func:`_factored_tangent_solve`):
-    the elimination itself is never differentiated, and a gradient costs a few sparse substitutions (the
-    former dense-LU rule cost O(n³) per frequency in an unrolled program that grew with n: ICE design
-    value and gradient for 8 starts 110 → 40 ms, a 25-body chain 37 → 21 ms on this machine).
+    Differentiated by ``dX = Z⁻¹ (dF − dZ X)`` with one sparse factorisation for X and dX
+    (:func:`_factored_tangent_solve`): the elimination itself is never differentiated, and a gradient costs
+    a few sparse substitutions. The rule factors and substitutes in the form XLA compiles without
+    recomputing it inside every fusion (:func:`_sparse_factor_divided`): the 20-DOF ICE's gradient program
+    has ~1.2× the multiplications of its source instead of ~25×.
 
     Without pivoting the pivots are Schur complements of Z. For a passive network Z is complex symmetric
     with Im Z = ωC ⪰ 0, and every body DOF of a railway model carries damping, so the pivots stay away
@@ -315,8 +372,8 @@ def sparse_solve(plan: SparsePlan, M, C, K, w, F):
 def _sparse_solve_jvp(plan, primals, tangents):
     M, C, K, w, F = primals
     dM, dC, dK, dw, dF = tangents
-    factors = _sparse_factor(plan, _sparse_entries(plan, M, C, K, w, stacked=True))  # one for X and dX
-    X = _batch_first(_stack(plan, _sparse_substitute(plan, factors, F)))
+    factors = _sparse_factor_divided(plan, _sparse_entries(plan, M, C, K, w, stacked=True))  # one for X and dX
+    X = _batch_first(_stack(plan, _substitute_divided(plan, factors, F)))
     # dZ = dK − ω² dM + iω dC + dω (i C − 2ω M)
     dZ = dynamic_stiffness_nnw(dM, dC, dK, w) + (1j * jnp.asarray(C)[..., None] - 2.0 * jnp.asarray(M)[..., None] * w) * dw
     shape = next(iter(F.values())).shape  # (nw, r)
@@ -422,8 +479,8 @@ def _factored_tangent_solve(plan: SparsePlan, factors, M, C, K, w, b):
 
     x = jax.lax.custom_linear_solve(
         matvec, b,
-        solve=lambda _, rhs: _stack(plan, _sparse_substitute(plan, factors, rows(rhs))),
-        transpose_solve=lambda _, rhs: _stack(plan, _sparse_substitute_transposed(plan, factors, rows(rhs))))
+        solve=lambda _, rhs: _stack(plan, _substitute_divided(plan, factors, rows(rhs))),
+        transpose_solve=lambda _, rhs: _stack(plan, _substitute_transposed_divided(plan, factors, rows(rhs))))
     return _batch_first(x)
 
 
