@@ -286,9 +286,17 @@ def kinematics(net: Network, params):
     """
     plan = _kinematics_plan(net)
     g = plan.g(params)
-    if plan.bending:
-        values = [sign * bend.shape(k, x(params), params) for _, sign, bend, k, x in plan.bending]
-        g = g.at[np.array([b[0] for b in plan.bending])].add(jnp.stack(values))
+    if plan.bending:  # each mode shape evaluated once, at all the ends on its body
+        groups: dict = {}
+        for entry in plan.bending:
+            groups.setdefault((id(entry[2]), entry[3]), []).append(entry)
+        index, values = [], []
+        for entries in groups.values():
+            bend, k = entries[0][2], entries[0][3]
+            xs = jnp.stack([jnp.asarray(x(params), dtype=float) for _, _, _, _, x in entries])
+            values.append(np.array([sign for _, sign, _, _, _ in entries]) * bend.shape(k, xs, params))
+            index += [j for j, _, _, _, _ in entries]
+        g = g.at[np.array(index)].add(jnp.concatenate(values))
     n_b = len(plan.branches)
     return g.reshape(n_b, net.n_dof), jnp.asarray(plan.H), plan.branches
 
@@ -358,9 +366,13 @@ def assemble(net: Network):
     def matrices(params) -> Matrices:
         G, H, _ = kinematics(net, params)
         values = values_plan(params)
-        if air_slots:
-            values = values.at[air_index].set(jnp.stack([jnp.asarray(v(params), dtype=values.dtype)
-                                                          for _, v in air_slots]))
+        if air_slots:  # each air spring's coefficients once, for all its branches
+            coefficients = {}
+            for _, v in air_slots:
+                if id(v.air) not in coefficients:
+                    coefficients[id(v.air)] = v.air.coefficients(params)
+            values = values.at[air_index].set(jnp.stack([
+                jnp.asarray(getattr(coefficients[id(v.air)], v.field), dtype=values.dtype) for _, v in air_slots]))
         k, c, b, diag = values[:n_b], values[n_b: 2 * n_b], values[2 * n_b: 3 * n_b], values[3 * n_b:]
         gram = lambda w: (G.T * w) @ G  # noqa: E731  Σ w_j g_j g_jᵀ
         cross = lambda w: -(G.T * w) @ H  # noqa: E731

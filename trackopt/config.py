@@ -58,6 +58,7 @@ import hashlib
 import os
 from typing import Any
 
+import jax
 import numpy as np
 import yaml
 
@@ -261,10 +262,11 @@ def _check_rules(model: Model) -> None:
         rule, value = bad
         raise ConfigError("vehicle.parameters" if model.template else "vehicle",
                           f"{rule.label} is {value:g}; expected {rule.expected()}")
-    for e in model.network.elements:
-        if e.air is None:
-            continue
-        k0, kinf = (float(k) for k in stiffness_limits(e.air.coefficients(model.params)))
+    airs = [e for e in model.network.elements if e.air is not None]
+    # every air spring in one program (op by op, each operation would be a program of its own)
+    limits = jax.jit(lambda p: [stiffness_limits(e.air.coefficients(p)) for e in airs])(model.params) if airs else []
+    for e, (k0, kinf) in zip(airs, limits):
+        k0, kinf = float(k0), float(kinf)
         if not (k0 > 0 and kinf > 0):
             where = "vehicle.parameters" if model.template else f"vehicle.elements.{e.name}"
             raise ConfigError(where, f"air spring '{e.name}': its stiffness is not positive (K(0) = "

@@ -463,7 +463,7 @@ def fourier_coefficients(profile, n_harmonics: int, n_samples: int = 4096) -> np
     """
     L = float(profile.wavelength_m)
     s = np.arange(n_samples) * (L / n_samples)
-    z = np.asarray(profile.height(jnp.asarray(s))[0], float)
+    z = np.asarray(jax.jit(profile.height)(jnp.asarray(s))[0], float)  # one program, not one per operation
     c = np.fft.fft(z) / n_samples
     return c[1: n_harmonics + 1]
 

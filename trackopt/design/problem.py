@@ -418,7 +418,8 @@ class Problem:
 
     def _check_baseline(self) -> None:
         raw = self._baseline_raw
-        ev = self._normalise({k: jnp.asarray(v) for k, v in raw.items()})
+        # one program each for the normalisation and the parameters, not a program per operation
+        ev = jax.jit(self._normalise)({k: jnp.asarray(v) for k, v in raw.items()})
         bad = [f"{t.label} [{case}]" for ci, case in enumerate(self.case_names) for j, t in enumerate(self.terms)
                if np.isnan(raw["terms"][ci, j])]
         g = np.asarray(ev["g"]).ravel()
@@ -430,7 +431,7 @@ class Problem:
             raise ConfigError("design", source=src, message=f"the baseline design gives NaN for {', '.join(bad[:3])}"
                                         f"{f' and {len(bad) - 3} more' if len(bad) > 3 else ''}: the model is "
                                         "undefined there (a massless node without damping, a singular matrix)")
-        p_all = self.params(self.baseline_theta)
+        p_all = {k: np.asarray(v) for k, v in jax.jit(self.params)(jnp.asarray(self.baseline_theta)).items()}
         for ci, case in enumerate(self.case_names):
             mats = self.case_matrices({k: v[ci] for k, v in p_all.items()})
             M, C, K = (np.asarray(a) for a in (mats.M, mats.C, mats.K))
