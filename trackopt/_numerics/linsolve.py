@@ -277,7 +277,7 @@ def _sparse_factor_divided(plan: SparsePlan, A):
 
     Returns (pivots d_k, unscaled column entries ``[(i, a_ik)]`` and row entries ``[(j, a_kj)]`` per DOF):
     ``Z = L U`` with ``L_ik = a_ik / d_k`` (unit diagonal) and ``U_kj = a_kj``, ``U_kk = d_k``, for
-    :func:`_substitute_divided` and :func:`_substitute_transposed_divided`."""
+    :func:`_substitute_divided`."""
     A = dict(A)
     done, pivots, cols_of, rows_of = set(), {}, {}, {}
     for k in plan.order:
@@ -296,49 +296,31 @@ def _sparse_factor_divided(plan: SparsePlan, A):
     return pivots, cols_of, rows_of
 
 
-def _substitute_divided(plan: SparsePlan, factors, F):
-    """``Z x = F`` with :func:`_sparse_factor_divided`'s factors, each solution entry a quotient (see
-    there): forward ``t_k = b_k / d_k``, ``b_i −= a_ik t_k``; back ``x_k = (b_k − Σ_j a_kj x_j) / d_k``.
-    F: dict row → (nw, r); returns dict DOF → (nw, r) array, or None for a structurally zero DOF."""
+def _substitute_divided(plan: SparsePlan, factors, F, transposed: bool = False):
+    """``Z x = F`` (or ``Zᵀ x = F``) with :func:`_sparse_factor_divided`'s factors of ``Z = L U``, each
+    solution entry a quotient (see there). F: dict row → (nw, r); returns dict DOF → (nw, r) array, or None
+    for a structurally zero DOF.
+
+    ``Z``: ``L y = F`` forward (``t_k = b_k / d_k``, ``b_i −= a_ik t_k`` over the column entries), then
+    ``U x = y`` backward (``x_k = (b_k − Σ_j a_kj x_j) / d_k`` over the row entries). ``Zᵀ = Uᵀ Lᵀ``: the
+    same with the row and column entries exchanged (``Uᵀ y = F`` with ``y_k = b_k / d_k``, then ``Lᵀ x = y``
+    with ``x_k = (b_k − Σ_i a_ik x_i) / d_k``, as ``b_k = d_k y_k``)."""
     pivots, cols_of, rows_of = factors
+    forward, backward = (rows_of, cols_of) if transposed else (cols_of, rows_of)
     b = dict(F)
     for k in plan.order:
-        if k not in b or not cols_of[k]:
+        if k not in b or not forward[k]:
             continue
         t = b[k] / pivots[k][:, None]
-        for i, a in cols_of[k]:
+        for i, a in forward[k]:
             upd = a[:, None] * t
             b[i] = b[i] - upd if i in b else -upd
     x = {}
     for k in reversed(plan.order):
         s = b.get(k)
-        for j, a in rows_of[k]:
+        for j, a in backward[k]:
             if x[j] is not None:
                 t = a[:, None] * x[j]
-                s = -t if s is None else s - t
-        x[k] = None if s is None else s / pivots[k][:, None]
-    return x
-
-
-def _substitute_transposed_divided(plan: SparsePlan, factors, F):
-    """``Zᵀ x = F`` with :func:`_sparse_factor_divided`'s factors of ``Z = L U``: ``Uᵀ y = F`` forward
-    (``y_k = b_k / d_k``, ``b_j −= a_kj y_k``), then ``Lᵀ x = y`` backward
-    (``x_k = (b_k − Σ_i a_ik x_i) / d_k``, with ``b_k = d_k y_k``)."""
-    pivots, cols_of, rows_of = factors
-    b = dict(F)
-    for k in plan.order:
-        if k not in b or not rows_of[k]:
-            continue
-        y = b[k] / pivots[k][:, None]
-        for j, a in rows_of[k]:
-            upd = a[:, None] * y
-            b[j] = b[j] - upd if j in b else -upd
-    x = {}
-    for k in reversed(plan.order):
-        s = b.get(k)
-        for i, a in cols_of[k]:
-            if x[i] is not None:
-                t = a[:, None] * x[i]
                 s = -t if s is None else s - t
         x[k] = None if s is None else s / pivots[k][:, None]
     return x
@@ -480,7 +462,7 @@ def _factored_tangent_solve(plan: SparsePlan, factors, M, C, K, w, b):
     x = jax.lax.custom_linear_solve(
         matvec, b,
         solve=lambda _, rhs: _stack(plan, _substitute_divided(plan, factors, rows(rhs))),
-        transpose_solve=lambda _, rhs: _stack(plan, _substitute_transposed_divided(plan, factors, rows(rhs))))
+        transpose_solve=lambda _, rhs: _stack(plan, _substitute_divided(plan, factors, rows(rhs), transposed=True)))
     return _batch_first(x)
 
 
