@@ -246,7 +246,8 @@ class _KinematicsPlan(NamedTuple):
 
     branches: tuple
     g: _AffinePlan
-    bending: tuple  # (flat index of G, sign, Bending, mode k, x of the end)
+    bending: tuple  # per (Bending, mode k): (Bending, k, flat indices of G, signs, x of each end)
+    bending_index: np.ndarray  # the flat indices of every group, in order
     H: np.ndarray
 
 
@@ -254,7 +255,7 @@ class _KinematicsPlan(NamedTuple):
 def _kinematics_plan(net: Network) -> _KinematicsPlan:
     bs = branches(net)
     n, m = net.n_dof, len(net.inputs)
-    entries, bending = [], []
+    entries, bending = [], {}  # bending: each mode shape's ends, evaluated together
     H = np.zeros((len(bs), m))
     for j, br in enumerate(bs):
         for end, sign in ((br.a, 1.0), (br.b, -1.0)):
@@ -266,7 +267,10 @@ def _kinematics_plan(net: Network) -> _KinematicsPlan:
                 for bend in body.bendings:
                     if bend.direction == br.direction:
                         for k, dof in enumerate(bend.dof_names, 1):
-                            bending.append((j * n + net.dof_index(f"{body.name}.{dof}"), sign, bend, k, end.x))
+                            group = bending.setdefault((id(bend), k), (bend, k, [], [], []))
+                            group[2].append(j * n + net.dof_index(f"{body.name}.{dof}"))
+                            group[3].append(sign)
+                            group[4].append(end.x)
                 name = end.input
             elif end.kind == "node":
                 entries.append((j * n + net.dof_index(f"{end.name}.node"), sign, Expr(1.0)))
@@ -275,7 +279,10 @@ def _kinematics_plan(net: Network) -> _KinematicsPlan:
                 name = end.name if end.kind == "input" else ""
             if name and net.inputs[net.input_names.index(name)].direction == br.direction:
                 H[j, net.input_names.index(name)] += sign
-    return _KinematicsPlan(bs, _affine_plan(len(bs) * n, entries), tuple(bending), H)
+    groups = tuple((bend, k, np.asarray(idx, int), np.asarray(signs, float), tuple(xs))
+                   for bend, k, idx, signs, xs in bending.values())
+    index = np.concatenate([g[2] for g in groups]) if groups else np.zeros(0, int)
+    return _KinematicsPlan(bs, _affine_plan(len(bs) * n, entries), groups, index, H)
 
 
 def kinematics(net: Network, params):
@@ -287,16 +294,9 @@ def kinematics(net: Network, params):
     plan = _kinematics_plan(net)
     g = plan.g(params)
     if plan.bending:  # each mode shape evaluated once, at all the ends on its body
-        groups: dict = {}
-        for entry in plan.bending:
-            groups.setdefault((id(entry[2]), entry[3]), []).append(entry)
-        index, values = [], []
-        for entries in groups.values():
-            bend, k = entries[0][2], entries[0][3]
-            xs = jnp.stack([jnp.asarray(x(params), dtype=float) for _, _, _, _, x in entries])
-            values.append(np.array([sign for _, sign, _, _, _ in entries]) * bend.shape(k, xs, params))
-            index += [j for j, _, _, _, _ in entries]
-        g = g.at[np.array(index)].add(jnp.concatenate(values))
+        values = [signs * bend.shape(k, jnp.stack([jnp.asarray(x(params), dtype=float) for x in xs]), params)
+                  for bend, k, _, signs, xs in plan.bending]
+        g = g.at[plan.bending_index].add(jnp.concatenate(values))
     n_b = len(plan.branches)
     return g.reshape(n_b, net.n_dof), jnp.asarray(plan.H), plan.branches
 
@@ -362,17 +362,17 @@ def assemble(net: Network):
             entries.append((3 * n_b + i, 1.0, Expr(float(bend.modal_mass(kk, None)))))
     values_plan = _affine_plan(3 * n_b + n, entries)
     air_index = np.array([i for i, _ in air_slots], int)
+    airs = {id(v.air): v.air for _, v in air_slots}  # each air spring once, for all its branches
+    air_fields = [(list(airs).index(id(v.air)), v.field) for _, v in air_slots]
+    airs = list(airs.values())
 
     def matrices(params) -> Matrices:
         G, H, _ = kinematics(net, params)
         values = values_plan(params)
-        if air_slots:  # each air spring's coefficients once, for all its branches
-            coefficients = {}
-            for _, v in air_slots:
-                if id(v.air) not in coefficients:
-                    coefficients[id(v.air)] = v.air.coefficients(params)
+        if air_slots:
+            coefficients = [air.coefficients(params) for air in airs]
             values = values.at[air_index].set(jnp.stack([
-                jnp.asarray(getattr(coefficients[id(v.air)], v.field), dtype=values.dtype) for _, v in air_slots]))
+                jnp.asarray(getattr(coefficients[a], field), dtype=values.dtype) for a, field in air_fields]))
         k, c, b, diag = values[:n_b], values[n_b: 2 * n_b], values[2 * n_b: 3 * n_b], values[3 * n_b:]
         gram = lambda w: (G.T * w) @ G  # noqa: E731  Σ w_j g_j g_jᵀ
         cross = lambda w: -(G.T * w) @ H  # noqa: E731

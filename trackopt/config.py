@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import os
 from typing import Any
@@ -253,6 +254,13 @@ def _modal_bending(network, specs, raw, base_dir):
     return dataclasses.replace(network, bodies=bodies), specs
 
 
+@functools.partial(jax.jit, static_argnums=0)
+def _air_limits(airs: tuple, params) -> list:
+    """``(K(0), K(∞))`` of each air spring, in one program (op by op, each operation would be a program of
+    its own), compiled once per set of air springs."""
+    return [stiffness_limits(air.coefficients(params)) for air in airs]
+
+
 def _check_rules(model: Model) -> None:
     """The physical rules of :mod:`trackopt.rules` on the config's values (a value an expression of
     several parameters makes, an air spring's load or polytropic index), and a positive stiffness of every
@@ -263,8 +271,7 @@ def _check_rules(model: Model) -> None:
         raise ConfigError("vehicle.parameters" if model.template else "vehicle",
                           f"{rule.label} is {value:g}; expected {rule.expected()}")
     airs = [e for e in model.network.elements if e.air is not None]
-    # every air spring in one program (op by op, each operation would be a program of its own)
-    limits = jax.jit(lambda p: [stiffness_limits(e.air.coefficients(p)) for e in airs])(model.params) if airs else []
+    limits = _air_limits(tuple(e.air for e in airs), model.params) if airs else []
     for e, (k0, kinf) in zip(airs, limits):
         k0, kinf = float(k0), float(kinf)
         if not (k0 > 0 and kinf > 0):

@@ -447,6 +447,13 @@ def speed_band_margin(resonance_speeds_m_s, speed_min_m_s, speed_max_m_s, margin
 
 
 # ----- steady-state response to a periodic track feature ------------------------------------------------
+@jax.jit
+def _profile_height(profile, s):
+    """``profile.height(s)`` as one program (op by op, each operation would be a program of its own); the
+    profile is a pytree, so one program serves every profile of a kind."""
+    return profile.height(s)
+
+
 def fourier_coefficients(profile, n_harmonics: int, n_samples: int = 4096) -> np.ndarray:
     """Complex Fourier coefficients ``c_k`` (k = 1 … n_harmonics) of a periodic profile, m.
 
@@ -463,7 +470,7 @@ def fourier_coefficients(profile, n_harmonics: int, n_samples: int = 4096) -> np
     """
     L = float(profile.wavelength_m)
     s = np.arange(n_samples) * (L / n_samples)
-    z = np.asarray(jax.jit(profile.height)(jnp.asarray(s))[0], float)  # one program, not one per operation
+    z = np.asarray(_profile_height(profile, jnp.asarray(s))[0], float)
     c = np.fft.fft(z) / n_samples
     return c[1: n_harmonics + 1]
 

@@ -172,8 +172,9 @@ def _sparse_entries(plan: SparsePlan, M, C, K, w, stacked: bool = False):
     The values of K, M and C are gathered in one operation per matrix. ``stacked=False`` then builds
     each entry as its own expression, which XLA fuses into the elimination that reads it: the
     undifferentiated FRF of 10⁴ ICE designs × 512 frequencies in 3.4 s, where one (nnz, nw) array sliced
-    per entry took 8.4 s. ``stacked=True`` builds that array (a handful of operations, whatever the number
-    of entries): the derivative rule uses it, whose program it keeps smaller for the same run time.
+    per entry took 8.4 s. ``stacked=True`` builds that array as one product ``(nnz, 3) @ (3, nω)`` of the
+    entries' (k, m, c) and (1, −ω², iω), whatever the number of entries: the derivative rule uses it (XLA
+    keeps a product, where the elementwise sum would be recomputed in every fusion that reads an entry).
     """
     entries = sorted(plan.m_pattern | plan.c_pattern | plan.k_pattern)
     rows = np.array([i for i, _ in entries], int)
@@ -189,8 +190,6 @@ def _sparse_entries(plan: SparsePlan, M, C, K, w, stacked: bool = False):
 
     k, m, c = values(K, plan.k_pattern), values(M, plan.m_pattern), values(C, plan.c_pattern)
     if stacked:
-        # one product (nnz, 3) @ (3, nw) of the entries' (k, m, c) and (1, −ω², iω): an array XLA keeps,
-        # where the same sum written elementwise is recomputed inside every fusion that reads an entry of it
         zero = jnp.zeros((len(entries),))
         coef = jnp.stack([zero if a is None else a for a in (k, m, c)], axis=1) + 0j
         basis = jnp.stack([jnp.ones_like(w), -(w**2), jnp.zeros_like(w)]) + 1j * jnp.stack(

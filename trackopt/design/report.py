@@ -302,15 +302,15 @@ def _curves_program(part: Problem, f, v):
     key = (np.asarray(f, float).tobytes(), float(v))
     if key not in programs:
         rep = reported_response(part.model)  # the outputs of the part's own model (a variant may add DOFs)
-        outs = outputs(part.model, [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)])
-        forces = (outputs(part.model, [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])])
-                  if rep.ground and rep.wheels else None)
+        track = bool(rep.ground and rep.wheels)
+        specs = [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)]
+        outs = outputs(part.model, specs + ([("wheel_force", rep.wheels[0]), ("force", rep.ground[0])] if track else []))
         w = 2 * np.pi * np.asarray(f, float)
 
         def curves(theta):
-            def one(p):
-                h = jnp.abs(frequency.track_frf(part.model, outs, p, v, w)[:, 0])
-                return h, (None if forces is None else jnp.abs(frequency.track_frf(part.model, forces, p, v, w)))
+            def one(p):  # one solve for the body's displacement and the track forces
+                h = jnp.abs(frequency.track_frf(part.model, outs, p, v, w))
+                return h[:, 0], (h[:, 1:] if track else None)
 
             return jax.vmap(one)(part.params(theta))
 
