@@ -80,7 +80,9 @@ def child(config: str, out: str) -> None:
     monitoring.register_event_time_span_listener(on_span)
     monitoring.register_event_duration_secs_listener(on_duration)
 
-    import trackopt  # noqa: F401  (the CLI's imports: trackopt, JAX and the XLA flags)
+    import trackopt  # the CLI's imports: trackopt, JAX and the XLA flags
+
+    trackopt.configure_xla_cpu(fast_compile=True)  # as the CLI's entry point does (trackopt.cli.run)
     from trackopt.design import optimize, problem
     from trackopt.cli import enable_compilation_cache
 

@@ -29,6 +29,14 @@ slower, 1–2 ms a call: under a second over a design run (``benchmarks/bench_gr
 end, a large program compiled to run once (a report's modes and responses) is compiled with LLVM's optimisation off as well (:func:`once_program_options`):
 it compiles in less than half the time and runs in a few more milliseconds.
 
+LAPACK threads: jaxlib's CPU eigen-solves and factorisations call scipy's OpenBLAS, whose worker threads
+spin after every call. On the 20–40-row matrices of a vehicle they do not speed the call up; they hold a
+core that a second thread of the process (a report compiling beside the optimiser, the other test worker)
+needs. So the CLIs and the test suite also run OpenBLAS on one thread (``OPENBLAS_NUM_THREADS=1``, read by
+OpenBLAS when it loads, at the first LAPACK call): the ICE design problem's value and gradient then runs in
+~10 ms and ~16 ms of CPU instead of ~15 ms and ~30 ms. A user's own ``OPENBLAS_NUM_THREADS``,
+``GOTO_NUM_THREADS`` or ``OMP_NUM_THREADS`` is kept.
+
 Several CPU devices (``--xla_force_host_platform_device_count``): on jaxlib 0.10.2 two devices that run
 LAPACK calls (``solve``, ``eigh``, ``eig``) at the same time hang within a few calls, with every thread of
 the process parked. So a study split over several CPU devices runs them one after another on those
@@ -57,6 +65,8 @@ _FLAGS = (
     ("xla_cpu_multi_thread_eigen", "--xla_cpu_multi_thread_eigen=false"),
     ("xla_cpu_enable_concurrency_optimized_scheduler", "--xla_cpu_enable_concurrency_optimized_scheduler=false"),
 )
+#: The environment variables OpenBLAS takes its thread count from (a user's setting is kept).
+_LAPACK_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 _FAST_COMPILE_FLAGS = (("xla_cpu_use_fusion_emitters", "--xla_cpu_use_fusion_emitters=false"),)
 _warned = False
 
@@ -124,8 +134,8 @@ def once_program_options() -> dict | None:
 
 def configure_xla_cpu(fast_compile: bool = False) -> list[str]:
     """Add the hang workaround to ``XLA_FLAGS`` for the installed jaxlib (what ``import trackopt`` does);
-    ``fast_compile`` also sets the LLVM emitters process-wide (the CLIs and the test suite, whose
-    processes run trackopt's programs only).
+    ``fast_compile`` also sets the LLVM emitters process-wide and one OpenBLAS thread for LAPACK (the CLIs
+    and the test suite, whose processes run trackopt's programs only; see the module docstring).
 
     Returns the flags added (empty when none were needed, the user opted out, or the user's own
     ``XLA_FLAGS`` already set them). Warns once when a JAX backend already exists, since XLA then ignores
@@ -134,6 +144,8 @@ def configure_xla_cpu(fast_compile: bool = False) -> list[str]:
     global _warned
     if _opted_out():
         return []
+    if fast_compile and not any(os.environ.get(v) for v in _LAPACK_THREAD_VARS):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"  # read when OpenBLAS loads (jaxlib's first LAPACK call)
     wanted = _wanted_flags(_jaxlib_version(), fast_compile)
     flags = os.environ.get("XLA_FLAGS", "")
     extra = [flag for key, flag in wanted if key not in flags]
