@@ -450,3 +450,47 @@ def test_the_optimiser_and_the_report_thread_run_their_programs_under_one_lock(m
     prepared.start()
     prepared.join()
     assert not prepared.failed and held == ["trackopt-report"] * 4  # tables, report, trade-offs, curves
+
+
+def test_a_report_step_lets_the_execution_lock_go_while_it_compiles(monkeypatch):
+    """Compiling runs no program, so a report step (holding trackopt._compile.EXECUTION_LOCK) lets the lock go
+    while it compiles one of its programs, ahead of time (compile_now) or at its first call
+    (identified_program), and holds it again to run it; released() inside a thread that does not hold the
+    lock changes nothing."""
+    import threading
+
+    import jax
+    import jax.numpy as jnp
+
+    from trackopt._compile import EXECUTION_LOCK, compile_now, identified_program
+
+    seen = []
+    compile_ = jax.stages.Lowered.compile
+
+    def recording(self, *args, **kwargs):
+        seen.append(EXECUTION_LOCK.locked())  # a compilation, or a read from the caches
+        return compile_(self, *args, **kwargs)
+
+    monkeypatch.setattr(jax.stages.Lowered, "compile", recording)
+    fn = lambda x: jnp.sin(x) * 2.0  # noqa: E731
+    with EXECUTION_LOCK:
+        compiled = compile_now(fn, np.ones(3))
+        assert EXECUTION_LOCK.locked()
+        np.testing.assert_allclose(compiled(np.ones(3)), 2.0 * np.sin(np.ones(3)), rtol=1e-15)
+        program = identified_program(fn, "test_compile: identified_program while the lock is held")
+        np.testing.assert_allclose(program(np.ones(4)), 2.0 * np.sin(np.ones(4)), rtol=1e-15)
+        np.testing.assert_allclose(program(np.ones(4)), 2.0 * np.sin(np.ones(4)), rtol=1e-15)  # compiled once
+        assert EXECUTION_LOCK.locked()
+    assert seen == [False, False] and not EXECUTION_LOCK.locked()
+
+    # another thread's released() does not free the lock this thread holds
+    inside = []
+    with EXECUTION_LOCK:
+        def other():
+            with EXECUTION_LOCK.released():
+                inside.append(EXECUTION_LOCK.locked())
+
+        t = threading.Thread(target=other)
+        t.start()
+        t.join()
+    assert inside == [True]

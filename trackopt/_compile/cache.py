@@ -27,6 +27,7 @@ import sys
 import numpy as np
 
 from ..io import write_bytes
+from .lock import EXECUTION_LOCK
 
 __all__ = ["enable_compilation_cache", "program_cache_dir", "programs_kept", "clear_caches", "value_fingerprint",
            "program_identity", "cached_program", "identified_program", "shape_structs", "PROGRAM_CACHE_ENV"]
@@ -326,8 +327,9 @@ def cached_program(fn, args, identity, compiler_options=None):
 def identified_program(fn, identity: str | None, compiler_options=None):
     """``jax.jit(fn, compiler_options=compiler_options)``, whose program for each argument shape comes from
     :func:`cached_program` under ``identity`` (a string that determines ``fn``): traced once per machine.
-    Called with concrete arguments (the first call of a shape builds its program); plain ``jax.jit``
-    where ``identity`` is None."""
+    Called with concrete arguments (the first call of a shape builds and compiles its program, with
+    :data:`~trackopt._compile.lock.EXECUTION_LOCK` let go meanwhile); plain ``jax.jit`` where ``identity`` is
+    None."""
     import jax
 
     if identity is None:
@@ -340,7 +342,10 @@ def identified_program(fn, identity: str | None, compiler_options=None):
         shapes = shape_structs(args)
         key = (jax.tree_util.tree_structure(shapes), tuple(jax.tree_util.tree_leaves(shapes)))
         if key not in programs:
-            programs[key] = cached_program(fn, args, identity, compiler_options=compiler_options)
+            program = cached_program(fn, args, identity, compiler_options=compiler_options)
+            with EXECUTION_LOCK.released():  # compiled (or loaded) now, so that no program waits for it
+                program.lower(*args).compile()
+            programs[key] = program
         return programs[key](*args)
 
     return call

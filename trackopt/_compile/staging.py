@@ -13,7 +13,6 @@ runs the executable on the concrete arguments: it works the same inside and outs
 from __future__ import annotations
 
 import functools
-import threading
 
 import jax
 import jax.numpy as jnp
@@ -22,16 +21,9 @@ import numpy as np
 from .._numerics.linsolve import traced_dense
 from .cache import cached_program, shape_structs
 from .flags import once_program_options, program_options
+from .lock import EXECUTION_LOCK
 
 __all__ = ["fast_jit", "jit_entry", "compile_now", "evaluate_now", "exportable"]
-
-
-#: Held while a design run's threads execute trackopt's programs (the optimiser's value and gradient, the
-#: report thread's steps), so that two never run at once: on jaxlib 0.10.2 two programs that run LAPACK's
-#: solvers at the same time (the optimiser's eigen-solve and a report's) can park every thread of the process
-#: for good. The optimiser compiles its program before it takes the lock, so that compilation overlaps the
-#: report thread's steps (which hold it while they compile and run).
-EXECUTION_LOCK = threading.Lock()
 
 
 def fast_jit(fn, **jit_kwargs):
@@ -95,7 +87,8 @@ def compile_now(fn, *args, identity: str | None = None):
     fn = traced_dense(fn)
     program = (jax.jit(fn, compiler_options=options) if identity is None
                else cached_program(fn, args, identity, compiler_options=options))
-    return program.lower(*shape_structs(args)).compile()
+    with EXECUTION_LOCK.released():
+        return program.lower(*shape_structs(args)).compile()
 
 
 def evaluate_now(fn, *args):

@@ -45,7 +45,7 @@ import optax
 from .. import interrupts
 from .._compile.flags import once_program_options, program_options
 from .._compile.cache import cached_program, program_identity
-from .._compile.staging import EXECUTION_LOCK
+from .._compile.lock import EXECUTION_LOCK
 
 __all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
 

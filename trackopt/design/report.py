@@ -17,7 +17,8 @@ import numpy as np
 from .. import frequency, modal
 from .._compile.cache import identified_program, program_identity
 from .._compile.flags import once_program_options
-from .._compile.staging import EXECUTION_LOCK, compile_now
+from .._compile.lock import EXECUTION_LOCK
+from .._compile.staging import compile_now
 from .._numerics.linsolve import traced_dense
 from ..assembly import gravity_load, with_speed
 from ..hunting import critical_speed_bounded
@@ -84,7 +85,8 @@ class PreparedReport:
             for name, compute in steps:
                 if self._cancelled:
                     return
-                with EXECUTION_LOCK:  # never beside the optimiser's running program (see EXECUTION_LOCK)
+                # never beside the optimiser's running program; let go while a program compiles (see EXECUTION_LOCK)
+                with EXECUTION_LOCK:
                     setattr(self, name, compute())
             if not self._cancelled:  # most of matplotlib's import (~1 s), choosing no backend: pyplot's is the
                 # caller's (plots.pyplot(), when the figures are drawn)
