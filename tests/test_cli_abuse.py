@@ -143,3 +143,24 @@ def test_a_heartbeat_speaks_while_a_silent_stage_runs_and_stops_after():
     _time.sleep(0.2)
     assert n >= 3 and len(lines) == n
     assert lines[0].startswith("working 0.")
+
+
+def test_a_command_ends_with_every_line_it_printed_and_its_exit_status(tmp_path):
+    """A CLI ends without the interpreter's clean-up once its outputs are written (trackopt.cli.run): what it
+    printed to files (block-buffered streams) is all there, in order, and the exit status is the run's, for a
+    finished run and for bad input."""
+    out = tmp_path / "out"
+    with open(tmp_path / "stdout", "w") as so, open(tmp_path / "stderr", "w") as se:
+        proc = subprocess.run([sys.executable, "-m", "trackopt.analyze", WAGON, "--out", str(out)], stdout=so,
+                              stderr=se, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0
+    printed = (tmp_path / "stdout").read_text()
+    written = (tmp_path / "stderr").read_text().splitlines()
+    assert printed.endswith("\n") and "modes" in printed.lower()
+    assert written[-1] == f"wrote {out / 'analysis.json'}" and (out / "analysis.json").exists()
+    with open(tmp_path / "stderr2", "w") as se:
+        proc = subprocess.run([sys.executable, "-m", "trackopt.analyze", str(tmp_path / "missing.yaml")],
+                              stdout=subprocess.DEVNULL, stderr=se, cwd=ROOT, timeout=120)
+    assert proc.returncode == 2
+    lines = (tmp_path / "stderr2").read_text().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and "missing.yaml" in lines[0]

@@ -118,7 +118,23 @@ def run(main: Callable[[list[str] | None], int]) -> None:
     # the run has said how it ended: a late signal must not turn its exit status into a death by signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    sys.exit(rc)
+    sys.exit(_finish(rc))
+
+
+def _finish(rc: int) -> int:
+    """End a command whose outputs are written and closed: the streams flushed, then the process ended
+    without the interpreter's clean-up, where JAX frees every compiled program one by one (about a second
+    after a design run of the ICE) and nothing is written. Returns ``rc`` where the streams cannot be
+    flushed (a closed pipe: the normal exit then reports it)."""
+    try:
+        import jax
+
+        jax.effects_barrier()  # what JAX's own exit handler waits for: no computation is left running
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except Exception:  # noqa: BLE001 (a broken pipe, a closed stream: leave it to the normal exit)
+        return rc
+    os._exit(rc)
 
 
 class ProgressBar:
