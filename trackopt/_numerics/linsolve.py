@@ -7,10 +7,12 @@
   entries of a network's matrices, in a greedy minimum-degree order, without pivoting; differentiated
   as a ``lax.custom_linear_solve`` that reuses the factors (written so that XLA does not duplicate the
   elimination into every fusion that reads it: :func:`_sparse_factor_divided`).
-* :class:`DensePlan` / :func:`dense_solve_rows` — :func:`solve`'s pivoted LU for a network's FRF, for
-  programs compiled to run once: the sparse elimination compiles in time that grows with its fill-in
-  (the 20-DOF ICE's report programs 5–20 s), the dense LU in O(n) operations, and for one design it runs
-  in milliseconds.
+* :class:`DensePlan` / :func:`dense_solve_rows` — LAPACK's pivoted LU (``getrf``/``getrs``, one call over
+  the frequency axis) for a network's FRF, for programs compiled to run once: the sparse elimination
+  compiles in time that grows with its fill-in (the 20-DOF ICE's report programs 5–20 s), a LAPACK call in
+  constant time (the ICE's response summary on 4000 frequencies: lowered and compiled in ~1.6 s instead of
+  ~4 s with :func:`solve`'s unrolled LU, and run in 60 instead of 165 ms), and for one design it runs in
+  milliseconds.
 """
 
 from __future__ import annotations
@@ -401,7 +403,7 @@ _DENSE = contextvars.ContextVar("trackopt_dense_solves", default=False)
 
 @contextlib.contextmanager
 def dense_solves():
-    """Model FRFs traced inside this context solve with a dense pivoted LU (:func:`dense_solve_rows`)
+    """Model FRFs traced inside this context solve with LAPACK's dense pivoted LU (:func:`dense_solve_rows`)
     instead of the sparse elimination: for a program compiled to run once or a few times (a report, an
     analysis), whose compilation the unrolled elimination would dominate. The same numbers to rounding.
     The choice is made when a function is traced and is part of the traced program's static arguments (the
@@ -439,14 +441,18 @@ class DensePlan:
 
 
 def dense_solve_rows(plan: DensePlan, M, C, K, w, F, W):
-    """:func:`sparse_solve_rows` by the pivoted, vectorised LU of :func:`solve` (one array operation per
-    elimination step, over every entry of the trailing block: a program of O(n) operations, where the
-    sparse elimination's grows with the fill-in): ``F`` dict row -> (nw, r), ``W`` (p, n, nw); returns
-    (p, nw, r). Not a LAPACK call: LAPACK's LU in a report's thread beside the optimiser's program (which
-    runs LAPACK's eigen-solver) hangs jaxlib 0.10.2, every thread parked."""
+    """:func:`sparse_solve_rows` by LAPACK's pivoted LU, one batched call over the frequencies (a program
+    whose size does not grow with the model, where the sparse elimination's grows with the fill-in), with
+    JAX's derivative rule for ``jnp.linalg.solve`` (the factors reused): ``F`` dict row -> (nw, r), ``W``
+    (p, n, nw); returns (p, nw, r). Programs that use it are compiled to run once, never inside the
+    optimiser's program; in a design run they run under the execution lock
+    (:data:`trackopt._compile.lock.EXECUTION_LOCK`), never beside another LAPACK call, which jaxlib 0.10.2
+    can hang."""
     shape = next(iter(F.values())).shape  # (nw, r)
     rhs = jnp.stack([F[i] + 0j if i in F else jnp.zeros(shape, complex) for i in range(plan.n)])
-    return _batch_first(contract(W, solve(dynamic_stiffness_nnw(M, C, K, w), rhs)))
+    Z = jnp.moveaxis(dynamic_stiffness_nnw(M, C, K, w), -1, 0)  # (nw, n, n)
+    X = jnp.moveaxis(jnp.linalg.solve(Z, jnp.moveaxis(rhs, 1, 0)), 0, 1)  # (n, nw, r)
+    return _batch_first(contract(W, X))
 
 
 def _factored_tangent_solve(plan: SparsePlan, factors, M, C, K, w, b):
