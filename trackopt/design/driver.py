@@ -16,7 +16,7 @@ from .. import interrupts
 from ..errors import ConfigError
 from ..limits import memory_limit
 from ..model import Model
-from .optimizer import Box, Settings, minimize, sample_starts
+from .optimizer import Box, Precompiled, Settings, minimize, sample_starts
 from .problem import Problem, problem as build_problem
 from .report import PreparedReport
 from .result import OptimizationResult
@@ -60,11 +60,16 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     x0 = sample_starts(box, n_starts, seed, first=pr.start_theta)
     prepared = PreparedReport(pr, settings.feasibility_tol)
     pr.baseline_terms  # noqa: B018  (the objective's normalisation: computed here, before the thread reads pr)
+    # The optimiser's program traced and lowered now, and compiled in a background thread while the
+    # baseline is checked and the report thread starts (whose tracing would otherwise share the GIL with
+    # this one's). A baseline the check refuses leaves that compilation to finish unused.
+    precompiled = Precompiled(pr.objective_and_constraints, box, x0, settings, program_cache=True,
+                              identity=pr.program_identity)
     pr.check_baseline()
     prepared.start()
     try:
         res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True,
-                       identity=pr.program_identity)
+                       identity=pr.program_identity, precompiled=precompiled)
     except BaseException:
         prepared.cancel()
         # also on an interrupt or an error no thread outlives the call; not deferred: before a design exists

@@ -47,7 +47,7 @@ from .._compile.flags import once_program_options, program_options
 from .._compile.cache import cached_program, program_identity
 from .._compile.lock import EXECUTION_LOCK
 
-__all__ = ["Box", "Settings", "Result", "minimize", "sample_starts"]
+__all__ = ["Box", "Settings", "Result", "Precompiled", "minimize", "sample_starts"]
 
 # Logits are kept in [-Z_MAX, Z_MAX]: sigmoid(±18) lies within 1.5e-8 of the bounds, and the gradient
 # there is still representable, so a variable can come back from its bound.
@@ -319,6 +319,70 @@ def _inner_adam(L, z0, settings: Settings):
     return z, jnp.asarray(settings.inner_iterations), jnp.asarray(settings.inner_iterations)
 
 
+def _evaluation(fun, box: Box, starts, settings: Settings, program_cache: bool, identity):
+    """What :func:`minimize` runs: (fg, z, n_con, program), ``fg(z)`` = (f, g) at the unconstrained z, ``z``
+    the starts' (S, d), ``program`` L-BFGS's batched value and gradient (None for Adam), not yet compiled."""
+    def fg(z):
+        f, g = fun(box.to_physical(z))
+        return f, jnp.atleast_1d(g)
+
+    z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
+    named = program_identity(identity[0], "box", box) if program_cache and identity is not None else None
+    if named is not None:  # named by the caller: fun is not traced when its program is kept
+        forward, n_con = named, int(identity[1])
+    else:
+        forward = jax.make_jaxpr(fg)(z[0])  # traced once: the constraint count, and the program's identity
+        n_con = forward.out_avals[1].shape[0]
+    if settings.method != "lbfgs":
+        return fg, z, n_con, None
+    # One compiled program: L, ∇L, f and g of every start, with (λ, ρ) as arguments, so that every outer
+    # iteration reuses it.
+    evaluation = jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg), has_aux=True))
+    options = program_options()
+    args = (z, jnp.zeros((z.shape[0], n_con)), jnp.full((z.shape[0],), settings.rho_initial))
+    program = (cached_program(evaluation, args, forward, compiler_options=options) if program_cache
+               else jax.jit(evaluation, compiler_options=options))
+    return fg, z, n_con, program
+
+
+class Precompiled:
+    """:func:`minimize`'s batched value and gradient for these arguments (the same as minimize's), traced and
+    lowered when this is made and compiled by XLA in a background thread, which leaves the caller's thread
+    free (XLA's compilation releases the GIL): pass it to ``minimize(..., precompiled=...)``, which waits
+    for it at its first evaluation. Nothing is compiled ahead for Adam."""
+
+    def __init__(self, fun: Callable, box: Box, starts: np.ndarray, settings: Settings = Settings(),
+                 program_cache: bool = False, identity: tuple[str, int] | None = None):
+        import threading
+
+        if settings.method not in ("lbfgs", "adam"):
+            raise ValueError(f"method must be 'lbfgs' or 'adam', got {settings.method!r}")
+        self.built = _evaluation(fun, box, starts, settings, program_cache, identity)
+        self._compiled = self._error = self._thread = None
+        _, z, n_con, program = self.built
+        if program is not None:
+            # the arguments' shapes and types as minimize passes them (NumPy float64 arrays)
+            n = z.shape[0]
+            self._lowered = program.lower(np.asarray(z), np.zeros((n, n_con)), np.zeros(n))
+            self._thread = threading.Thread(target=self._compile, name="trackopt-compile", daemon=True)
+            self._thread.start()
+
+    def _compile(self) -> None:
+        try:
+            self._compiled = self._lowered.compile()
+        except BaseException as exc:  # noqa: BLE001 (raised again in the caller's thread, by result())
+            self._error = exc
+
+    def result(self):
+        """The compiled program (waits for the compilation; raises its error)."""
+        if self._thread is None:
+            return None
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._compiled
+
+
 def minimize(
     fun: Callable,
     box: Box,
@@ -327,6 +391,7 @@ def minimize(
     progress: Callable[[dict], None] | None = None,
     program_cache: bool = False,
     identity: tuple[str, int] | None = None,
+    precompiled: Precompiled | None = None,
 ) -> Result:
     """Minimise ``f(θ)`` subject to ``g(θ) <= 0`` inside ``box``, from every start at once.
 
@@ -353,6 +418,9 @@ def minimize(
         :attr:`~trackopt.design.Problem.program_identity`) and the number of constraints it returns. The
         program is then keyed by it and the box instead of by the jaxpr, so that a later process does not
         trace ``fun`` at all.
+    precompiled : Precompiled, optional
+        The program made (and being compiled) ahead of the call, from the same ``fun``, ``box``, ``starts``,
+        ``settings``, ``program_cache`` and ``identity``.
 
     Returns
     -------
@@ -374,31 +442,13 @@ def minimize(
     t_start = time.perf_counter()
     if settings.method not in ("lbfgs", "adam"):
         raise ValueError(f"method must be 'lbfgs' or 'adam', got {settings.method!r}")
-    def fg(z):
-        f, g = fun(box.to_physical(z))
-        return f, jnp.atleast_1d(g)
-
-    z = jnp.asarray(np.stack([box.to_unconstrained(s) for s in np.asarray(starts, float)]))
+    fg, z, n_con, value_and_grad = (_evaluation(fun, box, starts, settings, program_cache, identity)
+                                    if precompiled is None else precompiled.built)
     n_starts = z.shape[0]
-    named = program_identity(identity[0], "box", box) if program_cache and identity is not None else None
-    if named is not None:  # named by the caller: fun is not traced when its program is kept
-        forward, n_con = named, int(identity[1])
-    else:
-        forward = jax.make_jaxpr(fg)(z[0])  # traced once: the constraint count, and the program's identity
-        n_con = forward.out_avals[1].shape[0]
     lam = jnp.zeros((n_starts, n_con))
     rho = jnp.full((n_starts,), settings.rho_initial)
     calls = [0]  # runs of the compiled program: the batched evaluation (L-BFGS) or the outer step (Adam)
     if settings.method == "lbfgs":
-        # One compiled program: L, ∇L, f and g of every start, with (λ, ρ) as arguments, so that every
-        # outer iteration reuses it.
-        evaluation = jax.vmap(jax.value_and_grad(functools.partial(_augmented_lagrangian, fg), has_aux=True))
-        options = program_options()
-        if program_cache:
-            value_and_grad = cached_program(evaluation, (z, lam, rho), forward, compiler_options=options)
-        else:
-            value_and_grad = jax.jit(evaluation, compiler_options=options)
-
         # L-BFGS's curvature pairs carry over from one outer iteration to the next: the augmented
         # Lagrangian changes with (λ, ρ) only in its constraint terms, so the first step of the next inner
         # solve is a quasi-Newton step rather than a short steepest-descent one (ICE: 1547 -> 1346
@@ -413,7 +463,8 @@ def minimize(
                 calls[0] += 1
                 args = (jnp.asarray(zz), lam_np, rho_np)
                 if not compiled:  # compiled outside the lock: a report thread's programs may run meanwhile
-                    compiled.append(value_and_grad.lower(*args).compile())
+                    compiled.append(precompiled.result() if precompiled is not None
+                                    else value_and_grad.lower(*args).compile())
                 with EXECUTION_LOCK:  # run alone (see EXECUTION_LOCK)
                     (value, (f, gi)), grad = compiled[0](*args)
                     return np.asarray(value), np.asarray(grad), (np.asarray(f), np.asarray(gi))
