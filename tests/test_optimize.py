@@ -81,6 +81,22 @@ def test_constrained_dva_optimum_matches_scipy_slsqp():
     assert r.objective == pytest.approx(ref.fun, rel=1e-6)
 
 
+def test_a_program_compiled_ahead_gives_the_same_run():
+    """optimizer.Precompiled (traced and lowered at once, compiled in a background thread) serves minimize
+    the program it would have built itself: the constrained DVA run is the same to the last bit."""
+    from trackopt.design.optimizer import Precompiled
+
+    f_ref = float(dva_h2(jnp.asarray(warburton())))
+    fun = lambda t: (dva_h2(t) / f_ref, jnp.array([t[1] / 0.08 - 1.0]))  # noqa: E731
+    starts = sample_starts(BOX, 3, seed=1)
+    plain = minimize(fun, BOX, starts)
+    ahead = minimize(fun, BOX, starts, precompiled=Precompiled(fun, BOX, starts))
+    np.testing.assert_array_equal(ahead.thetas, plain.thetas)
+    assert (ahead.objective, ahead.evaluations, ahead.program_calls) == (plain.objective, plain.evaluations,
+                                                                          plain.program_calls)
+    assert ahead.feasible and ahead.theta[1] == pytest.approx(0.08, rel=1e-5)
+
+
 @pytest.mark.slow
 def test_infeasible_problem_is_reported_infeasible():
     box = Box(np.array([0.1]), np.array([1.0]), np.array([True]))

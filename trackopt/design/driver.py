@@ -35,8 +35,10 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
              settings: Settings | None = None) -> OptimizationResult:
     """Run the design problem of ``model`` (its ``design:`` section) from many starts at once.
 
-    While the optimiser runs, a background thread computes the baseline's half of the report (its
-    report, trade-off rows and figure curves; :class:`PreparedReport`), joined before this returns.
+    The optimiser's program is traced before the baseline is checked and compiled in a background thread
+    meanwhile (:class:`~trackopt.design.optimizer.Precompiled`). While the optimiser runs, another thread
+    computes the baseline's half of the report (its report, trade-off rows and figure curves;
+    :class:`PreparedReport`), joined before this returns.
 
     Parameters
     ----------
