@@ -35,10 +35,10 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
              settings: Settings | None = None) -> OptimizationResult:
     """Run the design problem of ``model`` (its ``design:`` section) from many starts at once.
 
-    The optimiser's program is traced before the baseline is checked and compiled in a background thread
-    meanwhile (:class:`~trackopt.design.optimizer.Precompiled`). While the optimiser runs, another thread
-    computes the baseline's half of the report (its report, trade-off rows and figure curves;
-    :class:`PreparedReport`), joined before this returns.
+    Once the baseline is checked, a background thread computes the baseline's half of the report (its
+    report, trade-off rows and figure curves; :class:`PreparedReport`), joined before this returns, while
+    the optimiser's program is traced and then compiled in another
+    (:class:`~trackopt.design.optimizer.Precompiled`).
 
     Parameters
     ----------
@@ -62,20 +62,20 @@ def optimize(model: Model, *, seed: int | None = None, starts: int | None = None
     x0 = sample_starts(box, n_starts, seed, first=pr.start_theta)
     prepared = PreparedReport(pr, settings.feasibility_tol)
     pr.baseline_terms  # noqa: B018  (the objective's normalisation: computed here, before the thread reads pr)
-    # The optimiser's program traced and lowered now, and compiled in a background thread while the
-    # baseline is checked and the report thread starts (whose tracing would otherwise share the GIL with
-    # this one's). A baseline the check refuses leaves that compilation to finish unused.
-    precompiled = Precompiled(pr.objective_and_constraints, box, x0, settings, program_cache=True,
-                              identity=pr.program_identity)
     pr.check_baseline()
+    # The report thread compiles its first programs while this one traces the optimiser's program, which
+    # is then compiled in a background thread (XLA's compilation releases the GIL).
     prepared.start()
     try:
+        precompiled = Precompiled(pr.objective_and_constraints, box, x0, settings, program_cache=True,
+                                  identity=pr.program_identity)
         res = minimize(pr.objective_and_constraints, box, x0, settings, progress=progress, program_cache=True,
                        identity=pr.program_identity, precompiled=precompiled)
     except BaseException:
         prepared.cancel()
-        # also on an interrupt or an error no thread outlives the call; not deferred: before a design exists
-        # the CLI's watchdog may end the process while the thread finishes its compilation
+        # also on an interrupt or an error no report thread outlives the call (an optimiser's compilation in
+        # progress finishes on its own: it holds nothing); not deferred: before a design exists the CLI's
+        # watchdog may end the process while the thread finishes its compilation
         prepared.join()
         raise
     # The optimum exists: what follows (the report thread, the reports) is not interrupted; an interrupt
