@@ -422,7 +422,7 @@ def _(c):
     path = c.write("chain25.yaml", chain_config(25))
     env = dict(c.env, TRACKOPT_CACHE=c.path("cold"))
     r = c.cli("optimize", path, "--out", c.path("o"), env=env, sig=signal.SIGINT,
-              when=lambda t, err: t > 15 and "optimising" in err)
+              when=lambda t, err: t > 6 and "optimising" in err)  # building its program (first outer at ~14 s)
     if r.signal_at is None:
         return "no signal was sent"
     waited = r.seconds - r.signal_at
