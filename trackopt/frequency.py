@@ -26,9 +26,9 @@ model FRFs use elimination over the network's structural non-zeros (both in
 models here (``benchmarks/bench_frequency.py``). Its program is unrolled over the non-zeros, so it compiles
 in time that grows with the model (seconds for the 20-DOF ICE). A program traced inside
 :func:`dense_solves` (a report's, an analysis's: compiled to run once) uses LAPACK's pivoted LU instead,
-one call over the frequency axis, which compiles in constant time. Derivatives reuse the factors (``dH = −H dZ H``). All
-functions are pure JAX, jit-, vmap- and grad-able in the parameters and (where named) the speed; batch
-designs with :func:`batch_map`.
+one call over the frequency axis, which compiles in constant time. Derivatives reuse the factors
+(``dH = −H dZ H``). All functions are pure JAX, jit-, vmap- and grad-able in the parameters and (where
+named) the speed; batch designs with :func:`batch_map`.
 """
 
 from __future__ import annotations

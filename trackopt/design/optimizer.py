@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import threading
 import time
 from typing import Callable
 
@@ -353,8 +354,6 @@ class Precompiled:
 
     def __init__(self, fun: Callable, box: Box, starts: np.ndarray, settings: Settings = Settings(),
                  program_cache: bool = False, identity: tuple[str, int] | None = None):
-        import threading
-
         if settings.method not in ("lbfgs", "adam"):
             raise ValueError(f"method must be 'lbfgs' or 'adam', got {settings.method!r}")
         self.built = _evaluation(fun, box, starts, settings, program_cache, identity)

@@ -306,7 +306,9 @@ def _curves_program(part: Problem, f, v):
         rep = reported_response(part.model)  # the outputs of the part's own model (a variant may add DOFs)
         track = bool(rep.ground and rep.wheels)
         specs = [("displacement", rep.body, 0.0, 0.0, 0.0, rep.direction)]
-        outs = outputs(part.model, specs + ([("wheel_force", rep.wheels[0]), ("force", rep.ground[0])] if track else []))
+        if track:
+            specs += [("wheel_force", rep.wheels[0]), ("force", rep.ground[0])]
+        outs = outputs(part.model, specs)
         w = 2 * np.pi * np.asarray(f, float)
 
         def curves(theta):
